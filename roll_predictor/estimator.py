@@ -1,0 +1,298 @@
+"""Kalman filter for side slip, yaw rate, roll rate and roll angle (filterpy, no rclpy).
+
+State ``[beta, r, phi_dot, phi, b_ay, b_gz (, b_gx)]``: the 3-DOF model state of
+:mod:`roll_predictor.model` plus random-walk sensor biases: lateral accelerometer bias b_ay
+[m/s²] (it also absorbs road bank, which acts on the accelerometer exactly like a roll offset),
+yaw-gyro bias b_gz [rad/s], and roll-gyro bias b_gx [rad/s] when the roll-rate channel is used.
+
+Prediction uses the exact ZOH discretisation of the model at the measured step and current speed
+with the steering angle as input; process noise is unmodelled lateral force [N], yaw moment
+[N m] and roll moment [N m] entering the equations of motion through the mass matrix, plus
+steering error [rad], all white, discretised with Van Loan. Updates are linearised at the
+prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of a body-fixed IMU)
+with the Joseph-form covariance update of filterpy; each channel's normalised innovation is gated
+on a chi-square threshold. Below ``min_speed`` the model is not propagated and the estimate is
+flagged inactive; it re-enters from the straight-ahead state once the speed is back above
+``min_speed + speed_hysteresis``, keeping the learned biases.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+from typing import Mapping
+
+import numpy as np
+from filterpy.kalman import predict as kf_predict
+from filterpy.kalman import update as kf_update
+
+from . import measurement
+from .discrete import DiscreteModelCache, LowSpeedError
+from .measurement import ImuMounting
+from .model import ay_row, continuous_matrices, mass_matrix
+from .vehicle import VehicleParams
+
+BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6
+_BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
+
+
+def _positive(obj: object, prefix: str, allow_zero: tuple[str, ...] = ()) -> None:
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            continue
+        low_ok = value >= 0.0 if f.name in allow_zero else value > 0.0
+        if not math.isfinite(value) or not low_ok or value > f.metadata.get("max", math.inf):
+            bound = ">= 0" if f.name in allow_zero else "> 0"
+            limit = f.metadata.get("max", math.inf)
+            raise ValueError(f"{prefix}{f.name} = {value} must be finite, {bound} and <= {limit}")
+
+
+@dataclass(frozen=True)
+class FilterNoise:
+    """Noise model of the filter (parameters ``filter.*``).
+
+    Process noise entries are white-noise spectral densities; measurement entries are the
+    standard deviation of one sample, used when a message carries no covariance.
+    """
+
+    lateral_force_psd: float = field(default=4.0e6, metadata={"max": 1e12})  # N² s
+    yaw_moment_psd: float = field(default=1.0e7, metadata={"max": 1e13})  # (N m)² s
+    roll_moment_psd: float = field(default=4.0e6, metadata={"max": 1e13})  # (N m)² s
+    steer_psd: float = field(default=1.0e-6, metadata={"max": 1.0})  # rad² s
+    accel_bias_psd: float = field(default=1.0e-4, metadata={"max": 1.0})  # (m/s²)²/s
+    yaw_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
+    roll_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
+    yaw_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
+    roll_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
+    lateral_accel_std: float = field(default=0.08, metadata={"max": 10.0})  # m/s²
+
+    def __post_init__(self) -> None:
+        """Validate: every entry finite and positive."""
+        _positive(self, "filter.")
+
+    def measurement_std(self, channel: str) -> float:
+        """Default standard deviation of one sample of ``channel``."""
+        return float(getattr(self, f"{channel}_std"))
+
+
+@dataclass(frozen=True)
+class EstimatorConfig:
+    """Configuration of :class:`RollEstimator`.
+
+    Attributes:
+        mounting: IMU mounting model.
+        use_roll_rate: update with the roll-rate gyro (adds the roll-gyro bias state).
+        min_speed: below this speed [m/s] the model is not propagated.
+        speed_hysteresis: re-entry needs ``min_speed + speed_hysteresis`` [m/s].
+        gate_threshold: per-channel chi-square (1 dof) gate on the normalised innovation
+            squared; 0 disables gating.
+        max_consecutive_rejections: after this many rejections in a row a channel is accepted
+            again, so a persistent change is followed instead of ignored.
+        initial_std: initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s],
+            phi [rad].
+        initial_bias_std: initial standard deviations of b_ay [m/s²], b_gz, b_gx [rad/s].
+        noise: the noise model.
+    """
+
+    mounting: ImuMounting = ImuMounting()
+    use_roll_rate: bool = True
+    min_speed: float = 3.0
+    speed_hysteresis: float = 0.5
+    gate_threshold: float = 30.0
+    max_consecutive_rejections: int = 25
+    initial_std: tuple[float, float, float, float] = (0.02, 0.05, 0.05, 0.02)
+    initial_bias_std: tuple[float, float, float] = (0.5, 0.01, 0.01)
+    noise: FilterNoise = FilterNoise()
+
+    def __post_init__(self) -> None:
+        """Validate ranges; ``ValueError`` names the field."""
+        if self.use_roll_rate and not self.mounting.has_roll_rate:
+            raise ValueError("filter.use_roll_rate = true needs a mounting with a roll-rate "
+                             "channel (imu.mounting 'body' or 'gravity_compensated')")
+        checks = {"min_speed": (0.5, 50.0), "speed_hysteresis": (0.0, 20.0),
+                  "gate_threshold": (0.0, 1e6), "max_consecutive_rejections": (1, 100000)}
+        for name, (low, high) in checks.items():
+            value = getattr(self, name)
+            if not math.isfinite(value) or not low <= value <= high:
+                raise ValueError(f"filter.{name} = {value} is outside [{low}, {high}]")
+        for name in ("initial_std", "initial_bias_std"):
+            if not all(math.isfinite(v) and v > 0 for v in getattr(self, name)):
+                raise ValueError(f"filter.{name} entries must be finite and > 0")
+
+
+@dataclass(frozen=True)
+class UpdateReport:
+    """Outcome of one measurement update.
+
+    Attributes:
+        accepted: channels used.
+        rejected: channels refused by the innovation gate.
+        nis: normalised innovation squared of the accepted channels jointly (nan when none).
+        dof: number of accepted channels.
+    """
+
+    accepted: tuple[str, ...]
+    rejected: tuple[str, ...]
+    nis: float
+    dof: int
+
+
+class RollEstimator:
+    """Kalman filter on the discretised 3-DOF model with bias states.
+
+    Call :meth:`predict` once per IMU sample with the step since the previous one, then
+    :meth:`update` with the channels that sample carries.
+    """
+
+    def __init__(self, vehicle: VehicleParams, config: EstimatorConfig = EstimatorConfig()
+                 ) -> None:
+        self.vehicle = vehicle
+        self.config = config
+        self.n = 7 if config.use_roll_rate else 6
+        self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed)
+        self._rejections = {name: 0 for name in measurement.CHANNELS}
+        self.x = np.zeros(self.n)
+        self.P = np.zeros((self.n, self.n))
+        self.active = False
+        self.delta = 0.0
+        self.model = None
+        self.reset()
+
+    # ----------------------------------------------------------------------- model
+    def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Augmented continuous (A, B, Qc) at ``speed``: model block plus random-walk biases."""
+        n, noise = self.n, self.config.noise
+        a4, b4 = continuous_matrices(self.vehicle, speed)
+        a = np.zeros((n, n))
+        a[:4, :4] = a4
+        b = np.zeros(n)
+        b[:4] = b4
+        forcing = np.linalg.inv(mass_matrix(self.vehicle, speed))[:4, :3]
+        psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
+        qc = np.zeros((n, n))
+        qc[:4, :4] = forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b4, b4)
+        qc[BIAS_AY, BIAS_AY] = noise.accel_bias_psd
+        qc[BIAS_GZ, BIAS_GZ] = noise.yaw_gyro_bias_psd
+        if n > BIAS_GX:
+            qc[BIAS_GX, BIAS_GX] = noise.roll_gyro_bias_psd
+        return a, b, qc
+
+    # ----------------------------------------------------------------------- life cycle
+    def reset(self, keep_biases: bool = False) -> None:
+        """Straight-ahead state with the initial covariance; optionally keep bias estimates."""
+        cfg = self.config
+        biases, bias_cov = self.x[4:].copy(), self.P[4:, 4:].copy()
+        self.x = np.zeros(self.n)
+        self.P = np.diag(np.square(np.r_[cfg.initial_std, cfg.initial_bias_std[: self.n - 4]]))
+        if keep_biases:
+            self.x[4:], self.P[4:, 4:] = biases, bias_cov
+        self.active = False
+        self.model = None
+        for name in self._rejections:
+            self._rejections[name] = 0
+
+    def predict(self, dt: float, speed: float, delta: float) -> bool:
+        """Propagate over ``dt`` [s] at ``speed`` [m/s] with steer ``delta`` [rad] held.
+
+        Returns whether the estimate is active (False below the minimum speed).
+        """
+        if not (math.isfinite(dt) and dt > 0 and math.isfinite(speed) and math.isfinite(delta)):
+            raise ValueError(f"predict needs finite dt > 0, speed and delta; got dt={dt}, "
+                             f"speed={speed}, delta={delta}")
+        cfg = self.config
+        if not self.active:
+            if speed < cfg.min_speed + cfg.speed_hysteresis:
+                return False
+            self.reset(keep_biases=True)
+            self.active = True
+        try:
+            self.model = self._models.get(speed, dt)
+        except LowSpeedError:
+            self.active = False
+            self.model = None
+            return False
+        self.delta = float(delta)
+        self.x, self.P = kf_predict(self.x, self.P, self.model.F, self.model.Q, self.delta,
+                                    self.model.G)
+        return True
+
+    def expected(self, name: str) -> tuple[float, np.ndarray]:
+        """Predicted channel value (bias included) and its Jacobian row over the full state."""
+        value, jac4 = measurement.channel(name, self.config.mounting, self.x[:4], self.delta,
+                                          self.model.A[:4, :4], self.model.B[:4], self.model.speed)
+        row = np.zeros(self.n)
+        row[:4] = jac4
+        bias = _BIAS_OF[name]
+        row[bias] = 1.0
+        return value + float(self.x[bias]), row
+
+    def update(self, z: Mapping[str, float], std: Mapping[str, float] | None = None
+               ) -> UpdateReport:
+        """Update with IMU channels ``{name: value}`` (see :data:`measurement.CHANNELS`).
+
+        ``std`` optionally overrides the per-sample standard deviation of a channel (from the
+        message covariance). Non-finite values must be filtered out by the caller.
+        """
+        names = [k for k in z if k != "roll_rate" or self.config.use_roll_rate]
+        if not self.active or self.model is None or not names:
+            return UpdateReport((), tuple(names), math.nan, 0)
+        std = std or {}
+        rows, innovations, variances = [], [], []
+        for name in names:
+            value, row = self.expected(name)
+            rows.append(row)
+            innovations.append(float(z[name]) - value)
+            sigma = std.get(name, self.config.noise.measurement_std(name))
+            variances.append(sigma * sigma)
+        h = np.array(rows)
+        y = np.array(innovations)
+        r = np.diag(variances)
+        keep = self._gate(names, h, y, r)
+        accepted = tuple(n for n, k in zip(names, keep) if k)
+        rejected = tuple(n for n, k in zip(names, keep) if not k)
+        if not accepted:
+            return UpdateReport((), rejected, math.nan, 0)
+        h, y, r = h[keep], y[keep], r[np.ix_(keep, keep)]
+        s = h @ self.P @ h.T + r
+        nis = float(y @ np.linalg.solve(s, y))
+        # Linearised at the prediction: z_eff - H x = z - h(x).
+        self.x, self.P = kf_update(self.x, self.P, y + h @ self.x, r, h)
+        self.P = 0.5 * (self.P + self.P.T)
+        return UpdateReport(accepted, rejected, nis, len(accepted))
+
+    def _gate(self, names: list[str], h: np.ndarray, y: np.ndarray, r: np.ndarray
+              ) -> np.ndarray:
+        keep = np.ones(len(names), dtype=bool)
+        threshold = self.config.gate_threshold
+        if threshold <= 0:
+            return keep
+        s_diag = np.einsum("ij,jk,ik->i", h, self.P, h) + np.diag(r)
+        for i, name in enumerate(names):
+            if y[i] * y[i] / s_diag[i] <= threshold:
+                self._rejections[name] = 0
+            elif self._rejections[name] < self.config.max_consecutive_rejections:
+                self._rejections[name] += 1
+                keep[i] = False
+            else:
+                self._rejections[name] = 0
+        return keep
+
+    # ----------------------------------------------------------------------- outputs
+    @property
+    def state(self) -> np.ndarray:
+        """Model state ``[beta, r, phi_dot, phi]`` (a copy)."""
+        return self.x[:4].copy()
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """Covariance of the model state (4x4 copy)."""
+        return self.P[:4, :4].copy()
+
+    def lateral_acceleration(self) -> tuple[float, float]:
+        """Estimated a_y [m/s²] at the roll axis and its variance, from the current model."""
+        if self.model is None:
+            return math.nan, math.nan
+        row, feed = ay_row(self.model.A[:4, :4], self.model.B[:4], self.model.speed)
+        value = float(row @ self.x[:4] + feed * self.delta)
+        return value, float(row @ self.P[:4, :4] @ row)

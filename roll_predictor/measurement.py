@@ -1,0 +1,128 @@
+"""What an IMU's yaw-rate, roll-rate and lateral specific-force channels mean in state terms.
+
+State ``x = [beta, r, phi_dot, phi]`` and steer ``delta`` as in :mod:`roll_predictor.model`.
+Three mountings (``imu.mounting``):
+
+``body``
+    Rigid on the sprung mass (cab or frame above the suspension), ``lever_arm`` [m] above the
+    roll axis, raw specific force (REP-145: gravity included)::
+
+        gyro_z = r cos(phi),  gyro_x = phi_dot,
+        acc_y  = a_y cos(phi) + g sin(phi) - h phi_ddot   (+ bias; road bank enters the bias)
+
+    The ``g sin(phi)`` term is what makes roll observable from the accelerometer.
+``chassis``
+    On the unsprung axle or a chassis part that does not roll: ``gyro_z = r``,
+    ``acc_y = a_y`` (+ bias, bank included); there is no roll-rate channel.
+``gravity_compensated``
+    On the sprung mass, but the IMU driver already removed gravity:
+    ``acc_y = a_y cos(phi) - h phi_ddot``; gyros as ``body``.
+
+Functions return the predicted channel (bias excluded) and its Jacobian with respect to ``x``,
+so the estimator can do an extended (linearised-at-the-prediction) update.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import numpy as np
+
+from .model import PHI, PHI_DOT, R
+from .model import ay_row as model_ay_row
+from .vehicle import GRAVITY
+
+CHANNELS: tuple[str, ...] = ("yaw_rate", "roll_rate", "lateral_accel")
+
+
+class Mounting(str, Enum):
+    """Where and how the IMU is mounted (the ``imu.mounting`` parameter)."""
+
+    BODY = "body"
+    CHASSIS = "chassis"
+    GRAVITY_COMPENSATED = "gravity_compensated"
+
+
+@dataclass(frozen=True)
+class ImuMounting:
+    """IMU mounting model.
+
+    Attributes:
+        kind: one of :class:`Mounting`.
+        lever_arm: height of the IMU above the roll axis [m] (sprung mountings only).
+    """
+
+    kind: Mounting = Mounting.BODY
+    lever_arm: float = 0.3
+
+    def __post_init__(self) -> None:
+        """Validate; ``ValueError`` names the field and range."""
+        try:
+            object.__setattr__(self, "kind", Mounting(self.kind))
+        except ValueError:
+            raise ValueError(f"imu.mounting = {self.kind!r} must be one of "
+                             f"{[m.value for m in Mounting]}") from None
+        if not math.isfinite(self.lever_arm) or not -3.0 <= self.lever_arm <= 3.0:
+            raise ValueError(f"imu.lever_arm = {self.lever_arm} m is outside [-3, 3] m")
+
+    @property
+    def has_roll_rate(self) -> bool:
+        """Whether a roll-rate channel exists (the IMU rolls with the body)."""
+        return self.kind is not Mounting.CHASSIS
+
+
+def channel(name: str, mounting: ImuMounting, x: np.ndarray, delta: float, a: np.ndarray,
+            b: np.ndarray, speed: float) -> tuple[float, np.ndarray]:
+    """Predicted value (bias excluded) and Jacobian row of one IMU channel.
+
+    Args:
+        name: ``yaw_rate`` [rad/s], ``roll_rate`` [rad/s] or ``lateral_accel`` [m/s²].
+        mounting: the IMU mounting.
+        x: state ``[beta, r, phi_dot, phi]``.
+        delta: front road-wheel angle [rad].
+        a, b: continuous 4x4 A and (4,) B of the model at ``speed``.
+        speed: forward speed [m/s].
+    """
+    if name == "yaw_rate":
+        return _yaw_rate(mounting, x)
+    if name == "roll_rate":
+        if not mounting.has_roll_rate:
+            raise ValueError("a chassis-mounted IMU has no roll-rate channel")
+        jac = np.zeros(4)
+        jac[PHI_DOT] = 1.0
+        return float(x[PHI_DOT]), jac
+    if name == "lateral_accel":
+        return _lateral_accel(mounting, x, delta, a, b, speed)
+    raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
+
+
+def _yaw_rate(mounting: ImuMounting, x: np.ndarray) -> tuple[float, np.ndarray]:
+    jac = np.zeros(4)
+    if mounting.kind is Mounting.CHASSIS:
+        jac[R] = 1.0
+        return float(x[R]), jac
+    c, s = math.cos(x[PHI]), math.sin(x[PHI])
+    jac[R] = c
+    jac[PHI] = -x[R] * s
+    return float(x[R] * c), jac
+
+
+def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, a: np.ndarray,
+                   b: np.ndarray, speed: float) -> tuple[float, np.ndarray]:
+    ay_row, ay_feed = model_ay_row(a, b, speed)
+    ay = float(ay_row @ x + ay_feed * delta)
+    if mounting.kind is Mounting.CHASSIS:
+        return ay, ay_row
+    phi = float(x[PHI])
+    c, s = math.cos(phi), math.sin(phi)
+    h = mounting.lever_arm
+    roll_acc = float(a[PHI_DOT] @ x + b[PHI_DOT] * delta)
+    value = ay * c - h * roll_acc
+    jac = c * ay_row - h * a[PHI_DOT]
+    jac[PHI] -= ay * s
+    if mounting.kind is Mounting.BODY:
+        value += GRAVITY * s
+        jac[PHI] += GRAVITY * c
+    return value, jac
