@@ -31,7 +31,7 @@ class LowSpeedError(ValueError):
 
 @dataclass(frozen=True)
 class DiscreteModel:
-    """``x_k+1 = F x_k + G u_k + w_k`` with ``cov(w_k) = Q``, at ``speed`` [m/s] and ``dt`` [s].
+    """Discrete model ``x_k+1 = F x_k + G u_k + w_k``, ``cov(w_k) = Q``, at ``speed`` and ``dt``.
 
     ``A`` and ``B`` are the continuous matrices it was made from (for output rows).
     """
@@ -56,7 +56,7 @@ def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray
 
 
 def van_loan(a: np.ndarray, qc: np.ndarray, dt: float) -> np.ndarray:
-    """Discrete process noise covariance of white noise with spectral density ``qc`` over ``dt``."""
+    """Return the discrete covariance of white noise of spectral density ``qc`` over ``dt``."""
     n = a.shape[0]
     block = np.zeros((2 * n, 2 * n))
     block[:n, :n] = -a
@@ -105,7 +105,7 @@ class DiscreteModelCache:
         self.misses = 0
 
     def __len__(self) -> int:
-        """Number of cached entries."""
+        """Return the number of cached entries."""
         return len(self._cache)
 
     def get(self, speed: float, dt: float) -> DiscreteModel:

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 from filterpy.kalman import predict as kf_predict
@@ -157,6 +157,7 @@ class RollEstimator:
         self.active = False
         self.delta = 0.0
         self.model = None
+        self._rows: tuple | None = None
         self.reset()
 
     # ----------------------------------------------------------------------- model
@@ -217,15 +218,21 @@ class RollEstimator:
                                     self.model.G)
         return True
 
-    def expected(self, name: str) -> tuple[float, np.ndarray]:
-        """Predicted channel value (bias included) and its Jacobian row over the full state."""
-        value, jac4 = measurement.channel(name, self.config.mounting, self.x[:4], self.delta,
-                                          self.model.A[:4, :4], self.model.B[:4], self.model.speed)
-        row = np.zeros(self.n)
-        row[:4] = jac4
-        bias = _BIAS_OF[name]
-        row[bias] = 1.0
-        return value + float(self.x[bias]), row
+    def _output_rows(self) -> measurement.OutputRows:
+        if self._rows is None or self._rows[0] is not self.model:
+            m = self.model
+            self._rows = (m, measurement.OutputRows.from_model(m.A[:4, :4], m.B[:4], m.speed))
+        return self._rows[1]
+
+    def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+        """Predicted channels (biases included) and their Jacobian over the full state."""
+        values, jac4 = measurement.channels(names, self.config.mounting, self.x[:4],
+                                            self.delta, self._output_rows())
+        bias = [_BIAS_OF[name] for name in names]
+        h = np.zeros((len(names), self.n))
+        h[:, :4] = jac4
+        h[np.arange(len(names)), bias] = 1.0
+        return values + self.x[bias], h
 
     def update(self, z: Mapping[str, float], std: Mapping[str, float] | None = None
                ) -> UpdateReport:
@@ -238,36 +245,29 @@ class RollEstimator:
         if not self.active or self.model is None or not names:
             return UpdateReport((), tuple(names), math.nan, 0)
         std = std or {}
-        rows, innovations, variances = [], [], []
-        for name in names:
-            value, row = self.expected(name)
-            rows.append(row)
-            innovations.append(float(z[name]) - value)
-            sigma = std.get(name, self.config.noise.measurement_std(name))
-            variances.append(sigma * sigma)
-        h = np.array(rows)
-        y = np.array(innovations)
-        r = np.diag(variances)
-        keep = self._gate(names, h, y, r)
+        expected, h = self.expected(names)
+        y = np.array([z[name] for name in names], dtype=float) - expected
+        sigma = [std.get(name, self.config.noise.measurement_std(name)) for name in names]
+        r = np.diag(np.square(sigma))
+        s = h @ self.P @ h.T + r
+        keep = self._gate(names, y, np.diag(s))
+        if not keep.all():
+            h, y, r, s = h[keep], y[keep], r[np.ix_(keep, keep)], s[np.ix_(keep, keep)]
         accepted = tuple(n for n, k in zip(names, keep) if k)
         rejected = tuple(n for n, k in zip(names, keep) if not k)
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
-        h, y, r = h[keep], y[keep], r[np.ix_(keep, keep)]
-        s = h @ self.P @ h.T + r
         nis = float(y @ np.linalg.solve(s, y))
         # Linearised at the prediction: z_eff - H x = z - h(x).
         self.x, self.P = kf_update(self.x, self.P, y + h @ self.x, r, h)
         self.P = 0.5 * (self.P + self.P.T)
         return UpdateReport(accepted, rejected, nis, len(accepted))
 
-    def _gate(self, names: list[str], h: np.ndarray, y: np.ndarray, r: np.ndarray
-              ) -> np.ndarray:
+    def _gate(self, names: list[str], y: np.ndarray, s_diag: np.ndarray) -> np.ndarray:
         keep = np.ones(len(names), dtype=bool)
         threshold = self.config.gate_threshold
         if threshold <= 0:
             return keep
-        s_diag = np.einsum("ij,jk,ik->i", h, self.P, h) + np.diag(r)
         for i, name in enumerate(names):
             if y[i] * y[i] / s_diag[i] <= threshold:
                 self._rejections[name] = 0

@@ -27,6 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
+from typing import Sequence
 
 import numpy as np
 
@@ -73,56 +74,79 @@ class ImuMounting:
         return self.kind is not Mounting.CHASSIS
 
 
-def channel(name: str, mounting: ImuMounting, x: np.ndarray, delta: float, a: np.ndarray,
-            b: np.ndarray, speed: float) -> tuple[float, np.ndarray]:
-    """Predicted value (bias excluded) and Jacobian row of one IMU channel.
+@dataclass(frozen=True)
+class OutputRows:
+    """Linear output rows of the model at one speed, shared by all channels.
+
+    ``a_y = ay . x + ay_feed delta`` [m/s²] and ``phi_ddot = roll_acc . x + roll_acc_feed delta``
+    [rad/s²], from the continuous A (4x4) and B (4,) at ``speed`` [m/s].
+    """
+
+    ay: np.ndarray
+    ay_feed: float
+    roll_acc: np.ndarray
+    roll_acc_feed: float
+
+    @classmethod
+    def from_model(cls, a: np.ndarray, b: np.ndarray, speed: float) -> "OutputRows":
+        """Rows from continuous A, B at ``speed``."""
+        ay, ay_feed = model_ay_row(a, b, speed)
+        return cls(ay, ay_feed, a[PHI_DOT, :4].copy(), float(b[PHI_DOT]))
+
+
+def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: float,
+             rows: OutputRows) -> tuple[np.ndarray, np.ndarray]:
+    """Predicted values (biases excluded) and Jacobian (len(names) x 4) of IMU channels.
 
     Args:
-        name: ``yaw_rate`` [rad/s], ``roll_rate`` [rad/s] or ``lateral_accel`` [m/s²].
+        names: channels among ``yaw_rate`` [rad/s], ``roll_rate`` [rad/s] and
+            ``lateral_accel`` [m/s²].
         mounting: the IMU mounting.
         x: state ``[beta, r, phi_dot, phi]``.
         delta: front road-wheel angle [rad].
-        a, b: continuous 4x4 A and (4,) B of the model at ``speed``.
-        speed: forward speed [m/s].
+        rows: output rows of the model at the current speed.
     """
-    if name == "yaw_rate":
-        return _yaw_rate(mounting, x)
-    if name == "roll_rate":
-        if not mounting.has_roll_rate:
-            raise ValueError("a chassis-mounted IMU has no roll-rate channel")
-        jac = np.zeros(4)
-        jac[PHI_DOT] = 1.0
-        return float(x[PHI_DOT]), jac
-    if name == "lateral_accel":
-        return _lateral_accel(mounting, x, delta, a, b, speed)
-    raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
+    values = np.empty(len(names))
+    jac = np.zeros((len(names), 4))
+    for i, name in enumerate(names):
+        if name == "yaw_rate":
+            values[i] = _yaw_rate(mounting, x, jac[i])
+        elif name == "roll_rate":
+            if not mounting.has_roll_rate:
+                raise ValueError("a chassis-mounted IMU has no roll-rate channel")
+            jac[i, PHI_DOT] = 1.0
+            values[i] = x[PHI_DOT]
+        elif name == "lateral_accel":
+            values[i] = _lateral_accel(mounting, x, delta, rows, jac[i])
+        else:
+            raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
+    return values, jac
 
 
-def _yaw_rate(mounting: ImuMounting, x: np.ndarray) -> tuple[float, np.ndarray]:
-    jac = np.zeros(4)
+def _yaw_rate(mounting: ImuMounting, x: np.ndarray, jac: np.ndarray) -> float:
     if mounting.kind is Mounting.CHASSIS:
         jac[R] = 1.0
-        return float(x[R]), jac
+        return float(x[R])
     c, s = math.cos(x[PHI]), math.sin(x[PHI])
     jac[R] = c
     jac[PHI] = -x[R] * s
-    return float(x[R] * c), jac
+    return float(x[R] * c)
 
 
-def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, a: np.ndarray,
-                   b: np.ndarray, speed: float) -> tuple[float, np.ndarray]:
-    ay_row, ay_feed = model_ay_row(a, b, speed)
-    ay = float(ay_row @ x + ay_feed * delta)
+def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, rows: OutputRows,
+                   jac: np.ndarray) -> float:
+    ay = float(rows.ay @ x + rows.ay_feed * delta)
     if mounting.kind is Mounting.CHASSIS:
-        return ay, ay_row
+        jac[:] = rows.ay
+        return ay
     phi = float(x[PHI])
     c, s = math.cos(phi), math.sin(phi)
     h = mounting.lever_arm
-    roll_acc = float(a[PHI_DOT] @ x + b[PHI_DOT] * delta)
+    roll_acc = float(rows.roll_acc @ x + rows.roll_acc_feed * delta)
     value = ay * c - h * roll_acc
-    jac = c * ay_row - h * a[PHI_DOT]
+    jac[:] = c * rows.ay - h * rows.roll_acc
     jac[PHI] -= ay * s
     if mounting.kind is Mounting.BODY:
         value += GRAVITY * s
         jac[PHI] += GRAVITY * c
-    return value, jac
+    return value

@@ -73,7 +73,7 @@ def input_vector(p: VehicleParams) -> np.ndarray:
 
 
 def continuous_matrices(p: VehicleParams, speed: float) -> tuple[np.ndarray, np.ndarray]:
-    """A (4x4) and B (4,) of ``x' = A x + B delta`` at forward speed ``speed`` [m/s]."""
+    """Return A (4x4) and B (4,) of ``x' = A x + B delta`` at forward ``speed`` [m/s]."""
     m = mass_matrix(p, speed)
     rhs = np.column_stack([stiffness_matrix(p, speed), input_vector(p)])
     sol = np.linalg.solve(m, rhs)
@@ -91,14 +91,14 @@ def lateral_acceleration_row(p: VehicleParams, speed: float) -> tuple[np.ndarray
 
 
 def ay_row(a: np.ndarray, b: np.ndarray, speed: float) -> tuple[np.ndarray, float]:
-    """``(c, d)`` with ``a_y = V (beta' + r) = c x + d delta`` from continuous A, B at ``speed``."""
+    """Return ``(c, d)`` with ``a_y = V (beta' + r) = c x + d delta`` from continuous A, B."""
     c = speed * a[BETA, :4]
     c[R] += speed
     return c, float(speed * b[BETA])
 
 
 def coupling_terms(p: VehicleParams, speed: float) -> dict[str, float]:
-    """The paper's named coupling terms ``a_ij`` and input terms ``b_i`` of A and B."""
+    """Return the paper's named coupling terms ``a_ij`` and input terms ``b_i``."""
     a, b = continuous_matrices(p, speed)
     rows = {"beta": BETA, "r": R, "phi": PHI_DOT}  # the roll equation is the phi_dot row
     terms = {f"a_{name}_{col}": float(a[i, j])

@@ -50,10 +50,12 @@ class VehicleParams:
     mass: float = _spec("kg", 100.0, 200000.0, "total vehicle mass m")
     sprung_mass: float = _spec("kg", 50.0, 200000.0, "sprung mass m_s (<= mass)")
     yaw_inertia: float = _spec("kg m^2", 10.0, 5.0e6, "yaw moment of inertia I")
-    roll_inertia: float = _spec("kg m^2", 10.0, 5.0e6, "roll moment of inertia I_phi about the roll axis")
+    roll_inertia: float = _spec(
+        "kg m^2", 10.0, 5.0e6, "roll moment of inertia I_phi about the roll axis")
     roll_yaw_product_of_inertia: float = _spec(
         "kg m^2", -1.0e6, 1.0e6, "roll-yaw product of inertia I_xz (the paper uses 0)")
-    roll_moment_arm: float = _spec("m", 0.01, 5.0, "roll moment arm h_s: sprung CG above roll axis")
+    roll_moment_arm: float = _spec(
+        "m", 0.01, 5.0, "roll moment arm h_s: sprung CG above roll axis")
     cg_to_front_axle: float = _spec("m", 0.1, 15.0, "distance CG to front axle l_f")
     cg_to_rear_axle: float = _spec("m", 0.1, 15.0, "distance CG to rear axle l_r")
     front_cornering_stiffness: float = _spec(
@@ -95,8 +97,9 @@ class VehicleParams:
             raise ValueError("vehicle.roll_yaw_product_of_inertia must satisfy I_xz^2 < "
                              "yaw_inertia*roll_inertia (positive definite inertia)")
         if (self.sprung_mass * self.roll_moment_arm) ** 2 >= self.mass * self.roll_inertia:
-            raise ValueError("vehicle.roll_inertia must exceed (sprung_mass*roll_moment_arm)^2/mass "
-                             "(positive definite mass matrix)")
+            raise ValueError("vehicle.roll_inertia must exceed "
+                             "(sprung_mass*roll_moment_arm)^2/mass (positive definite "
+                             "mass matrix)")
 
     @property
     def wheelbase(self) -> float:
@@ -191,7 +194,8 @@ def _merge(into: dict[str, Any], other: Mapping[str, Any]) -> None:
             into[key] = dict(value) if isinstance(value, Mapping) else value
 
 
-def from_parameters(params: Mapping[str, Any], default_preset: str = DEFAULT_PRESET) -> VehicleParams:
+def from_parameters(params: Mapping[str, Any],
+                    default_preset: str = DEFAULT_PRESET) -> VehicleParams:
     """Vehicle from merged ROS parameters: ``vehicle_preset`` then explicit ``vehicle.*``."""
     base = preset(str(params.get("vehicle_preset", default_preset)))
     return from_overrides(base, params.get("vehicle", {}) or {})
