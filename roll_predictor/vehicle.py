@@ -151,6 +151,9 @@ def preset(name: str) -> VehicleParams:
 
 def from_overrides(base: VehicleParams, overrides: Mapping[str, Any]) -> VehicleParams:
     """Apply ``{field: value}`` overrides to ``base``; unknown names raise ``ValueError``."""
+    if not isinstance(overrides, Mapping):
+        raise ValueError(f"vehicle parameters must be a mapping of names to numbers, "
+                         f"got {overrides!r}")
     unknown = sorted(set(overrides) - set(FIELD_NAMES))
     if unknown:
         raise ValueError(f"unknown vehicle parameter(s) {unknown}; known: {list(FIELD_NAMES)}")
@@ -169,9 +172,13 @@ def ros_parameters(document: Mapping[str, Any]) -> dict[str, Any]:
     (``"vehicle.mass"``) are unfolded to the same nesting.
     """
     merged: dict[str, Any] = {}
+    found = False
     for section in (document or {}).values():
         if isinstance(section, Mapping) and isinstance(section.get("ros__parameters"), Mapping):
             _merge(merged, _unfold(section["ros__parameters"]))
+            found = True
+    if not found:
+        raise ValueError("not a ROS params YAML: expected '<node or /**>: ros__parameters: {...}'")
     return merged
 
 
