@@ -1,17 +1,22 @@
 """Kalman filter for side slip, yaw rate, roll rate and roll angle (filterpy, no rclpy).
 
-State ``[beta, r, phi_dot, phi, b_ay, b_gz (, b_gx)]``: the 3-DOF model state of
-:mod:`roll_predictor.model` plus random-walk sensor biases: lateral accelerometer bias b_ay
-[m/s²] (it also absorbs road bank, which acts on the accelerometer exactly like a roll offset),
-yaw-gyro bias b_gz [rad/s], and roll-gyro bias b_gx [rad/s] when the roll-rate channel is used.
+State ``[beta, r, phi_dot, phi, d_F, d_M, b_ay, b_gz (, b_gx)]``: the 3-DOF model state of
+:mod:`roll_predictor.model`; tyre-force disturbances d_F [N] (lateral force) and d_M [N m] (yaw
+moment), first-order Gauss-Markov processes that carry what the linear tyres get wrong (friction
+saturation, load sensitivity) for as long as it persists; and random-walk sensor biases: lateral
+accelerometer bias b_ay [m/s²] (it also absorbs road bank, which acts on the accelerometer
+exactly like a roll offset), yaw-gyro bias b_gz [rad/s], and roll-gyro bias b_gx [rad/s] when the
+roll-rate channel is used.
 
-Prediction uses the exact ZOH discretisation of the model at the measured step and current speed
-with the steering angle as input; process noise is unmodelled lateral force [N], yaw moment
-[N m] and roll moment [N m] entering the equations of motion through the mass matrix, plus
-steering error [rad], all white, discretised with Van Loan. Updates are linearised at the
-prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of a body-fixed IMU)
-with the Joseph-form covariance update of filterpy; each channel's normalised innovation is gated
-on a chi-square threshold. Below ``min_speed`` the model is not propagated and the estimate is
+The disturbances enter the lateral and yaw equations of motion, ``M x' = K x + F delta +
+[d_F, d_M, 0, 0]``, so through the mass matrix they also drive roll exactly as a real lateral
+force does. Prediction uses the exact ZOH discretisation of the augmented model at the measured
+step and current speed with the steering angle as input; white process noise is unmodelled
+lateral force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steering
+error [rad], the disturbance and the bias drives, all discretised with Van Loan. Updates are
+linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
+a body-fixed IMU) with the Joseph-form covariance update of filterpy; each channel's normalised
+innovation is gated on a chi-square threshold. Below ``min_speed`` the model is not propagated and the estimate is
 flagged inactive; it re-enters from the straight-ahead state once the speed is back above
 ``min_speed + speed_hysteresis``, keeping the learned biases.
 """
@@ -32,7 +37,9 @@ from .measurement import ImuMounting
 from .model import ay_row, continuous_matrices, mass_matrix
 from .vehicle import VehicleParams
 
-BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6
+DIST_F, DIST_M, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8
+#: First index of the sensor biases (kept across resets).
+_BIASES = BIAS_AY
 _BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
 
 
@@ -56,9 +63,12 @@ class FilterNoise:
     standard deviation of one sample, used when a message carries no covariance.
     """
 
-    lateral_force_psd: float = field(default=4.0e6, metadata={"max": 1e12})  # N² s
-    yaw_moment_psd: float = field(default=1.0e7, metadata={"max": 1e13})  # (N m)² s
-    roll_moment_psd: float = field(default=4.0e6, metadata={"max": 1e13})  # (N m)² s
+    lateral_force_psd: float = field(default=1.0e5, metadata={"max": 1e12})  # N² s
+    disturbance_force_std: float = field(default=2.0e4, metadata={"max": 1e6})  # N
+    disturbance_moment_std: float = field(default=2.0e4, metadata={"max": 1e7})  # N m
+    disturbance_time_constant: float = field(default=1.0, metadata={"max": 1000.0})  # s
+    yaw_moment_psd: float = field(default=1.0e5, metadata={"max": 1e13})  # (N m)² s
+    roll_moment_psd: float = field(default=1.0e4, metadata={"max": 1e13})  # (N m)² s
     steer_psd: float = field(default=1.0e-6, metadata={"max": 1.0})  # rad² s
     accel_bias_psd: float = field(default=1.0e-4, metadata={"max": 1.0})  # (m/s²)²/s
     yaw_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
@@ -149,7 +159,7 @@ class RollEstimator:
                  ) -> None:
         self.vehicle = vehicle
         self.config = config
-        self.n = 7 if config.use_roll_rate else 6
+        self.n = 9 if config.use_roll_rate else 8
         self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed)
         self._rejections = {name: 0 for name in measurement.CHANNELS}
         self.x = np.zeros(self.n)
@@ -170,9 +180,14 @@ class RollEstimator:
         b = np.zeros(n)
         b[:4] = b4
         forcing = np.linalg.inv(mass_matrix(self.vehicle, speed))[:4, :3]
+        a[:4, DIST_F:DIST_M + 1] = forcing[:, :2]
+        tau = noise.disturbance_time_constant
+        a[DIST_F, DIST_F] = a[DIST_M, DIST_M] = -1.0 / tau
         psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
         qc = np.zeros((n, n))
         qc[:4, :4] = forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b4, b4)
+        qc[DIST_F, DIST_F] = 2.0 * noise.disturbance_force_std ** 2 / tau
+        qc[DIST_M, DIST_M] = 2.0 * noise.disturbance_moment_std ** 2 / tau
         qc[BIAS_AY, BIAS_AY] = noise.accel_bias_psd
         qc[BIAS_GZ, BIAS_GZ] = noise.yaw_gyro_bias_psd
         if n > BIAS_GX:
@@ -183,11 +198,14 @@ class RollEstimator:
     def reset(self, keep_biases: bool = False) -> None:
         """Straight-ahead state with the initial covariance; optionally keep bias estimates."""
         cfg = self.config
-        biases, bias_cov = self.x[4:].copy(), self.P[4:, 4:].copy()
+        biases, bias_cov = self.x[_BIASES:].copy(), self.P[_BIASES:, _BIASES:].copy()
+        noise = cfg.noise
         self.x = np.zeros(self.n)
-        self.P = np.diag(np.square(np.r_[cfg.initial_std, cfg.initial_bias_std[: self.n - 4]]))
+        self.P = np.diag(np.square(np.r_[
+            cfg.initial_std, noise.disturbance_force_std, noise.disturbance_moment_std,
+            cfg.initial_bias_std[: self.n - _BIASES]]))
         if keep_biases:
-            self.x[4:], self.P[4:, 4:] = biases, bias_cov
+            self.x[_BIASES:], self.P[_BIASES:, _BIASES:] = biases, bias_cov
         self.active = False
         self.model = None
         for name in self._rejections:
@@ -221,16 +239,14 @@ class RollEstimator:
     def _output_rows(self) -> measurement.OutputRows:
         if self._rows is None or self._rows[0] is not self.model:
             m = self.model
-            self._rows = (m, measurement.OutputRows.from_model(m.A[:4, :4], m.B[:4], m.speed))
+            self._rows = (m, measurement.OutputRows.from_model(m.A, m.B, m.speed))
         return self._rows[1]
 
     def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """Predicted channels (biases included) and their Jacobian over the full state."""
-        values, jac4 = measurement.channels(names, self.config.mounting, self.x[:4],
-                                            self.delta, self._output_rows())
+        values, h = measurement.channels(names, self.config.mounting, self.x, self.delta,
+                                         self._output_rows())
         bias = [_BIAS_OF[name] for name in names]
-        h = np.zeros((len(names), self.n))
-        h[:, :4] = jac4
         h[np.arange(len(names)), bias] = 1.0
         return values + self.x[bias], h
 
@@ -293,6 +309,6 @@ class RollEstimator:
         """Estimated a_y [m/s²] at the roll axis and its variance, from the current model."""
         if self.model is None:
             return math.nan, math.nan
-        row, feed = ay_row(self.model.A[:4, :4], self.model.B[:4], self.model.speed)
-        value = float(row @ self.x[:4] + feed * self.delta)
-        return value, float(row @ self.P[:4, :4] @ row)
+        row, feed = ay_row(self.model.A, self.model.B, self.model.speed)
+        value = float(row @ self.x + feed * self.delta)
+        return value, float(row @ self.P @ row)

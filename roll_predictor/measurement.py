@@ -79,7 +79,8 @@ class OutputRows:
     """Linear output rows of the model at one speed, shared by all channels.
 
     ``a_y = ay . x + ay_feed delta`` [m/s²] and ``phi_ddot = roll_acc . x + roll_acc_feed delta``
-    [rad/s²], from the continuous A (4x4) and B (4,) at ``speed`` [m/s].
+    [rad/s²], from the continuous A (n x n) and B (n,) at ``speed`` [m/s]; the state starts
+    with ``[beta, r, phi_dot, phi]`` and may carry further states (e.g. force disturbances).
     """
 
     ay: np.ndarray
@@ -91,23 +92,23 @@ class OutputRows:
     def from_model(cls, a: np.ndarray, b: np.ndarray, speed: float) -> "OutputRows":
         """Rows from continuous A, B at ``speed``."""
         ay, ay_feed = model_ay_row(a, b, speed)
-        return cls(ay, ay_feed, a[PHI_DOT, :4].copy(), float(b[PHI_DOT]))
+        return cls(ay, ay_feed, a[PHI_DOT].copy(), float(b[PHI_DOT]))
 
 
 def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: float,
              rows: OutputRows) -> tuple[np.ndarray, np.ndarray]:
-    """Predicted values (biases excluded) and Jacobian (len(names) x 4) of IMU channels.
+    """Predicted values (biases excluded) and Jacobian (len(names) x n) of IMU channels.
 
     Args:
         names: channels among ``yaw_rate`` [rad/s], ``roll_rate`` [rad/s] and
             ``lateral_accel`` [m/s²].
         mounting: the IMU mounting.
-        x: state ``[beta, r, phi_dot, phi]``.
+        x: state ``[beta, r, phi_dot, phi, ...]`` (n entries, as the rows).
         delta: front road-wheel angle [rad].
         rows: output rows of the model at the current speed.
     """
     values = np.empty(len(names))
-    jac = np.zeros((len(names), 4))
+    jac = np.zeros((len(names), len(x)))
     for i, name in enumerate(names):
         if name == "yaw_rate":
             values[i] = _yaw_rate(mounting, x, jac[i])

@@ -91,8 +91,12 @@ def lateral_acceleration_row(p: VehicleParams, speed: float) -> tuple[np.ndarray
 
 
 def ay_row(a: np.ndarray, b: np.ndarray, speed: float) -> tuple[np.ndarray, float]:
-    """Return ``(c, d)`` with ``a_y = V (beta' + r) = c x + d delta`` from continuous A, B."""
-    c = speed * a[BETA, :4]
+    """Return ``(c, d)`` with ``a_y = V (beta' + r) = c x + d delta`` from continuous A, B.
+
+    ``A`` may be augmented with further states after ``[beta, r, phi_dot, phi]``; ``c`` then
+    has one entry per state.
+    """
+    c = speed * a[BETA]
     c[R] += speed
     return c, float(speed * b[BETA])
 

@@ -9,7 +9,7 @@ import pytest
 from scipy.stats import chi2
 
 from roll_predictor import measurement
-from roll_predictor.estimator import EstimatorConfig, FilterNoise, RollEstimator
+from roll_predictor.estimator import BIAS_AY, EstimatorConfig, FilterNoise, RollEstimator
 from roll_predictor.measurement import ImuMounting, Mounting
 from roll_predictor.vehicle import PRESETS
 
@@ -31,6 +31,12 @@ def _truth_measurements(est: RollEstimator, x: np.ndarray, delta: float,
             for name, v in zip(CHANNELS, values)}
 
 
+def _draw(rng: np.random.Generator, cov: np.ndarray) -> np.ndarray:
+    """Zero-mean Gaussian sample of ``cov`` (eigen-decomposition: cov mixes N² and rad²)."""
+    w, v = np.linalg.eigh(cov)
+    return v @ (np.sqrt(np.clip(w, 0.0, None)) * rng.standard_normal(len(w)))
+
+
 def _monte_carlo(runs: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
     """NEES (runs x steps) and NIS (runs x steps) on data from the filter's own model."""
     rng = np.random.default_rng(seed)
@@ -39,13 +45,13 @@ def _monte_carlo(runs: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarr
     for run in range(runs):
         est = RollEstimator(LOADED)
         est.predict(DT, SPEED, 0.0)  # activate; x, P at their initial values
-        x = rng.multivariate_normal(est.x, est.P)
+        x = est.x + _draw(rng, est.P)
         delta = 0.0
         for k in range(steps):
             if k % 50 == 0:
                 delta = rng.normal(0.0, 0.03)
             model = est._models.get(SPEED, DT)
-            x = model.F @ x + model.G * delta + rng.multivariate_normal(np.zeros(est.n), model.Q)
+            x = model.F @ x + model.G * delta + _draw(rng, model.Q)
             est.predict(DT, SPEED, delta)
             report = est.update(_truth_measurements(est, x, delta, rng))
             err = x - est.x
@@ -55,17 +61,18 @@ def _monte_carlo(runs: int, steps: int, seed: int) -> tuple[np.ndarray, np.ndarr
 
 
 def test_nees_and_nis_inside_95_percent_bounds_on_the_linear_model() -> None:
-    runs, steps = 12, 400
+    runs, steps = 24, 250
     nees, nis = _monte_carlo(runs, steps, seed=3)
-    n, m = 7, 3
+    n, m = RollEstimator(LOADED).n, 3
     lo_e, hi_e = chi2.ppf([0.025, 0.975], runs * n) / runs
     lo_i, hi_i = chi2.ppf([0.025, 0.975], runs * m) / runs
     mean_nees, mean_nis = nees.mean(axis=0), nis.mean(axis=0)
     assert np.mean((mean_nees > lo_e) & (mean_nees < hi_e)) >= 0.9
     assert np.mean((mean_nis > lo_i) & (mean_nis < hi_i)) >= 0.9
-    # Averaged over everything the statistics must match their dimensions closely.
-    assert abs(nees.mean() - n) < 0.1 * n
-    assert abs(nis.mean() - m) < 0.1 * m
+    # Averaged over everything the statistics must match their dimensions (the NEES of slowly
+    # observable bias states is correlated over a run, hence the wider tolerance).
+    assert abs(nees.mean() - n) < 0.15 * n
+    assert abs(nis.mean() - m) < 0.05 * m
 
 
 def test_filter_with_inflated_noise_is_flagged_by_nis() -> None:
@@ -80,7 +87,7 @@ def test_filter_with_inflated_noise_is_flagged_by_nis() -> None:
     nis = []
     for _ in range(400):
         model = truth_est._models.get(SPEED, DT)
-        x = model.F @ x + rng.multivariate_normal(np.zeros(truth_est.n), model.Q)
+        x = model.F @ x + _draw(rng, model.Q)
         truth_est.predict(DT, SPEED, 0.0)
         est.predict(DT, SPEED, 0.0)
         nis.append(est.update(_truth_measurements(truth_est, x, 0.0, rng)).nis)
@@ -114,11 +121,11 @@ def test_persistent_change_is_followed_after_consecutive_rejections() -> None:
     reports = []
     for _ in range(400):
         est.predict(DT, SPEED, 0.0)
-        reports.append(est.update({"yaw_rate": 0.0, "roll_rate": 0.0, "lateral_accel": 3.0}))
+        reports.append(est.update({"yaw_rate": 0.0, "roll_rate": 0.0, "lateral_accel": 12.0}))
     assert "lateral_accel" in reports[0].rejected
     assert "lateral_accel" in reports[5].accepted
     predicted, _ = est.expected(["lateral_accel"])
-    assert predicted[0] == pytest.approx(3.0, abs=0.1)
+    assert predicted[0] == pytest.approx(12.0, abs=0.1)
 
 
 def test_constant_accelerometer_offset_goes_to_the_bias_not_the_roll() -> None:
@@ -127,21 +134,21 @@ def test_constant_accelerometer_offset_goes_to_the_bias_not_the_roll() -> None:
     offset = 9.81 * math.sin(math.radians(3.0))
     _run_steady(est, 1500, {"yaw_rate": 0.0, "roll_rate": 0.0, "lateral_accel": offset})
     assert abs(math.degrees(est.x[3])) < 0.15
-    assert est.x[4] > 0.5 * offset
+    assert est.x[BIAS_AY] > 0.5 * offset
 
 
 def test_low_speed_inactive_and_clean_reentry() -> None:
     est = RollEstimator(LOADED)
     z = {"yaw_rate": 0.02, "roll_rate": 0.0, "lateral_accel": 0.5}
     _run_steady(est, 200, z, delta=0.01)
-    bias = est.x[4]
+    bias = est.x[BIAS_AY]
     assert not est.predict(DT, 1.0, 0.01)
     assert not est.active
     assert est.update(z).dof == 0
     assert not est.predict(DT, 3.2, 0.01)  # above min_speed but inside the hysteresis band
     assert est.predict(DT, 4.0, 0.01)
     assert est.active
-    assert est.x[4] == bias  # learned bias kept
+    assert est.x[BIAS_AY] == bias  # learned bias kept
     assert np.allclose(est.x[:4], est.model.G[:4] * 0.01)  # one step from straight ahead
 
 
@@ -172,7 +179,7 @@ def test_chassis_mounting_has_no_roll_rate() -> None:
         EstimatorConfig(mounting=ImuMounting(Mounting.CHASSIS))
     est = RollEstimator(LOADED, EstimatorConfig(mounting=ImuMounting(Mounting.CHASSIS),
                                                 use_roll_rate=False))
-    assert est.n == 6
+    assert est.n == 8
     est.predict(DT, SPEED, 0.0)
     assert est.update({"yaw_rate": 0.0, "roll_rate": 0.1, "lateral_accel": 0.0}).dof == 2
 
@@ -181,13 +188,13 @@ def test_measurement_jacobian_matches_finite_differences() -> None:
     est = RollEstimator(LOADED)
     est.predict(DT, SPEED, 0.05)
     rows = est._output_rows()
-    x = np.array([0.01, 0.1, 0.05, 0.08])
+    x = np.r_[0.01, 0.1, 0.05, 0.08, 500.0, -300.0, np.zeros(est.n - 6)]
     for kind in Mounting:
         mounting = ImuMounting(kind, lever_arm=0.4)
         names = [n for n in CHANNELS if n != "roll_rate" or mounting.has_roll_rate]
         _, jac = measurement.channels(names, mounting, x, 0.05, rows)
-        for j in range(4):
-            step = np.zeros(4)
+        for j in range(est.n):
+            step = np.zeros(est.n)
             step[j] = 1e-6
             hi, _ = measurement.channels(names, mounting, x + step, 0.05, rows)
             lo, _ = measurement.channels(names, mounting, x - step, 0.05, rows)

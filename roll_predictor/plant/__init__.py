@@ -1,0 +1,42 @@
+"""Nonlinear truth plant for testing the rollover predictor against what it does not share.
+
+Fiala tyres with friction and load-dependent stiffness, per-wheel normal loads with lateral and
+longitudinal load transfer, wheel lift and tip-over about the outer wheels, large-angle roll,
+road bank, a body-fixed IMU (specific force, lever arm, noise, biases, drift), steering and
+speed sensors, and a set of standard scenarios. Plain numpy/math; never imports rclpy.
+
+    from roll_predictor.plant import simulate, SCENARIOS, write_csv
+    from roll_predictor.vehicle import PRESETS
+    result = simulate("fishhook", PRESETS["paper_loaded"], seed=1)
+    write_csv(result, "out/fishhook")
+"""
+
+from .dynamics import AUX_FIELDS, Plant, PlantConfig
+from .linear import lift_lateral_acceleration, linear_matrices, steady_state_gains
+from .scenarios import (
+                        FISHHOOK_AMPLITUDE,
+                        FISHHOOK_SPEED,
+                        SCENARIOS,
+                        Manoeuvre,
+                        Scenario,
+                        fishhook,
+                        fishhook_lifts,
+                        get_scenario,
+                        lane_change,
+                        lane_change_amplitude,
+                        random_normal_driving,
+                        smallest_lift_amplitude,
+                        standstill,
+)
+from .sensors import SensorConfig, imu_ideal
+from .simulate import SimulationResult, read_csv, simulate, summarize, write_csv
+from .tyres import fiala_force, load_dependent_stiffness, tyre_force
+
+__all__ = [
+    "AUX_FIELDS", "FISHHOOK_AMPLITUDE", "FISHHOOK_SPEED", "Manoeuvre", "Plant", "PlantConfig",
+    "SCENARIOS", "Scenario", "SensorConfig", "SimulationResult", "fiala_force", "fishhook",
+    "fishhook_lifts", "get_scenario", "imu_ideal", "lane_change", "lane_change_amplitude",
+    "lift_lateral_acceleration", "linear_matrices", "load_dependent_stiffness",
+    "random_normal_driving", "read_csv", "simulate", "smallest_lift_amplitude",
+    "standstill", "steady_state_gains", "summarize", "tyre_force", "write_csv",
+]

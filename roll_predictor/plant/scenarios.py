@@ -1,0 +1,558 @@
+"""Driving scenarios of the truth plant: speed, steering and road-bank time histories.
+
+A :class:`Scenario` is a named recipe; ``scenario.build(vehicle, seed, config)`` makes the
+:class:`Manoeuvre` (the functions the plant integrates) for one vehicle and one random seed.
+``SCENARIOS`` holds the standard set; constructors (:func:`lane_change`, :func:`fishhook`,
+:func:`random_normal_driving`, :func:`standstill`) make variants. Units SI: m, s, m/s, rad.
+Signs as in MODEL.md: a positive road-wheel angle steers left; a positive bank raises the
+road's left side.
+
+Open-loop manoeuvres (lane change, fishhook, ramp steer) prescribe the road-wheel angle in time.
+Closed-loop ones use a preview (pure-pursuit) driver: it aims at the point one preview distance
+ahead along the course (2.5 s, at least 10 m; shorter previews destabilise the loaded preset's
+weakly damped yaw mode above 80 km/h), commands the pure-pursuit curvature
+``2 e / (L_p**2 + e**2)`` (``e`` the path's lateral offset at the preview point) and turns
+curvature into road-wheel angle with the vehicle's linear steady-state curvature gain (MODEL.md
+model, :mod:`.linear`).
+
+The lane change is a one-period sine of road-wheel angle over the manoeuvre distance whose
+amplitude is tuned on the plant itself (secant iteration, cached per vehicle, speed and plant
+configuration) so that the truck is ``offset`` to the left after ``distance`` of travel
+(measured from the start of the steer); a preview driver then holds the new lane. The sine
+does not leave these sluggish trucks with zero heading at that point (the loaded preset is
+still heading left, the unloaded one already back to the right), hence the lane-holding driver
+afterwards.
+``lane_change_120`` keeps the paper's 3.6 m offset but over 75 m (the same 2.25 s as at
+80 km/h): 3.6 m within 50 m at 120 km/h needs about 10 m/s² of lateral acceleration, beyond the
+friction limit.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from ..vehicle import VehicleParams
+from .dynamics import AUX_INDEX, BankFn, Plant, PlantConfig, SpeedFn, SteerFn
+from .linear import steady_state_gains
+
+KMH = 1.0 / 3.6
+
+#: Fishhook defaults: speed [m/s], road-wheel steer rate [rad/s], dwell [s], hold [s].
+FISHHOOK_SPEED = 65.0 * KMH
+FISHHOOK_STEER_RATE = math.radians(36.0)
+FISHHOOK_DWELL = 0.25
+FISHHOOK_HOLD = 3.0
+#: Default fishhook amplitude [rad] (road-wheel angle); lifts the loaded preset's wheels.
+FISHHOOK_AMPLITUDE = math.radians(10.0)
+
+
+@dataclass
+class Manoeuvre:
+    """The time functions of one run (what :class:`~.dynamics.Plant` integrates).
+
+    ``speed(t) -> (V, dV/dt)``, ``bank(t) -> (theta, dtheta/dt)``, ``steer(t, state, V) ->
+    delta``; ``on_step(t, aux)`` (optional) is called once per completed step with the recorded
+    values (:data:`~.dynamics.AUX_FIELDS`). ``info`` carries manoeuvre parameters.
+    """
+
+    name: str
+    duration: float
+    speed: SpeedFn
+    steer: SteerFn
+    bank: BankFn
+    on_step: Optional[Callable[[float, tuple], None]] = None
+    start_x: float = 0.0
+    start_y: float = 0.0
+    info: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named, documented recipe: ``build(vehicle, seed, config) -> Manoeuvre``."""
+
+    name: str
+    description: str
+    build: Callable[[VehicleParams, int, PlantConfig], Manoeuvre]
+
+
+# ----------------------------------------------------------------------------- profiles
+
+
+def constant(value: float) -> Callable[[float], tuple[float, float]]:
+    """Profile with a constant value and zero rate."""
+    pair = (float(value), 0.0)
+    return lambda t: pair
+
+
+class Knots:
+    """Smooth profile through uniformly spaced knots (cosine interpolation).
+
+    Value and rate are continuous; the rate is zero at every knot. Beyond the last knot the
+    value is held.
+    """
+
+    def __init__(self, step: float, values: Any) -> None:
+        """``step`` knot spacing [s]; ``values`` knot values (at t = 0, step, 2 step, ...)."""
+        self.step = float(step)
+        self.values = [float(v) for v in values]
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """Value and rate at ``t`` [s]."""
+        u = t / self.step
+        i = int(u) if u > 0.0 else 0
+        if i >= len(self.values) - 1:
+            return self.values[-1], 0.0
+        s = u - i
+        a, b = self.values[i], self.values[i + 1]
+        return (a + (b - a) * 0.5 * (1.0 - math.cos(math.pi * s)),
+                (b - a) * 0.5 * math.pi * math.sin(math.pi * s) / self.step)
+
+
+class Trapezoid:
+    """Profile 0 -> ``level`` -> 0 with linear ramps: up over [t1, t2], down over [t3, t4]."""
+
+    def __init__(self, level: float, t1: float, t2: float, t3: float, t4: float) -> None:
+        """Corner times [s] in increasing order."""
+        self.level, self.t = float(level), (t1, t2, t3, t4)
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """Value and rate at ``t`` [s]."""
+        t1, t2, t3, t4 = self.t
+        if t <= t1 or t >= t4:
+            return 0.0, 0.0
+        if t < t2:
+            return self.level * (t - t1) / (t2 - t1), self.level / (t2 - t1)
+        if t <= t3:
+            return self.level, 0.0
+        return self.level * (t4 - t) / (t4 - t3), -self.level / (t4 - t3)
+
+
+class PiecewiseLinear:
+    """Road-wheel angle through the points ``(t_i, delta_i)``, held outside them."""
+
+    def __init__(self, points: list[tuple[float, float]]) -> None:
+        """``points``: increasing times [s] with angles [rad]."""
+        self.points = [(float(a), float(b)) for a, b in points]
+
+    def __call__(self, t: float, state: tuple = (), speed: float = 0.0) -> float:
+        """Angle [rad] at ``t`` [s] (a steering function; ``state`` and ``speed`` unused)."""
+        pts = self.points
+        if t <= pts[0][0]:
+            return pts[0][1]
+        for (ta, da), (tb, db) in zip(pts, pts[1:]):
+            if t <= tb:
+                return da + (db - da) * (t - ta) / (tb - ta) if tb > ta else db
+        return pts[-1][1]
+
+
+# ----------------------------------------------------------------------------- drivers
+
+
+class CurvatureGain:
+    """Linear steady-state curvature gain [1/m per rad] of a vehicle, tabulated over speed."""
+
+    def __init__(self, vehicle: VehicleParams, v_min: float = 2.0, v_max: float = 60.0,
+                 step: float = 0.5) -> None:
+        """Tabulate from ``v_min`` to ``v_max`` [m/s] every ``step``."""
+        self.v_min, self.step = v_min, step
+        n = int(round((v_max - v_min) / step)) + 1
+        self.table = [steady_state_gains(vehicle, v_min + i * step)["curvature"] for i in range(n)]
+
+    def __call__(self, speed: float) -> float:
+        """Gain at ``speed`` [m/s] (clamped to the table)."""
+        u = (speed - self.v_min) / self.step
+        if u <= 0.0:
+            return self.table[0]
+        i = int(u)
+        if i >= len(self.table) - 1:
+            return self.table[-1]
+        s = u - i
+        return self.table[i] * (1.0 - s) + self.table[i + 1] * s
+
+
+class LinePath:
+    """Straight lane centre along +x at ``y = y0``."""
+
+    def __init__(self, y0: float = 0.0) -> None:
+        """Lane centre offset [m]."""
+        self.y0 = y0
+
+    def error(self, px: float, py: float, distance: float) -> float:
+        """Offset [m] of the path to the left of the point (px, py)."""
+        return self.y0 - py
+
+
+class TurnPath:
+    """Straight along +x up to x = 0, then a left circle of ``radius`` centred at (0, radius)."""
+
+    def __init__(self, radius: float, entry_distance: float) -> None:
+        """``entry_distance`` [m]: travel at which the vehicle (started at x = -it) enters."""
+        self.radius, self.entry = radius, entry_distance
+
+    def error(self, px: float, py: float, distance: float) -> float:
+        """Offset [m] of the path to the left of the point (px, py).
+
+        ``distance`` is the vehicle's travel [m]; once past the entry the circle is the path.
+        """
+        if distance >= self.entry or px >= 0.0:
+            return math.hypot(px, py - self.radius) - self.radius
+        return -py
+
+
+class PreviewDriver:
+    """Pure-pursuit style path follower (see the module docstring), plus optional jitter."""
+
+    def __init__(self, vehicle: VehicleParams, path: Any, preview_time: float = 2.5,
+                 min_preview: float = 10.0,
+                 jitter: Optional[Callable[[float], tuple[float, float]]] = None) -> None:
+        """``preview_time`` [s] and ``min_preview`` [m] set the preview distance."""
+        self.gain = CurvatureGain(vehicle)
+        self.path, self.preview_time, self.min_preview = path, preview_time, min_preview
+        self.jitter = jitter
+
+    def __call__(self, t: float, st: tuple, speed: float) -> float:
+        """Road-wheel angle [rad]."""
+        course = st[8] + math.atan2(st[0], speed)
+        lp = max(self.min_preview, self.preview_time * speed)
+        e = self.path.error(st[6] + lp * math.cos(course), st[7] + lp * math.sin(course), st[9])
+        delta = 2.0 * e / (lp * lp + e * e) / self.gain(speed)
+        if self.jitter is not None:
+            delta += self.jitter(t)[0]
+        return delta
+
+
+class LateralAccelerationDriver:
+    """Open-loop steering that asks for a lateral acceleration profile ``ay(t)`` [m/s²]."""
+
+    def __init__(self, vehicle: VehicleParams, ay: Callable[[float], tuple[float, float]]
+                 ) -> None:
+        """``ay(t) -> (a_y, rate)``; converted with the linear curvature gain."""
+        self.gain, self.ay = CurvatureGain(vehicle), ay
+
+    def __call__(self, t: float, st: tuple, speed: float) -> float:
+        """Road-wheel angle [rad]."""
+        v = max(speed, 1.0)
+        return self.ay(t)[0] / (v * v * self.gain(v))
+
+
+class RampSteer:
+    """Road-wheel angle ramping at ``rate`` from ``start``, then held.
+
+    The angle freezes once ``|a_y|`` reaches ``ay_limit`` or ``|LTR|`` reaches ``ltr_limit``
+    (checked once per step).
+    """
+
+    def __init__(self, rate: float, start: float, ay_limit: float, ltr_limit: float) -> None:
+        """``rate`` [rad/s], ``start`` [s], limits [m/s²] and [-]."""
+        self.rate, self.start, self.ay_limit, self.ltr_limit = rate, start, ay_limit, ltr_limit
+        self.frozen: Optional[float] = None
+        self.frozen_at: Optional[float] = None
+
+    def __call__(self, t: float, st: tuple = (), speed: float = 0.0) -> float:
+        """Road-wheel angle [rad]."""
+        if self.frozen is not None:
+            return self.frozen
+        return self.rate * (t - self.start) if t > self.start else 0.0
+
+    def on_step(self, t: float, aux: tuple) -> None:
+        """Freeze the angle when a limit is reached."""
+        if self.frozen is not None:
+            return
+        n_l, n_r = aux[AUX_INDEX["n_left"]], aux[AUX_INDEX["n_right"]]
+        ltr = (n_r - n_l) / (n_r + n_l)
+        if abs(aux[AUX_INDEX["ay"]]) >= self.ay_limit or abs(ltr) >= self.ltr_limit:
+            self.frozen, self.frozen_at = self(t), t
+
+
+# ----------------------------------------------------------------------------- lane change
+
+LEAD_IN = 1.0
+
+
+HANDOVER = 0.5
+
+
+def _sine_lane_change(speed: float, amplitude: float, distance: float, duration: float,
+                      name: str, vehicle: Optional[VehicleParams] = None,
+                      offset: float = 0.0) -> Manoeuvre:
+    """Sine steer over ``distance``, then (if ``vehicle`` is given) a lane-holding driver.
+
+    The preview driver holds the lane ``offset`` to the left; its command is blended in over
+    ``HANDOVER`` seconds.
+    """
+    period = distance / speed
+    hold = PreviewDriver(vehicle, LinePath(offset)) if vehicle is not None else None
+
+    def steer(t: float, st: tuple = (), v: float = 0.0) -> float:
+        u = t - LEAD_IN
+        if u <= 0.0:
+            return 0.0
+        if u < period:
+            return amplitude * math.sin(2.0 * math.pi * u / period)
+        if hold is None:
+            return 0.0
+        return min(1.0, (u - period) / HANDOVER) * hold(t, st, v)
+
+    return Manoeuvre(name=name, duration=duration, speed=constant(speed), steer=steer,
+                     bank=constant(0.0),
+                     info={"amplitude": amplitude, "speed": speed, "distance": distance,
+                           "start_time": LEAD_IN, "period": period})
+
+
+def lane_change_offset(vehicle: VehicleParams, speed: float, amplitude: float,
+                       distance: float = 50.0, config: PlantConfig = PlantConfig()) -> float:
+    """Lateral offset [m] after ``distance`` of travel from the start of the sine steer."""
+    man = _sine_lane_change(speed, amplitude, distance, LEAD_IN + distance / speed + 1.0, "tune")
+    plant = Plant(vehicle, config)
+    start = LEAD_IN * speed
+    rec, _, _ = plant.run(man, {"all": (1, 0)}, stop_distance=start + distance)
+    iy, idist = AUX_INDEX["y"], AUX_INDEX["distance"]
+    y0 = next(a[iy] for a in rec["all"] if a[idist] >= start - 1e-9)
+    return rec["all"][-1][iy] - y0
+
+
+@functools.lru_cache(maxsize=64)
+def lane_change_amplitude(vehicle: VehicleParams, speed: float, offset: float = 3.6,
+                          distance: float = 50.0, config: PlantConfig = PlantConfig()) -> float:
+    """Sine-steer amplitude [rad] that puts the vehicle ``offset`` [m] over after ``distance``.
+
+    Secant iteration on the plant (cached). ``ValueError`` if the offset cannot be reached
+    (e.g. beyond the friction limit).
+    """
+    kin = 2.0 * math.pi * offset / distance ** 2  # peak path curvature of the kinematic sine
+    a0 = kin / CurvatureGain(vehicle)(speed)
+    a1 = 1.3 * a0
+    f0 = lane_change_offset(vehicle, speed, a0, distance, config) - offset
+    f1 = lane_change_offset(vehicle, speed, a1, distance, config) - offset
+    for _ in range(30):
+        if abs(f1) < 1e-3:
+            return a1
+        if f1 == f0:
+            break
+        a2 = a1 - f1 * (a1 - a0) / (f1 - f0)
+        a2 = min(max(a2, 0.5 * a1), 2.0 * a1, math.radians(60.0))
+        a0, f0 = a1, f1
+        a1, f1 = a2, lane_change_offset(vehicle, speed, a2, distance, config) - offset
+    raise ValueError(f"lane change of {offset} m in {distance} m at {speed:.1f} m/s cannot be "
+                     f"reached on this vehicle (last amplitude {math.degrees(a1):.1f} deg)")
+
+
+def lane_change(speed: float, offset: float = 3.6, distance: float = 50.0,
+                name: Optional[str] = None, tail: float = 6.0) -> Scenario:
+    """Sine lane change at ``speed`` [m/s], ``offset`` [m] left after ``distance`` [m].
+
+    Followed by ``tail`` [s] of a driver holding the new lane.
+    """
+    label = name or f"lane_change_{speed / KMH:.0f}"
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        amp = lane_change_amplitude(vehicle, speed, offset, distance, config)
+        man = _sine_lane_change(speed, amp, distance, LEAD_IN + distance / speed + tail, label,
+                                vehicle, offset)
+        man.info["offset"] = offset
+        return man
+
+    return Scenario(label, f"{speed / KMH:.0f} km/h one-period sine steer, {offset} m left "
+                           f"after {distance:.0f} m (amplitude tuned on the plant)", build)
+
+
+# ----------------------------------------------------------------------------- fishhook
+
+
+def fishhook_steer(amplitude: float, rate: float = FISHHOOK_STEER_RATE,
+                   dwell: float = FISHHOOK_DWELL, hold: float = FISHHOOK_HOLD,
+                   start: float = 1.0) -> PiecewiseLinear:
+    """NHTSA-style fishhook: ramp to +A, dwell, ramp to -A, hold, ramp back to 0."""
+    t1 = start + amplitude / rate
+    t2 = t1 + dwell
+    t3 = t2 + 2.0 * amplitude / rate
+    t4 = t3 + hold
+    t5 = t4 + amplitude / rate
+    return PiecewiseLinear([(start, 0.0), (t1, amplitude), (t2, amplitude), (t3, -amplitude),
+                            (t4, -amplitude), (t5, 0.0)])
+
+
+def fishhook(amplitude: float = FISHHOOK_AMPLITUDE, speed: float = FISHHOOK_SPEED,
+             rate: float = FISHHOOK_STEER_RATE, name: str = "fishhook") -> Scenario:
+    """Fishhook at ``speed`` [m/s] with road-wheel ``amplitude`` [rad] and ``rate`` [rad/s]."""
+    if not 0.0 < amplitude < math.radians(60.0):
+        raise ValueError(f"fishhook amplitude = {amplitude} rad must be in "
+                         f"(0, {math.radians(60.0):.4f}) rad")
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        steer = fishhook_steer(amplitude, rate)
+        return Manoeuvre(name=name, duration=steer.points[-1][0] + 2.0, speed=constant(speed),
+                         steer=steer, bank=constant(0.0),
+                         info={"amplitude": amplitude, "speed": speed, "steer_rate": rate})
+
+    return Scenario(name, f"NHTSA-style fishhook, {math.degrees(amplitude):.1f} deg road-wheel "
+                          f"at {speed / KMH:.0f} km/h (+A, dwell, -A, hold 3 s, return)", build)
+
+
+def fishhook_lifts(vehicle: VehicleParams, amplitude: float, speed: float = FISHHOOK_SPEED,
+                   config: PlantConfig = PlantConfig()) -> bool:
+    """Whether the fishhook of ``amplitude`` [rad] lifts any wheel of ``vehicle``."""
+    man = fishhook(amplitude, speed).build(vehicle, 0, config)
+    rec, rolled, _ = Plant(vehicle, config).run(man, {"all": (1, 0)})
+    if rolled:
+        return True
+    i = AUX_INDEX["fz_fl"]
+    return any(min(a[i:i + 4]) <= 0.0 for a in rec["all"])
+
+
+@functools.lru_cache(maxsize=64)
+def smallest_lift_amplitude(vehicle: VehicleParams, speed: float = FISHHOOK_SPEED,
+                            config: PlantConfig = PlantConfig(),
+                            tolerance: float = math.radians(0.05),
+                            max_amplitude: float = math.radians(45.0)) -> float:
+    """Smallest fishhook amplitude [rad] that lifts a wheel (bisection, cached).
+
+    ``ValueError`` if even ``max_amplitude`` does not lift a wheel.
+    """
+    lo, hi = 0.0, max_amplitude
+    if not fishhook_lifts(vehicle, hi, speed, config):
+        raise ValueError(f"no wheel lift up to {math.degrees(hi):.0f} deg at {speed:.1f} m/s")
+    while hi - lo > tolerance:
+        mid = 0.5 * (lo + hi)
+        if fishhook_lifts(vehicle, mid, speed, config):
+            hi = mid
+        else:
+            lo = mid
+    return hi
+
+
+# ----------------------------------------------------------------------------- others
+
+
+def _driving_rng(seed: int) -> np.random.Generator:
+    return np.random.default_rng([int(seed), 0x5CE7A])
+
+
+def _jitter(rng: np.random.Generator, duration: float, std: float = 0.0008,
+            step: float = 1.0) -> Knots:
+    return Knots(step, rng.normal(0.0, std, int(duration / step) + 2))
+
+
+def _steady_turn(vehicle: VehicleParams, seed: int = 0,
+                 config: PlantConfig = PlantConfig()) -> Manoeuvre:
+    speed, radius, entry = 40.0 * KMH, 70.8, 40.0
+    driver = PreviewDriver(vehicle, TurnPath(radius, entry))
+    return Manoeuvre("steady_turn", 30.0, constant(speed), driver, constant(0.0),
+                     start_x=-entry, info={"speed": speed, "radius": radius,
+                                           "entry_distance": entry})
+
+
+def _ramp_steer(vehicle: VehicleParams, seed: int = 0,
+                config: PlantConfig = PlantConfig()) -> Manoeuvre:
+    speed, rate, start, ay_limit, ltr_limit = 60.0 * KMH, math.radians(0.5), 2.0, 4.0, 0.8
+    ramp = RampSteer(rate, start, ay_limit, ltr_limit)
+    ay_per_rad = steady_state_gains(vehicle, speed)["ay"]
+    duration = start + 1.5 * ay_limit / ay_per_rad / rate + 5.0
+    return Manoeuvre("ramp_steer", duration, constant(speed), ramp, constant(0.0),
+                     on_step=ramp.on_step,
+                     info={"speed": speed, "rate": rate, "ay_limit": ay_limit,
+                           "ltr_limit": ltr_limit, "ramp": ramp})
+
+
+def _normal_driving_manoeuvre(vehicle: VehicleParams, seed: int, duration: float,
+                              name: str) -> Manoeuvre:
+    rng = _driving_rng(seed)
+    v_lo, v_hi, v_step = 40.0 * KMH, 90.0 * KMH, 10.0
+    speeds = [rng.uniform(50.0, 80.0) * KMH]
+    for _ in range(int(duration / v_step) + 2):
+        speeds.append(float(np.clip(speeds[-1] + rng.uniform(-6.0, 6.0), v_lo, v_hi)))
+    ay_step = 4.0
+    ay = np.clip(rng.normal(0.0, 0.8, int(duration / ay_step) + 2), -1.5, 1.5)
+    ay[0] = 0.0
+    driver = LateralAccelerationDriver(vehicle, Knots(ay_step, ay))
+    return Manoeuvre(name, duration, Knots(v_step, speeds), driver, constant(0.0),
+                     info={"speed_knots": speeds, "ay_knots": ay.tolist()})
+
+
+def _normal_driving(vehicle: VehicleParams, seed: int = 0,
+                    config: PlantConfig = PlantConfig()) -> Manoeuvre:
+    return _normal_driving_manoeuvre(vehicle, seed, 60.0, "normal_driving")
+
+
+def random_normal_driving(duration_s: float, seed: Optional[int] = None) -> Scenario:
+    """Make a normal-driving scenario of any length (e.g. 1800 s soaks).
+
+    ``seed`` fixes the driving; if None the simulation seed is used.
+    """
+    if not 1.0 <= duration_s <= 86400.0:
+        raise ValueError(f"duration_s = {duration_s} is outside [1, 86400] s")
+
+    def build(vehicle: VehicleParams, sim_seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        return _normal_driving_manoeuvre(vehicle, sim_seed if seed is None else seed,
+                                         float(duration_s), "random_normal_driving")
+
+    return Scenario("random_normal_driving",
+                    f"{duration_s:.0f} s of normal driving, 40-90 km/h, |a_y| <= 1.5 m/s^2",
+                    build)
+
+
+def _straight(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+    speed, duration = 80.0 * KMH, 60.0
+    driver = PreviewDriver(vehicle, LinePath(), jitter=_jitter(_driving_rng(seed), duration))
+    return Manoeuvre("straight", duration, constant(speed), driver, constant(0.0),
+                     info={"speed": speed})
+
+
+def _banked_straight(vehicle: VehicleParams, seed: int = 0,
+                     config: PlantConfig = PlantConfig()) -> Manoeuvre:
+    speed, duration, bank = 80.0 * KMH, 60.0, math.radians(4.0)
+    driver = PreviewDriver(vehicle, LinePath(), jitter=_jitter(_driving_rng(seed), duration))
+    return Manoeuvre("banked_straight", duration, constant(speed), driver,
+                     Trapezoid(bank, 5.0, 10.0, 50.0, 55.0), info={"speed": speed, "bank": bank})
+
+
+def standstill(bank: float = 0.0, duration: float = 3.0) -> Scenario:
+    """Vehicle at rest on a road banked by ``bank`` [rad] (IMU checks, tilt-table style)."""
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        return Manoeuvre("standstill", duration, constant(0.0), lambda t, s, v: 0.0,
+                         constant(bank), info={"bank": bank})
+
+    return Scenario("standstill", f"at rest on a {math.degrees(bank):.1f} deg bank", build)
+
+
+SCENARIOS: dict[str, Scenario] = {
+    "lane_change_80": lane_change(80.0 * KMH, name="lane_change_80"),
+    "lane_change_120": lane_change(120.0 * KMH, distance=75.0, name="lane_change_120"),
+    "steady_turn": Scenario(
+        "steady_turn", "40 km/h on a 70.8 m radius left circle entered from a straight, "
+                       "preview driver", _steady_turn),
+    "ramp_steer": Scenario(
+        "ramp_steer", "60 km/h, road-wheel angle ramping 0.5 deg/s to the left, held once "
+                      "|a_y| >= 4 m/s^2 or |LTR| >= 0.8", _ramp_steer),
+    "fishhook": fishhook(),
+    "normal_driving": Scenario(
+        "normal_driving", "60 s at 40-90 km/h, smooth random speed and |a_y| <= 1.5 m/s^2",
+        _normal_driving),
+    "straight": Scenario(
+        "straight", "60 s straight at 80 km/h, preview driver holding the lane", _straight),
+    "banked_straight": Scenario(
+        "banked_straight", "60 s straight at 80 km/h over a 4 deg bank (left side up) from "
+                           "5 s to 55 s, driver holding the lane", _banked_straight),
+}
+
+
+def get_scenario(scenario: Any) -> Scenario:
+    """Return a :class:`Scenario` given itself or its registry name (``ValueError`` if not)."""
+    if isinstance(scenario, Scenario):
+        return scenario
+    try:
+        return SCENARIOS[scenario]
+    except (KeyError, TypeError):
+        raise ValueError(f"scenario {scenario!r} is unknown; choose one of "
+                         f"{sorted(SCENARIOS)} or pass a Scenario") from None
