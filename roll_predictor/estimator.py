@@ -16,9 +16,9 @@ lateral force [N], yaw moment [N m] and roll moment [N m] through the mass matri
 error [rad], the disturbance and the bias drives, all discretised with Van Loan. Updates are
 linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
 a body-fixed IMU) with the Joseph-form covariance update of filterpy; each channel's normalised
-innovation is gated on a chi-square threshold. Below ``min_speed`` the model is not propagated and the estimate is
-flagged inactive; it re-enters from the straight-ahead state once the speed is back above
-``min_speed + speed_hysteresis``, keeping the learned biases.
+innovation is gated on a chi-square threshold. Below ``min_speed`` the model is not propagated
+and the estimate is flagged inactive; it re-enters from the straight-ahead state once the speed
+is back above ``min_speed + speed_hysteresis``, keeping the learned biases.
 """
 
 from __future__ import annotations

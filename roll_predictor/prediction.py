@@ -1,0 +1,391 @@
+"""Horizon prediction of the 3-DOF model: LTR, time to rollover and exceedance probability.
+
+From the filter's estimate ``x0 = [beta, r, phi_dot, phi]`` with covariance ``P0`` (4x4), the
+linear model discretised over ``step`` [s] is propagated over ``horizon`` [s]::
+
+    x_k = F^k x0 + sum_{j<k} F^(k-1-j) G u_j,        P_k = F^k P0 F^k' + Q_k,
+    Q_0 = 0,  Q_k+1 = F Q_k F' + Q
+
+with the steering ``u_j`` over step ``j`` given by the steering assumption:
+
+``hold``
+    the current road-wheel angle held (the time-to-rollover convention of Chen & Peng);
+``extrapolate``
+    the measured steering rate decaying to zero with time constant ``tau``:
+    ``delta(t) = delta0 + rate tau (1 - exp(-t/tau))``; step ``j`` uses the mean of its end
+    values.
+
+Per speed bin the powers ``F^k``, the input responses ``F^(k-1-j) G`` and ``Q_k`` are
+precomputed, so one prediction is a handful of batched matrix products (no Python loop over the
+horizon). The LTR (:mod:`roll_predictor.load_transfer`) along the horizon is Gaussian with mean
+``row . x_k + feed delta(t_k)`` and variance ``row P_k row'``; the process noise is the filter's
+noise model (:class:`roll_predictor.estimator.FilterNoise`), so the spread grows with the
+horizon as the filter's own one-step uncertainty would.
+
+Friction limit (``friction = 'cap_steer'``): linear tyres keep building lateral force with steer
+while a real truck slides near ``|a_y| = mu g``, which makes the held-steer prediction
+pessimistic (MODEL.md). The steering along the horizon is therefore clipped to the angle whose
+steady-state lateral acceleration is ``mu g`` at the current speed; ``friction = 'none'`` keeps
+the plain linear prediction.
+
+Time to rollover is the first time the predicted mean ``|LTR|`` (or ``|phi|`` with
+``limit = 'roll'``) reaches the limit, linearly interpolated between steps, ``None`` when it does
+not within the horizon; 0 when the limit is already reached now. The exceedance probability is
+``max_k P(|y_k| >= limit)`` over the per-step Gaussians: a lower bound of the first-passage
+probability ``P(any k: |y_k| >= limit)`` that is tight when successive steps are strongly
+correlated, as they are here (smooth, low-noise trajectories); the union (Boole) upper bound
+``sum_k P_k`` would count one excursion once per step and is far too loose to threshold.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, fields
+
+import numpy as np
+from scipy.special import ndtr
+
+from .discrete import DiscreteModel, DiscreteModelCache
+from .estimator import FilterNoise
+from .load_transfer import LinearOutput, ltr_output, roll_output
+from .model import continuous_matrices, mass_matrix, steady_state
+from .vehicle import GRAVITY, VehicleParams
+
+STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
+LIMITS: tuple[str, ...] = ("ltr", "roll")
+FRICTION_MODELS: tuple[str, ...] = ("none", "cap_steer")
+MAX_STEPS = 2000
+
+
+def _num(low: float, high: float, unit: str) -> dict:
+    return {"low": low, "high": high, "unit": unit}
+
+
+def _choice(options: tuple[str, ...]) -> dict:
+    return {"options": options}
+
+
+@dataclass(frozen=True)
+class PredictionConfig:
+    """Configuration of :class:`Predictor` (parameters ``prediction.*``).
+
+    Attributes:
+        horizon: prediction horizon [s].
+        step: propagation step [s]; ``horizon / step`` is rounded to a whole number of steps.
+        steering: ``'hold'`` or ``'extrapolate'`` (see the module docstring).
+        steer_rate_time_constant: decay time constant of the extrapolated steering rate [s].
+        limit: ``'ltr'`` (|LTR| >= ``ltr_limit``) or ``'roll'`` (|phi| >= ``roll_limit``, for
+            users without track geometry).
+        ltr_limit: LTR limit of the time to rollover (1 = wheel lift).
+        roll_limit: roll-angle limit [rad] of the ``'roll'`` alternative.
+        friction: ``'cap_steer'`` (steer clipped to the steady-state ``a_y = mu g`` angle) or
+            ``'none'`` (plain linear prediction).
+        mu: tyre-road friction coefficient of the friction limit.
+        speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
+        min_speed: below this speed [m/s] the 1/V model is not valid (no prediction).
+    """
+
+    horizon: float = 3.0
+    step: float = 0.05
+    steering: str = "hold"
+    steer_rate_time_constant: float = 0.3
+    limit: str = "ltr"
+    ltr_limit: float = 0.9
+    roll_limit: float = math.radians(6.0)
+    friction: str = "cap_steer"
+    mu: float = 0.9
+    speed_resolution: float = 0.25
+    min_speed: float = 3.0
+
+    _RANGES = {
+        "horizon": _num(0.05, 60.0, "s"),
+        "step": _num(0.001, 1.0, "s"),
+        "steering": _choice(STEERING_ASSUMPTIONS),
+        "steer_rate_time_constant": _num(0.01, 10.0, "s"),
+        "limit": _choice(LIMITS),
+        "ltr_limit": _num(0.05, 2.0, ""),
+        "roll_limit": _num(0.001, 1.0, "rad"),
+        "friction": _choice(FRICTION_MODELS),
+        "mu": _num(0.05, 2.0, ""),
+        "speed_resolution": _num(0.001, 5.0, "m/s"),
+        "min_speed": _num(0.5, 50.0, "m/s"),
+    }
+
+    def __post_init__(self) -> None:
+        """Validate every field; ``ValueError`` names the field and its allowed range."""
+        for f in fields(self):
+            _validate(f.name, getattr(self, f.name), self._RANGES[f.name])
+        if self.step > self.horizon:
+            raise ValueError(f"prediction.step = {self.step} s must not exceed "
+                             f"prediction.horizon = {self.horizon} s")
+        if self.n_steps > MAX_STEPS:
+            raise ValueError(f"prediction.horizon / prediction.step = {self.n_steps} steps "
+                             f"exceeds {MAX_STEPS}; use a longer step")
+
+    @property
+    def n_steps(self) -> int:
+        """Number of propagation steps in the horizon."""
+        return max(1, round(self.horizon / self.step))
+
+
+def _validate(name: str, value: object, spec: dict) -> None:
+    if "options" in spec:
+        if value not in spec["options"]:
+            raise ValueError(f"prediction.{name} = {value!r} must be one of "
+                             f"{list(spec['options'])}")
+        return
+    low, high, unit = spec["low"], spec["high"], spec["unit"]
+    ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+          and math.isfinite(value) and low <= value <= high)
+    if not ok:
+        raise ValueError(f"prediction.{name} = {value!r} must be a number in "
+                         f"[{low}, {high}] {unit}".rstrip())
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """Result of one horizon prediction (times in seconds from the estimate's time).
+
+    Attributes:
+        ltr_now: LTR of the current estimate (> 0 in a left turn).
+        ltr_now_std: its standard deviation.
+        ltr_peak: signed predicted LTR at the peak of the predicted mean |LTR|.
+        t_peak: time of that peak [s].
+        time_to_rollover: first time [s] the predicted mean of the limited quantity (|LTR| or
+            |phi|, see ``limit``) reaches its limit, ``None`` if not within the horizon.
+        exceedance_probability: ``max_k P(|y_k| >= limit)``, in [0, 1].
+        limit: ``'ltr'`` or ``'roll'``: which quantity the two fields above refer to.
+        t: (N+1,) horizon times [s], ``t[0] = 0``.
+        ltr_mean: (N+1,) predicted LTR mean.
+        ltr_std: (N+1,) predicted LTR standard deviation.
+        roll_mean: (N+1,) predicted roll angle phi [rad].
+        roll_std: (N+1,) its standard deviation [rad].
+        steer: (N+1,) road-wheel angle [rad] assumed at ``t`` (after the friction cap).
+    """
+
+    ltr_now: float
+    ltr_now_std: float
+    ltr_peak: float
+    t_peak: float
+    time_to_rollover: float | None
+    exceedance_probability: float
+    limit: str
+    t: np.ndarray
+    ltr_mean: np.ndarray
+    ltr_std: np.ndarray
+    roll_mean: np.ndarray
+    roll_std: np.ndarray
+    steer: np.ndarray
+
+    def ltr_at(self, ahead: float) -> float:
+        """Predicted mean LTR ``ahead`` [s] from now (linear interpolation on the horizon)."""
+        return float(np.interp(ahead, self.t, self.ltr_mean))
+
+
+@dataclass(frozen=True)
+class Horizon:
+    """State mean and covariance along the horizon.
+
+    Attributes:
+        t: (N+1,) times [s]; ``x[0]``, ``P[0]`` are the initial estimate.
+        x: (N+1, 4) state means ``[beta, r, phi_dot, phi]``.
+        P: (N+1, 4, 4) state covariances.
+        steer: (N+1,) road-wheel angle [rad] at ``t`` (feed-through of the outputs).
+        inputs: (N,) road-wheel angle [rad] held over each step.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    P: np.ndarray
+    steer: np.ndarray
+    inputs: np.ndarray
+
+
+@dataclass(frozen=True)
+class HorizonModel:
+    """Precomputed horizon matrices at one speed (bin centre ``speed`` [m/s]).
+
+    Attributes:
+        step: the discrete model over one step.
+        powers: (N+1, 4, 4) ``F^k``.
+        responses: (N+1, 4, N) ``F^(k-1-j) G`` in ``[k, :, j]`` for ``j < k``, zero otherwise.
+        noise: (N+1, 4, 4) ``Q_k``.
+        ltr: LTR output at this speed.
+        max_steer: road-wheel angle [rad] whose steady-state ``|a_y|`` is ``mu g``.
+    """
+
+    step: DiscreteModel
+    powers: np.ndarray
+    responses: np.ndarray
+    noise: np.ndarray
+    ltr: LinearOutput
+    max_steer: float
+
+
+def model_noise_density(vehicle: VehicleParams, speed: float, noise: FilterNoise) -> np.ndarray:
+    """Continuous process noise density (4x4) of the model state at ``speed`` [m/s].
+
+    White lateral force, yaw moment and roll moment enter the equations of motion through the
+    mass matrix; white steering error enters through B (as in the estimator's noise model).
+    """
+    _, b = continuous_matrices(vehicle, speed)
+    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+    psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
+    return forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b, b)
+
+
+def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput, max_steer: float
+                        ) -> HorizonModel:
+    """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model."""
+    f, g, q = step.F, step.G, step.Q
+    powers = np.empty((n_steps + 1, 4, 4))
+    noise = np.empty((n_steps + 1, 4, 4))
+    powers[0], noise[0] = np.eye(4), 0.0
+    for k in range(n_steps):  # once per speed bin, not per prediction
+        powers[k + 1] = f @ powers[k]
+        noise[k + 1] = f @ noise[k] @ f.T + q
+    impulse = powers[:n_steps] @ g  # (N, 4): F^i G
+    responses = np.zeros((n_steps + 1, 4, n_steps))
+    for k in range(1, n_steps + 1):
+        responses[k, :, :k] = impulse[k - 1::-1].T
+    return HorizonModel(step, powers, responses, 0.5 * (noise + noise.transpose(0, 2, 1)),
+                        ltr, max_steer)
+
+
+class Predictor:
+    """Horizon prediction, LTR, time to rollover and exceedance probability.
+
+    Args:
+        vehicle: the vehicle parameters (track width and roll-centre height for the LTR).
+        config: the prediction configuration.
+        noise: process noise model along the horizon (the filter's by default).
+        max_entries: speed bins kept in the least-recently-used cache of horizon matrices.
+    """
+
+    def __init__(self, vehicle: VehicleParams, config: PredictionConfig = PredictionConfig(),
+                 noise: FilterNoise | None = None, max_entries: int = 256) -> None:
+        self.vehicle = vehicle
+        self.config = config
+        self.noise = noise or FilterNoise()
+        self.max_entries = int(max_entries)
+        self._steps = DiscreteModelCache(self._continuous, min_speed=config.min_speed,
+                                         speed_resolution=config.speed_resolution,
+                                         max_entries=max_entries)
+        self._models: OrderedDict[float, HorizonModel] = OrderedDict()
+        n = config.n_steps
+        self.t = np.arange(n + 1) * config.step
+        self._roll = roll_output()
+
+    def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a, b = continuous_matrices(self.vehicle, speed)
+        return a, b, model_noise_density(self.vehicle, speed, self.noise)
+
+    def horizon_model(self, speed: float) -> HorizonModel:
+        """Precomputed horizon matrices for ``speed`` [m/s] (cached per speed bin).
+
+        Raises :class:`roll_predictor.discrete.LowSpeedError` below ``min_speed``.
+        """
+        step = self._steps.get(speed, self.config.step)
+        model = self._models.get(step.speed)
+        if model is not None:
+            self._models.move_to_end(step.speed)
+            return model
+        gain = steady_state(self.vehicle, step.speed).lateral_acceleration_gain
+        max_steer = self.config.mu * GRAVITY / abs(gain)
+        model = build_horizon_model(step, self.config.n_steps,
+                                    ltr_output(self.vehicle, step.A, step.B, step.speed),
+                                    max_steer)
+        self._models[step.speed] = model
+        if len(self._models) > self.max_entries:
+            self._models.popitem(last=False)
+        return model
+
+    def steering_profile(self, delta: float, delta_rate: float = 0.0) -> np.ndarray:
+        """Road-wheel angle [rad] assumed at the horizon times ``t`` (before the friction cap)."""
+        cfg = self.config
+        if cfg.steering == "hold" or delta_rate == 0.0:
+            return np.full(self.t.shape, float(delta))
+        tau = cfg.steer_rate_time_constant
+        return delta + delta_rate * tau * -np.expm1(-self.t / tau)
+
+    def propagate(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
+                  delta_rate: float = 0.0) -> Horizon:
+        """State mean and covariance along the horizon (vectorised).
+
+        Args:
+            x: state ``[beta, r, phi_dot, phi]`` (extra bias entries are ignored).
+            P: its covariance (the leading 4x4 block is used).
+            speed: forward speed [m/s], held over the horizon.
+            delta: current road-wheel angle [rad] (> 0 left).
+            delta_rate: current steering rate [rad/s] (used by ``'extrapolate'``).
+        """
+        return self._propagate(self.horizon_model(speed), x, P, delta, delta_rate)
+
+    def _propagate(self, model: HorizonModel, x: np.ndarray, P: np.ndarray, delta: float,
+                   delta_rate: float) -> Horizon:
+        x0 = np.asarray(x, dtype=float)[:4]
+        p0 = np.asarray(P, dtype=float)[:4, :4]
+        steer = self._capped(self.steering_profile(delta, delta_rate), model)
+        inputs = 0.5 * (steer[:-1] + steer[1:])
+        means = model.powers @ x0 + model.responses @ inputs
+        covs = model.powers @ p0 @ model.powers.transpose(0, 2, 1) + model.noise
+        return Horizon(self.t, means, covs, steer, inputs)
+
+    def _capped(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
+        if self.config.friction == "none":
+            return steer
+        return np.clip(steer, -model.max_steer, model.max_steer)
+
+    def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
+                delta_rate: float = 0.0) -> Prediction:
+        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`)."""
+        model = self.horizon_model(speed)
+        hz = self._propagate(model, x, P, delta, delta_rate)
+        ltr_mean, ltr_std = _output_along(model.ltr, hz)
+        roll_mean, roll_std = _output_along(self._roll, hz)
+        if self.config.limit == "ltr":
+            risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
+        else:
+            risk_mean, risk_std, limit = roll_mean, roll_std, self.config.roll_limit
+        peak = int(np.argmax(np.abs(ltr_mean)))
+        return Prediction(
+            ltr_now=float(ltr_mean[0]), ltr_now_std=float(ltr_std[0]),
+            ltr_peak=float(ltr_mean[peak]), t_peak=float(self.t[peak]),
+            time_to_rollover=first_crossing(self.t, np.abs(risk_mean), limit),
+            exceedance_probability=exceedance_probability(risk_mean, risk_std, limit),
+            limit=self.config.limit, t=self.t, ltr_mean=ltr_mean, ltr_std=ltr_std,
+            roll_mean=roll_mean, roll_std=roll_std, steer=hz.steer)
+
+
+def _output_along(output: LinearOutput, hz: Horizon) -> tuple[np.ndarray, np.ndarray]:
+    """Mean and standard deviation of a linear output along the horizon."""
+    mean = hz.x @ output.row + output.feed * hz.steer
+    var = np.einsum("i,kij,j->k", output.row, hz.P, output.row)
+    return mean, np.sqrt(np.maximum(var, 0.0))
+
+
+def first_crossing(t: np.ndarray, magnitude: np.ndarray, limit: float) -> float | None:
+    """First time ``magnitude`` reaches ``limit`` (linear interpolation), None if never."""
+    above = np.flatnonzero(magnitude >= limit)
+    if above.size == 0:
+        return None
+    k = int(above[0])
+    if k == 0:
+        return 0.0
+    m0, m1 = magnitude[k - 1], magnitude[k]
+    return float(t[k - 1] + (t[k] - t[k - 1]) * (limit - m0) / (m1 - m0))
+
+
+def exceedance_probability(mean: np.ndarray, std: np.ndarray, limit: float) -> float:
+    """``max_k P(|y_k| >= limit)`` for Gaussian ``y_k ~ N(mean_k, std_k²)``.
+
+    A zero standard deviation gives 0 or 1 (the mean's side of the limit).
+    """
+    mean = np.asarray(mean, dtype=float)
+    std = np.asarray(std, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        upper = ndtr((mean - limit) / std)
+        lower = ndtr((-limit - mean) / std)
+    prob = np.where(std > 0.0, upper + lower, (np.abs(mean) >= limit).astype(float))
+    return float(np.clip(np.max(prob), 0.0, 1.0))

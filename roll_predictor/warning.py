@@ -1,0 +1,152 @@
+"""Rollover warning levels from predictions, with hysteresis and a minimum hold time.
+
+Levels: 0 none, 1 caution, 2 critical. A level's *raise* condition is met when the predicted
+time to rollover is at most that level's time threshold or the exceedance probability is at
+least its probability threshold. Its *keep* condition is the same with the thresholds relaxed by
+the hysteresis (time threshold + ``time_hysteresis``, probability threshold -
+``probability_hysteresis``). A level is entered immediately when its raise condition is met and
+is left only after its keep condition has been false for ``hold_time`` seconds without a break,
+so a level lasts at least ``hold_time`` and a risk signal hovering around a threshold does not
+make the level chatter.
+
+Time is the message time ``t`` [s] given to :meth:`WarningLogic.update`, never the wall clock,
+so replaying a bag at any rate gives the same levels. A step back in time larger than
+``backward_jump`` (a looping bag) resets the logic first.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Protocol
+
+NONE, CAUTION, CRITICAL = 0, 1, 2
+LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical")
+
+
+class Risk(Protocol):
+    """What the warning logic reads from a prediction (see :class:`prediction.Prediction`)."""
+
+    time_to_rollover: float | None
+    exceedance_probability: float
+
+
+_RANGES = {
+    "caution_time": (0.0, 20.0, "s"),
+    "critical_time": (0.0, 20.0, "s"),
+    "caution_probability": (0.0, 1.0, ""),
+    "critical_probability": (0.0, 1.0, ""),
+    "time_hysteresis": (0.0, 10.0, "s"),
+    "probability_hysteresis": (0.0, 1.0, ""),
+    "hold_time": (0.0, 60.0, "s"),
+    "backward_jump": (0.0, 1.0e6, "s"),
+}
+
+
+@dataclass(frozen=True)
+class WarningConfig:
+    """Thresholds of the warning levels (parameters ``warning.*``).
+
+    Attributes:
+        caution_time: caution when the time to rollover is <= this [s].
+        critical_time: critical when the time to rollover is <= this [s].
+        caution_probability: caution when the exceedance probability is >= this (1 disables).
+        critical_probability: critical when the exceedance probability is >= this (1 disables).
+        time_hysteresis: a level is kept while the time to rollover is <= its threshold plus
+            this [s].
+        probability_hysteresis: a level is kept while the probability is >= its threshold
+            minus this.
+        hold_time: a level drops only after its keep condition was false this long [s].
+        backward_jump: a step back in message time larger than this [s] resets the logic.
+    """
+
+    caution_time: float = 2.0
+    critical_time: float = 1.2
+    caution_probability: float = 0.8
+    critical_probability: float = 0.95
+    time_hysteresis: float = 0.3
+    probability_hysteresis: float = 0.1
+    hold_time: float = 1.0
+    backward_jump: float = 1.0
+
+    def __post_init__(self) -> None:
+        """Validate ranges and ordering; ``ValueError`` names the field."""
+        for f in fields(self):
+            low, high, unit = _RANGES[f.name]
+            value = getattr(self, f.name)
+            if (isinstance(value, bool) or not isinstance(value, (int, float))
+                    or not math.isfinite(value) or not low <= value <= high):
+                raise ValueError(f"warning.{f.name} = {value!r} must be a number in "
+                                 f"[{low}, {high}] {unit}".rstrip())
+        if self.critical_time > self.caution_time:
+            raise ValueError(f"warning.critical_time = {self.critical_time} s must not exceed "
+                             f"warning.caution_time = {self.caution_time} s")
+        if self.critical_probability < self.caution_probability:
+            raise ValueError(f"warning.critical_probability = {self.critical_probability} must "
+                             f"be >= warning.caution_probability = {self.caution_probability}")
+
+    def thresholds(self, level: int) -> tuple[float, float]:
+        """(time [s], probability) thresholds that raise ``level`` (1 or 2)."""
+        if level == CRITICAL:
+            return self.critical_time, self.critical_probability
+        return self.caution_time, self.caution_probability
+
+
+def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: float) -> bool:
+    """Whether ``risk`` meets a (time, probability) threshold pair; None is no risk.
+
+    A probability threshold of 1 or more never triggers on its own (disabled).
+    """
+    if risk is None:
+        return False
+    ttr = risk.time_to_rollover
+    if ttr is not None and ttr <= time_threshold:
+        return True
+    return probability_threshold < 1.0 and risk.exceedance_probability >= probability_threshold
+
+
+class WarningLogic:
+    """Warning level state machine; feed it one prediction per filter step."""
+
+    def __init__(self, config: WarningConfig = WarningConfig()) -> None:
+        self.config = config
+        self.level = NONE
+        self._last_t = math.nan
+        self._last_kept: dict[int, float] = {}
+
+    def reset(self) -> None:
+        """Back to level 0 with no history."""
+        self.level = NONE
+        self._last_t = math.nan
+        self._last_kept = {}
+
+    def raise_condition(self, level: int, risk: Risk | None) -> bool:
+        """Whether ``risk`` alone justifies entering ``level``."""
+        return exceeds(risk, *self.config.thresholds(level))
+
+    def keep_condition(self, level: int, risk: Risk | None) -> bool:
+        """Whether ``risk`` justifies staying at ``level`` (hysteresis-relaxed thresholds)."""
+        time_threshold, probability_threshold = self.config.thresholds(level)
+        return exceeds(risk, time_threshold + self.config.time_hysteresis,
+                       probability_threshold - self.config.probability_hysteresis)
+
+    def update(self, t: float, prediction: Risk | None) -> int:
+        """Return the level at message time ``t`` [s] for ``prediction`` (None: no risk).
+
+        Raises ``ValueError`` for a non-finite ``t``. A step back in time beyond
+        ``backward_jump`` resets first; a smaller one is treated as no time elapsed.
+        """
+        if not math.isfinite(t):
+            raise ValueError(f"warning update needs a finite message time, got t={t}")
+        if math.isfinite(self._last_t) and t < self._last_t - self.config.backward_jump:
+            self.reset()
+        now = t if not math.isfinite(self._last_t) else max(t, self._last_t)
+        self._last_t = now
+        for level in (CAUTION, CRITICAL):
+            held = level <= self.level and self.keep_condition(level, prediction)
+            if held or self.raise_condition(level, prediction):
+                self._last_kept[level] = now
+        self.level = max((level for level, since in self._last_kept.items()
+                          if now - since < self.config.hold_time
+                          or since == now), default=NONE)
+        return self.level

@@ -1,0 +1,218 @@
+"""Horizon prediction: vectorised propagation, LTR, time to rollover, probability, friction."""
+
+import math
+
+import numpy as np
+import pytest
+
+from roll_predictor.discrete import LowSpeedError
+from roll_predictor.load_transfer import ltr_output_at
+from roll_predictor.model import steady_state
+from roll_predictor.prediction import (
+    PredictionConfig,
+    Predictor,
+    exceedance_probability,
+    first_crossing,
+)
+from roll_predictor.vehicle import PRESETS
+
+LOADED = PRESETS["paper_loaded"]
+SPEED = 80 / 3.6
+X0 = np.array([0.005, 0.08, 0.02, 0.015])
+P0 = np.diag([1e-4, 4e-4, 1e-3, 2e-4]) + 1e-5
+
+
+def _loop(predictor, x, p, speed, inputs):
+    """Step-by-step reference: x_k+1 = F x_k + G u_k, P_k+1 = F P_k F' + Q."""
+    step = predictor.horizon_model(speed).step
+    xs, ps = [np.array(x, dtype=float)], [np.array(p, dtype=float)]
+    for u in inputs:
+        xs.append(step.F @ xs[-1] + step.G * u)
+        ps.append(step.F @ ps[-1] @ step.F.T + step.Q)
+    return np.array(xs), np.array(ps)
+
+
+@pytest.mark.parametrize("steering", ["hold", "extrapolate"])
+def test_vectorised_equals_loop(steering):
+    predictor = Predictor(LOADED, PredictionConfig(steering=steering))
+    hz = predictor.propagate(X0, P0, SPEED, 0.04, delta_rate=0.1)
+    xs, ps = _loop(predictor, X0, P0, SPEED, hz.inputs)
+    np.testing.assert_allclose(hz.x, xs, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(hz.P, ps, rtol=0, atol=1e-10)
+    pred = predictor.predict(X0, P0, SPEED, 0.04, delta_rate=0.1)
+    out = predictor.horizon_model(SPEED).ltr
+    ltr_loop = xs @ out.row + out.feed * hz.steer
+    std_loop = np.sqrt([out.variance(pk) for pk in ps])
+    np.testing.assert_allclose(pred.ltr_mean, ltr_loop, atol=1e-10)
+    np.testing.assert_allclose(pred.ltr_std, std_loop, atol=1e-10)
+    assert pred.ltr_now == pytest.approx(out.value(X0, 0.04))
+    assert pred.t[0] == 0 and pred.t[-1] == pytest.approx(3.0) and len(pred.t) == 61
+
+
+def test_extra_bias_states_are_ignored():
+    predictor = Predictor(LOADED)
+    x7 = np.r_[X0, 0.3, 0.01, 0.02]
+    p7 = np.eye(7) * 1e-3
+    p7[:4, :4] = P0
+    a, b = predictor.predict(x7, p7, SPEED, 0.02), predictor.predict(X0, P0, SPEED, 0.02)
+    np.testing.assert_array_equal(a.ltr_mean, b.ltr_mean)
+
+
+def test_long_horizon_reaches_steady_state():
+    predictor = Predictor(LOADED, PredictionConfig(horizon=30.0, step=0.05))
+    delta = 0.01
+    hz = predictor.propagate(np.zeros(4), np.zeros((4, 4)), SPEED, delta)
+    centre = predictor.horizon_model(SPEED).step.speed
+    ss = steady_state(LOADED, centre)
+    expected = delta * np.array([ss.sideslip_gain, ss.yaw_rate_gain, 0.0, ss.roll_gain])
+    np.testing.assert_allclose(hz.x[-1], expected, rtol=1e-6, atol=1e-9)
+    # The covariance converges too (stable model): the last steps barely change.
+    assert np.max(np.abs(hz.P[-1] - hz.P[-2])) < 1e-9 * np.max(np.abs(hz.P[-1]))
+
+
+def test_time_to_rollover_monotone_in_steer_amplitude():
+    predictor = Predictor(LOADED, PredictionConfig(friction="none"))
+    ttrs = [predictor.predict(np.zeros(4), P0, SPEED, d).time_to_rollover
+            for d in (0.02, 0.06, 0.08, 0.1, 0.12, 0.16, 0.2)]
+    assert ttrs[0] is None  # a gentle held steer never reaches LTR 0.9
+    crossing = [t for t in ttrs if t is not None]
+    assert len(crossing) >= 4
+    assert all(a > b for a, b in zip(crossing, crossing[1:]))
+
+
+def test_none_when_no_crossing_and_zero_when_already_over():
+    predictor = Predictor(LOADED)
+    calm = predictor.predict(np.zeros(4), P0, SPEED, 0.0)
+    assert calm.time_to_rollover is None
+    assert calm.ltr_peak == pytest.approx(0.0, abs=1e-12)
+    ss = steady_state(LOADED, SPEED)
+    delta = 0.1
+    x = delta * np.array([ss.sideslip_gain, ss.yaw_rate_gain, 0.0, ss.roll_gain])
+    assert ltr_output_at(LOADED, SPEED).value(x, delta) > 0.9
+    assert predictor.predict(x, P0, SPEED, delta).time_to_rollover == 0.0
+
+
+def test_peak_is_signed_and_timed():
+    predictor = Predictor(LOADED)
+    right = predictor.predict(np.zeros(4), P0, SPEED, -0.03)
+    assert right.ltr_peak < 0
+    k = int(np.argmax(np.abs(right.ltr_mean)))
+    assert right.t_peak == pytest.approx(right.t[k])
+    assert abs(right.ltr_peak) == pytest.approx(np.max(np.abs(right.ltr_mean)))
+
+
+def test_probability_bounds_and_half_at_touching_limit():
+    base = Predictor(LOADED).predict(X0, P0, SPEED, 0.03)
+    peak = abs(base.ltr_peak)
+    touching = Predictor(LOADED, PredictionConfig(ltr_limit=peak)).predict(X0, P0, SPEED, 0.03)
+    assert touching.exceedance_probability == pytest.approx(0.5, abs=1e-3)
+    assert touching.time_to_rollover is not None
+    for limit in (0.1, 0.5, 0.9, 1.5, 2.0):
+        pred = Predictor(LOADED, PredictionConfig(ltr_limit=limit)).predict(X0, P0, SPEED, 0.03)
+        assert 0.0 <= pred.exceedance_probability <= 1.0
+    below = Predictor(LOADED, PredictionConfig(ltr_limit=peak + 0.3))
+    assert below.predict(X0, P0, SPEED, 0.03).exceedance_probability < 0.5
+
+
+def test_probability_grows_with_uncertainty():
+    predictor = Predictor(LOADED)
+    small = predictor.predict(X0, P0, SPEED, 0.03).exceedance_probability
+    large = predictor.predict(X0, 100 * P0, SPEED, 0.03).exceedance_probability
+    assert large > small
+
+
+def test_exceedance_probability_function():
+    assert exceedance_probability(np.array([0.9]), np.array([0.1]), 0.9) == pytest.approx(0.5)
+    assert exceedance_probability(np.array([-0.9]), np.array([0.1]), 0.9) == pytest.approx(0.5)
+    assert exceedance_probability(np.array([0.0]), np.array([0.0]), 0.9) == 0.0
+    assert exceedance_probability(np.array([1.0]), np.array([0.0]), 0.9) == 1.0
+    # Two-sided: a wide Gaussian at 0 exceeds on both sides.
+    p = exceedance_probability(np.array([0.0]), np.array([0.9]), 0.9)
+    assert p == pytest.approx(2 * 0.15865525, rel=1e-6)
+
+
+def test_first_crossing_interpolates():
+    t = np.array([0.0, 1.0, 2.0])
+    assert first_crossing(t, np.array([0.0, 0.5, 1.0]), 0.75) == pytest.approx(1.5)
+    assert first_crossing(t, np.array([0.0, 0.5, 0.6]), 0.75) is None
+    assert first_crossing(t, np.array([0.8, 0.5, 0.6]), 0.75) == 0.0
+
+
+def test_extrapolate_differs_from_hold_in_the_expected_direction():
+    hold = Predictor(LOADED, PredictionConfig(steering="hold"))
+    extra = Predictor(LOADED, PredictionConfig(steering="extrapolate",
+                                               steer_rate_time_constant=0.3))
+    args = (np.zeros(4), P0, SPEED, 0.03)
+    h, e = hold.predict(*args, delta_rate=0.1), extra.predict(*args, delta_rate=0.1)
+    assert e.ltr_peak > h.ltr_peak > 0  # steering further left: more LTR
+    assert e.steer[-1] == pytest.approx(0.03 + 0.1 * 0.3, rel=1e-4)
+    np.testing.assert_allclose(h.steer, 0.03)
+    unwinding = extra.predict(*args, delta_rate=-0.1)
+    assert unwinding.ltr_peak < h.ltr_peak
+    # A zero rate makes both assumptions equal.
+    np.testing.assert_allclose(extra.predict(*args).ltr_mean, hold.predict(*args).ltr_mean)
+    ttr_h = hold.predict(np.zeros(4), P0, SPEED, 0.09, 0.2).time_to_rollover
+    ttr_e = extra.predict(np.zeros(4), P0, SPEED, 0.09, 0.2).time_to_rollover
+    assert ttr_e < ttr_h
+
+
+def test_roll_limit_alternative():
+    cfg = PredictionConfig(limit="roll", roll_limit=math.radians(3.0), friction="none")
+    pred = Predictor(LOADED, cfg).predict(np.zeros(4), P0, SPEED, 0.05)
+    assert pred.limit == "roll"
+    expected = first_crossing(pred.t, np.abs(pred.roll_mean), math.radians(3.0))
+    assert expected is not None and pred.time_to_rollover == pytest.approx(expected)
+    tighter = Predictor(LOADED, PredictionConfig(limit="roll", roll_limit=math.radians(2.0)))
+    assert tighter.predict(np.zeros(4), P0, SPEED, 0.05).time_to_rollover < expected
+    loose = Predictor(LOADED, PredictionConfig(limit="roll", roll_limit=math.radians(30.0)))
+    calm = loose.predict(np.zeros(4), P0, SPEED, 0.03)
+    assert calm.time_to_rollover is None and calm.exceedance_probability < 1e-6
+    assert pred.roll_std[0] == pytest.approx(math.sqrt(P0[3, 3]))
+
+
+def test_friction_cap_reduces_predicted_peak():
+    linear = Predictor(PRESETS["paper_unloaded"], PredictionConfig(friction="none"))
+    capped = Predictor(PRESETS["paper_unloaded"], PredictionConfig(friction="cap_steer", mu=0.9))
+    speed = 60 / 3.6
+    model = capped.horizon_model(speed)
+    big = 2.0 * model.max_steer
+    lin, cap = (p.predict(np.zeros(4), P0, speed, big) for p in (linear, capped))
+    assert abs(cap.ltr_peak) < abs(lin.ltr_peak)
+    np.testing.assert_allclose(cap.steer, model.max_steer)
+    # The capped steady state is the mu g one.
+    gain = steady_state(PRESETS["paper_unloaded"], model.step.speed).lateral_acceleration_gain
+    assert abs(gain) * model.max_steer == pytest.approx(0.9 * 9.81)
+    small = 0.5 * model.max_steer
+    np.testing.assert_array_equal(linear.predict(X0, P0, speed, small).ltr_mean,
+                                  capped.predict(X0, P0, speed, small).ltr_mean)
+
+
+def test_low_speed_raises():
+    with pytest.raises(LowSpeedError):
+        Predictor(LOADED).predict(X0, P0, 1.0, 0.0)
+
+
+def test_cache_reuses_speed_bins():
+    predictor = Predictor(LOADED)
+    m1 = predictor.horizon_model(SPEED)
+    assert predictor.horizon_model(SPEED + 0.01) is m1
+    assert predictor.horizon_model(SPEED + 1.0) is not m1
+
+
+@pytest.mark.parametrize("field, value", [
+    ("horizon", 0.0), ("horizon", math.nan), ("step", -0.1), ("steering", "linear"),
+    ("steer_rate_time_constant", 0.0), ("limit", "phi"), ("ltr_limit", 0.0),
+    ("roll_limit", 2.0), ("friction", "fiala"), ("mu", 0.0), ("mu", True),
+    ("speed_resolution", 0.0), ("min_speed", 0.1),
+])
+def test_config_validation_names_the_field(field, value):
+    with pytest.raises(ValueError, match=f"prediction.{field}"):
+        PredictionConfig(**{field: value})
+
+
+def test_config_step_and_horizon_consistency():
+    with pytest.raises(ValueError, match="prediction.step"):
+        PredictionConfig(horizon=0.1, step=0.5)
+    with pytest.raises(ValueError, match="steps"):
+        PredictionConfig(horizon=20.0, step=0.005)
+    assert PredictionConfig().n_steps == 60
