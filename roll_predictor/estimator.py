@@ -38,8 +38,12 @@ from .model import ay_row, continuous_matrices, mass_matrix
 from .vehicle import VehicleParams
 
 DIST_F, DIST_M, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8
+#: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the biases follow).
+N_DYNAMIC = 6
 #: First index of the sensor biases (kept across resets).
 _BIASES = BIAS_AY
+#: How the tyre-force disturbances evolve: Gauss-Markov decay (the filter), or held constant.
+DISTURBANCE_MODES: tuple[str, ...] = ("decay", "hold")
 _BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
 
 
@@ -148,6 +152,37 @@ class UpdateReport:
     dof: int
 
 
+def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
+                  disturbance: str = "decay") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous ``(A, B, Qc)`` of ``[beta, r, phi_dot, phi, d_F, d_M]`` at ``speed`` [m/s].
+
+    The 3-DOF model with the tyre-force disturbances entering the lateral and yaw equations
+    through the mass matrix; white lateral force, yaw moment, roll moment and steering noise.
+    ``disturbance = 'decay'`` makes d_F, d_M first-order Gauss-Markov processes (time constant
+    and stationary spread from ``noise``); ``'hold'`` keeps them constant and noise-free (what
+    a prediction that trusts the current tyre-force deficit to persist assumes).
+    """
+    if disturbance not in DISTURBANCE_MODES:
+        raise ValueError(f"disturbance = {disturbance!r} must be one of {DISTURBANCE_MODES}")
+    n = N_DYNAMIC
+    a4, b4 = continuous_matrices(vehicle, speed)
+    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+    a = np.zeros((n, n))
+    a[:4, :4] = a4
+    a[:4, DIST_F:DIST_M + 1] = forcing[:, :2]
+    b = np.zeros(n)
+    b[:4] = b4
+    psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
+    qc = np.zeros((n, n))
+    qc[:4, :4] = forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b4, b4)
+    if disturbance == "decay":
+        tau = noise.disturbance_time_constant
+        a[DIST_F, DIST_F] = a[DIST_M, DIST_M] = -1.0 / tau
+        qc[DIST_F, DIST_F] = 2.0 * noise.disturbance_force_std ** 2 / tau
+        qc[DIST_M, DIST_M] = 2.0 * noise.disturbance_moment_std ** 2 / tau
+    return a, b, qc
+
+
 class RollEstimator:
     """Kalman filter on the discretised 3-DOF model with bias states.
 
@@ -174,20 +209,13 @@ class RollEstimator:
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Augmented continuous (A, B, Qc) at ``speed``: model block plus random-walk biases."""
         n, noise = self.n, self.config.noise
-        a4, b4 = continuous_matrices(self.vehicle, speed)
+        a6, b6, q6 = dynamic_model(self.vehicle, speed, noise)
         a = np.zeros((n, n))
-        a[:4, :4] = a4
+        a[:N_DYNAMIC, :N_DYNAMIC] = a6
         b = np.zeros(n)
-        b[:4] = b4
-        forcing = np.linalg.inv(mass_matrix(self.vehicle, speed))[:4, :3]
-        a[:4, DIST_F:DIST_M + 1] = forcing[:, :2]
-        tau = noise.disturbance_time_constant
-        a[DIST_F, DIST_F] = a[DIST_M, DIST_M] = -1.0 / tau
-        psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
+        b[:N_DYNAMIC] = b6
         qc = np.zeros((n, n))
-        qc[:4, :4] = forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b4, b4)
-        qc[DIST_F, DIST_F] = 2.0 * noise.disturbance_force_std ** 2 / tau
-        qc[DIST_M, DIST_M] = 2.0 * noise.disturbance_moment_std ** 2 / tau
+        qc[:N_DYNAMIC, :N_DYNAMIC] = q6
         qc[BIAS_AY, BIAS_AY] = noise.accel_bias_psd
         qc[BIAS_GZ, BIAS_GZ] = noise.yaw_gyro_bias_psd
         if n > BIAS_GX:
@@ -304,6 +332,11 @@ class RollEstimator:
     def covariance(self) -> np.ndarray:
         """Covariance of the model state (4x4 copy)."""
         return self.P[:4, :4].copy()
+
+    @property
+    def dynamic_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """``[beta, r, phi_dot, phi, d_F, d_M]`` and its 6x6 covariance (copies)."""
+        return self.x[:N_DYNAMIC].copy(), self.P[:N_DYNAMIC, :N_DYNAMIC].copy()
 
     def lateral_acceleration(self) -> tuple[float, float]:
         """Estimated a_y [m/s²] at the roll axis and its variance, from the current model."""

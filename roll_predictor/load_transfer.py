@@ -11,7 +11,8 @@ conventions of :mod:`roll_predictor.model` (phi > 0 right side down) the LTR is 
 turn, where the right wheels carry more load; ``|LTR| = 1`` is wheel lift.
 
 Because ``a_y`` has a steer feed-through, so does the LTR: ``LTR = row . x + feed delta`` with
-``x = [beta, r, phi_dot, phi]`` and ``delta`` the front road-wheel angle [rad].
+``x = [beta, r, phi_dot, phi, ...]`` and ``delta`` the front road-wheel angle [rad]; with an
+augmented A (tyre-force disturbance states after the model state) the row covers every state.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ class LinearOutput:
     """A scalar output ``y = row . x + feed delta`` of the model at one speed.
 
     Attributes:
-        row: (4,) gain on ``[beta, r, phi_dot, phi]``.
+        row: (n,) gain on ``[beta, r, phi_dot, phi, ...]``.
         feed: steer feed-through [per rad of road-wheel angle].
     """
 
@@ -37,12 +38,14 @@ class LinearOutput:
     feed: float
 
     def value(self, x: np.ndarray, delta: float) -> float:
-        """Output for state ``x`` (4,) and steer ``delta`` [rad]."""
-        return float(self.row @ np.asarray(x)[:4] + self.feed * delta)
+        """Output for state ``x`` (its leading ``len(row)`` entries) and steer ``delta`` [rad]."""
+        n = len(self.row)
+        return float(self.row @ np.asarray(x)[:n] + self.feed * delta)
 
     def variance(self, cov: np.ndarray) -> float:
-        """Output variance for a (4x4) state covariance ``cov`` (steer taken as exact)."""
-        cov = np.asarray(cov)[:4, :4]
+        """Output variance for a state covariance ``cov`` (steer taken as exact)."""
+        n = len(self.row)
+        cov = np.asarray(cov)[:n, :n]
         return float(self.row @ cov @ self.row)
 
     def value_and_std(self, x: np.ndarray, cov: np.ndarray, delta: float) -> tuple[float, float]:
@@ -52,8 +55,8 @@ class LinearOutput:
 
 def ltr_output(vehicle: VehicleParams, a: np.ndarray, b: np.ndarray, speed: float
                ) -> LinearOutput:
-    """LTR as a linear output, from continuous ``A`` (4x4) and ``B`` (4,) at ``speed`` [m/s]."""
-    ay, ay_feed = ay_row(np.asarray(a)[:4, :4], np.asarray(b)[:4], speed)
+    """LTR as a linear output, from continuous ``A`` (n x n) and ``B`` (n,) at ``speed`` [m/s]."""
+    ay, ay_feed = ay_row(np.asarray(a), np.asarray(b), speed)
     scale = 2.0 / (vehicle.mass * GRAVITY * vehicle.track_width)
     lever = vehicle.sprung_mass * vehicle.roll_center_height
     row = lever * ay
@@ -68,9 +71,9 @@ def ltr_output_at(vehicle: VehicleParams, speed: float) -> LinearOutput:
     return ltr_output(vehicle, a, b, speed)
 
 
-def roll_output() -> LinearOutput:
-    """Roll angle ``phi`` [rad] as a linear output (the limit for users without geometry)."""
-    row = np.zeros(4)
+def roll_output(n: int = 4) -> LinearOutput:
+    """Roll angle ``phi`` [rad] as a linear output over ``n`` states (limit without geometry)."""
+    row = np.zeros(n)
     row[PHI] = 1.0
     return LinearOutput(row=row, feed=0.0)
 

@@ -1,110 +1,120 @@
-"""Run the core (estimator, predictor, warning logic) over a simulated or recorded run.
+"""Run the shipped core (:class:`roll_predictor.pipeline.RollPipeline`) over recorded samples.
 
-:func:`run_core` is the offline driver shared by the acceptance tests and the benchmarks: the
-IMU samples drive the filter (one predict/update per IMU sample, ``dt`` from the IMU stamps),
-the steering and speed are held from their latest samples at or before each IMU stamp, and
-after every filter step the horizon prediction and the warning logic run on message time.
+:func:`run_core` is the offline driver shared by the acceptance tests, the benchmarks and the
+fast replay: the samples of a simulated or recorded run are merged into one stream in time order
+(steering and speed before an IMU sample with the same stamp, as a vehicle bus delivers them)
+and fed to the same pipeline the ROS node runs, so what is evaluated offline is what ships.
 """
 
 from __future__ import annotations
 
+import heapq
 import math
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
-from .estimator import EstimatorConfig, RollEstimator
-from .prediction import PredictionConfig, Predictor
+from .estimator import EstimatorConfig
+from .pipeline import InputConfig, RollPipeline, StepResult
+from .prediction import PredictionConfig
 from .vehicle import VehicleParams
-from .warning import WarningConfig, WarningLogic
+from .warning import WarningConfig
 
-#: Seconds ahead of the ``ltr_ahead`` output (the prediction-quality figure of the issue).
+#: Seconds ahead of the ``ltr_ahead`` output (the prediction-quality figure).
 AHEAD = 1.0
-#: Low-pass time constant [s] of the finite-difference steering rate.
-STEER_RATE_TIME_CONSTANT = 0.05
+#: Order of inputs that share a stamp: held inputs first, then the IMU step.
+_ORDER = {"steering": 0, "speed": 1, "imu": 2}
 
-_FIELDS = ("beta", "r", "phi_dot", "phi", "phi_std", "ltr", "ltr_std", "ltr_peak", "t_peak",
-           "time_to_rollover", "exceedance_probability", "ltr_ahead", "speed", "delta",
-           "delta_rate")
-
-
-def _held(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:
-    """Latest sample at or before each ``at`` (nan before the first sample)."""
-    idx = np.searchsorted(times, at, side="right") - 1
-    out = np.where(idx >= 0, values[np.clip(idx, 0, None)], math.nan)
-    return out.astype(float)
+_FIELDS = ("beta", "r", "phi_dot", "phi", "phi_std", "ay", "ltr", "ltr_std", "ltr_peak",
+           "t_peak", "time_to_rollover", "exceedance_probability", "ltr_ahead", "speed",
+           "delta", "nis")
 
 
-def _steer_rate(times: np.ndarray, values: np.ndarray) -> np.ndarray:
-    """Low-pass filtered finite-difference rate [unit/s] at each steering sample."""
-    rate = np.zeros(len(times))
-    for i in range(1, len(times)):
-        dt = times[i] - times[i - 1]
-        raw = (values[i] - values[i - 1]) / dt
-        rate[i] = rate[i - 1] + dt / (dt + STEER_RATE_TIME_CONSTANT) * (raw - rate[i - 1])
-    return rate
+def events(result: Any) -> Iterator[tuple[float, str, Any]]:
+    """Yield the samples of ``result`` as ``(t, input, value)`` in time order.
+
+    ``value`` is the road-wheel angle [rad] for ``steering``, the speed [m/s] for ``speed``
+    and ``(angular_velocity (3,), linear_acceleration (3,))`` in the IMU frame for ``imu``.
+    """
+    imu, steering, speed = result.imu, result.steering, result.speed_sensor
+    omega = np.column_stack([imu["gyro_x"], imu["gyro_y"], imu["gyro_z"]])
+    acc = np.column_stack([imu["acc_x"], imu["acc_y"], imu["acc_z"]])
+    streams = [
+        ((float(t), _ORDER["steering"], "steering", float(v))
+         for t, v in zip(steering["t"], steering["angle"])),
+        ((float(t), _ORDER["speed"], "speed", float(v))
+         for t, v in zip(speed["t"], speed["speed"])),
+        ((float(t), _ORDER["imu"], "imu", (omega[i], acc[i])) for i, t in enumerate(imu["t"])),
+    ]
+    for t, _, name, value in heapq.merge(*streams, key=lambda e: (e[0], e[1])):
+        yield t, name, value
+
+
+def feed(pipeline: RollPipeline, t: float, name: str, value: Any) -> StepResult | None:
+    """Give one sample to the pipeline; returns the step result for an IMU sample."""
+    if name == "steering":
+        pipeline.on_steering(t, value)
+    elif name == "speed":
+        pipeline.on_speed(t, value)
+    else:
+        return pipeline.on_imu(t, *value)
+    return None
 
 
 def run_core(result: Any, vehicle: VehicleParams,
              estimator_config: EstimatorConfig | None = None,
              prediction_config: PredictionConfig | None = None,
-             warning_config: WarningConfig | None = None) -> dict[str, np.ndarray]:
-    """Estimate, predict and warn over a :class:`roll_predictor.plant.SimulationResult`.
+             warning_config: WarningConfig | None = None,
+             input_config: InputConfig | None = None) -> dict[str, np.ndarray]:
+    """Estimate, predict and warn over a run with the pipeline the node uses.
 
     Args:
-        result: anything with ``imu`` (``t``, ``gyro_x``, ``gyro_z``, ``acc_y``, ...),
-            ``steering`` (``t``, ``angle`` road-wheel [rad]) and ``speed_sensor`` (``t``,
-            ``speed`` [m/s]) mappings of arrays; ``truth`` (``t``, ``ltr``, ``roll``) is
-            resampled onto the IMU stamps when present.
+        result: anything with ``imu`` (``t``, ``gyro_x/y/z`` [rad/s], ``acc_x/y/z`` [m/s²]),
+            ``steering`` (``t``, ``angle`` [rad]) and ``speed_sensor`` (``t``, ``speed``
+            [m/s]) mappings of arrays, e.g. a :class:`roll_predictor.plant.SimulationResult`;
+            ``truth`` (``t``, ``ltr``, ``roll``) is resampled onto the steps when present.
         vehicle: the vehicle the filter and predictor assume.
 
     Returns:
-        Arrays on the IMU stamps ``t`` [s]: ``active`` (bool), the estimate ``beta``, ``r``,
-        ``phi_dot``, ``phi`` and ``phi_std``; the prediction ``ltr``, ``ltr_std`` (now),
-        ``ltr_peak``, ``t_peak``, ``time_to_rollover`` (nan: no crossing),
-        ``exceedance_probability``, ``ltr_ahead`` (predicted mean LTR :data:`AHEAD` s ahead);
-        the held inputs ``speed``, ``delta``, ``delta_rate``; ``level`` (int); and, with a
-        truth, ``truth_ltr`` and ``truth_roll``. Inactive steps hold nan (level 0 logic input
-        None).
+        Arrays, one entry per filter step (IMU sample not dropped), at ``t`` [s]: ``active``
+        (bool), the estimate ``beta``, ``r``, ``phi_dot``, ``phi``, ``phi_std``, ``ay``; the
+        prediction ``ltr``, ``ltr_std`` (now), ``ltr_peak``, ``t_peak``, ``time_to_rollover``
+        (nan: no crossing), ``exceedance_probability``, ``ltr_ahead`` (predicted mean LTR
+        :data:`AHEAD` s ahead); the held inputs ``speed``, ``delta``; ``nis``; ``level``
+        (int); and, with a truth, ``truth_ltr`` and ``truth_roll``. Inactive steps hold nan.
     """
-    estimator = RollEstimator(vehicle, estimator_config or EstimatorConfig())
-    predictor = Predictor(vehicle, prediction_config or PredictionConfig(),
-                          noise=estimator.config.noise)
-    warning = WarningLogic(warning_config or WarningConfig())
-    imu, steering, speed_sensor = result.imu, result.steering, result.speed_sensor
-    t = np.asarray(imu["t"], dtype=float)
-    st, sv = np.asarray(steering["t"], dtype=float), np.asarray(steering["angle"], dtype=float)
-    delta = _held(st, sv, t)
-    delta_rate = _held(st, _steer_rate(st, sv), t)
-    speed = _held(np.asarray(speed_sensor["t"], dtype=float),
-                  np.asarray(speed_sensor["speed"], dtype=float), t)
-    channels = {"yaw_rate": np.asarray(imu["gyro_z"], dtype=float),
-                "roll_rate": np.asarray(imu["gyro_x"], dtype=float),
-                "lateral_accel": np.asarray(imu["acc_y"], dtype=float)}
-    out = {name: np.full(len(t), math.nan) for name in _FIELDS}
-    out.update(t=t, speed=speed, delta=delta, delta_rate=delta_rate,
-               active=np.zeros(len(t), dtype=bool), level=np.zeros(len(t), dtype=int))
-    for i in range(len(t)):
-        pred = None
-        if i > 0 and math.isfinite(delta[i]) and math.isfinite(speed[i]):
-            if estimator.predict(t[i] - t[i - 1], speed[i], delta[i]):
-                estimator.update({k: float(v[i]) for k, v in channels.items()})
-                pred = predictor.predict(estimator.state, estimator.covariance, speed[i],
-                                         delta[i], delta_rate[i])
-                _record(out, i, estimator, pred)
-        out["level"][i] = warning.update(float(t[i]), pred)
+    pipeline = RollPipeline(vehicle, estimator_config or EstimatorConfig(),
+                            prediction_config or PredictionConfig(),
+                            warning_config or WarningConfig(), input_config or InputConfig())
+    steps = [step for t, name, value in events(result)
+             if (step := feed(pipeline, t, name, value)) is not None]
+    out = collect(steps)
     truth = getattr(result, "truth", None)
     if truth is not None:
         for name in ("ltr", "roll"):
-            out[f"truth_{name}"] = np.interp(t, truth["t"], truth[name])
+            out[f"truth_{name}"] = np.interp(out["t"], truth["t"], truth[name])
     return out
 
 
-def _record(out: dict[str, np.ndarray], i: int, estimator: RollEstimator, pred: Any) -> None:
-    x, p = estimator.state, estimator.covariance
-    out["active"][i] = True
-    out["beta"][i], out["r"][i], out["phi_dot"][i], out["phi"][i] = x
-    out["phi_std"][i] = math.sqrt(max(p[3, 3], 0.0))
+def collect(steps: list[StepResult]) -> dict[str, np.ndarray]:
+    """Arrays of the step results (see :func:`run_core`)."""
+    n = len(steps)
+    out = {name: np.full(n, math.nan) for name in _FIELDS}
+    out.update(t=np.array([s.t for s in steps], dtype=float),
+               active=np.array([s.active for s in steps], dtype=bool),
+               level=np.array([s.warning_level for s in steps], dtype=int))
+    for i, step in enumerate(steps):
+        out["speed"][i], out["delta"][i] = step.speed, step.steer
+        if step.active:
+            _record(out, i, step)
+    return out
+
+
+def _record(out: dict[str, np.ndarray], i: int, step: StepResult) -> None:
+    pred = step.prediction
+    out["beta"][i], out["r"][i], out["phi_dot"][i], out["phi"][i] = step.state
+    out["phi_std"][i] = math.sqrt(max(step.covariance[3, 3], 0.0))
+    out["ay"][i], out["nis"][i] = step.ay, step.nis
     out["ltr"][i], out["ltr_std"][i] = pred.ltr_now, pred.ltr_now_std
     out["ltr_peak"][i], out["t_peak"][i] = pred.ltr_peak, pred.t_peak
     ttr = pred.time_to_rollover

@@ -1,12 +1,20 @@
 """Horizon prediction of the 3-DOF model: LTR, time to rollover and exceedance probability.
 
-From the filter's estimate ``x0 = [beta, r, phi_dot, phi]`` with covariance ``P0`` (4x4), the
-linear model discretised over ``step`` [s] is propagated over ``horizon`` [s]::
+From the filter's estimate ``x0 = [beta, r, phi_dot, phi, d_F, d_M]`` with covariance ``P0``
+(6x6; a 4-state estimate is taken with zero tyre-force disturbance), the linear model with the
+filter's tyre-force disturbance states (:func:`roll_predictor.estimator.dynamic_model`),
+discretised over ``step`` [s], is propagated over ``horizon`` [s]::
 
     x_k = F^k x0 + sum_{j<k} F^(k-1-j) G u_j,        P_k = F^k P0 F^k' + Q_k,
     Q_0 = 0,  Q_k+1 = F Q_k F' + Q
 
-with the steering ``u_j`` over step ``j`` given by the steering assumption:
+The disturbances carry what the linear tyres get wrong right now (friction saturation, load
+sensitivity); the current LTR (``ltr_now``) always includes them. Along the horizon
+``disturbance = 'hold'`` keeps them constant, i.e. trusts the current tyre-force deficit to
+persist while the steer is held; ``'decay'`` lets them relax as the filter's Gauss-Markov model
+does; ``'ignore'`` (default) drops them (pure linear tyres from the current model state).
+
+The steering ``u_j`` over step ``j`` is given by the steering assumption:
 
 ``hold``
     the current road-wheel angle held (the time-to-rollover convention of Chen & Peng);
@@ -47,14 +55,15 @@ import numpy as np
 from scipy.special import ndtr
 
 from .discrete import DiscreteModel, DiscreteModelCache
-from .estimator import FilterNoise
+from .estimator import N_DYNAMIC, FilterNoise, dynamic_model
 from .load_transfer import LinearOutput, ltr_output, roll_output
-from .model import continuous_matrices, mass_matrix, steady_state
+from .model import steady_state
 from .vehicle import GRAVITY, VehicleParams
 
 STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
 LIMITS: tuple[str, ...] = ("ltr", "roll")
 FRICTION_MODELS: tuple[str, ...] = ("none", "cap_steer")
+DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
 
 
@@ -82,6 +91,8 @@ class PredictionConfig:
         friction: ``'cap_steer'`` (steer clipped to the steady-state ``a_y = mu g`` angle) or
             ``'none'`` (plain linear prediction).
         mu: tyre-road friction coefficient of the friction limit.
+        disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
+            along the horizon (see the module docstring).
         speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
         min_speed: below this speed [m/s] the 1/V model is not valid (no prediction).
     """
@@ -95,6 +106,7 @@ class PredictionConfig:
     roll_limit: float = math.radians(6.0)
     friction: str = "cap_steer"
     mu: float = 0.9
+    disturbance: str = "ignore"
     speed_resolution: float = 0.25
     min_speed: float = 3.0
 
@@ -108,6 +120,7 @@ class PredictionConfig:
         "roll_limit": _num(0.001, 1.0, "rad"),
         "friction": _choice(FRICTION_MODELS),
         "mu": _num(0.05, 2.0, ""),
+        "disturbance": _choice(DISTURBANCES),
         "speed_resolution": _num(0.001, 5.0, "m/s"),
         "min_speed": _num(0.5, 50.0, "m/s"),
     }
@@ -148,7 +161,8 @@ class Prediction:
     """Result of one horizon prediction (times in seconds from the estimate's time).
 
     Attributes:
-        ltr_now: LTR of the current estimate (> 0 in a left turn).
+        ltr_now: LTR of the current estimate, tyre-force disturbances included (> 0 in a left
+            turn).
         ltr_now_std: its standard deviation.
         ltr_peak: signed predicted LTR at the peak of the predicted mean |LTR|.
         t_peak: time of that peak [s].
@@ -189,8 +203,8 @@ class Horizon:
 
     Attributes:
         t: (N+1,) times [s]; ``x[0]``, ``P[0]`` are the initial estimate.
-        x: (N+1, 4) state means ``[beta, r, phi_dot, phi]``.
-        P: (N+1, 4, 4) state covariances.
+        x: (N+1, 6) state means ``[beta, r, phi_dot, phi, d_F, d_M]``.
+        P: (N+1, 6, 6) state covariances.
         steer: (N+1,) road-wheel angle [rad] at ``t`` (feed-through of the outputs).
         inputs: (N,) road-wheel angle [rad] held over each step.
     """
@@ -208,9 +222,9 @@ class HorizonModel:
 
     Attributes:
         step: the discrete model over one step.
-        powers: (N+1, 4, 4) ``F^k``.
-        responses: (N+1, 4, N) ``F^(k-1-j) G`` in ``[k, :, j]`` for ``j < k``, zero otherwise.
-        noise: (N+1, 4, 4) ``Q_k``.
+        powers: (N+1, n, n) ``F^k``.
+        responses: (N+1, n, N) ``F^(k-1-j) G`` in ``[k, :, j]`` for ``j < k``, zero otherwise.
+        noise: (N+1, n, n) ``Q_k``.
         ltr: LTR output at this speed.
         max_steer: road-wheel angle [rad] whose steady-state ``|a_y|`` is ``mu g``.
     """
@@ -223,30 +237,19 @@ class HorizonModel:
     max_steer: float
 
 
-def model_noise_density(vehicle: VehicleParams, speed: float, noise: FilterNoise) -> np.ndarray:
-    """Continuous process noise density (4x4) of the model state at ``speed`` [m/s].
-
-    White lateral force, yaw moment and roll moment enter the equations of motion through the
-    mass matrix; white steering error enters through B (as in the estimator's noise model).
-    """
-    _, b = continuous_matrices(vehicle, speed)
-    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
-    psd = np.diag([noise.lateral_force_psd, noise.yaw_moment_psd, noise.roll_moment_psd])
-    return forcing @ psd @ forcing.T + noise.steer_psd * np.outer(b, b)
-
-
 def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput, max_steer: float
                         ) -> HorizonModel:
     """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model."""
     f, g, q = step.F, step.G, step.Q
-    powers = np.empty((n_steps + 1, 4, 4))
-    noise = np.empty((n_steps + 1, 4, 4))
-    powers[0], noise[0] = np.eye(4), 0.0
+    n = f.shape[0]
+    powers = np.empty((n_steps + 1, n, n))
+    noise = np.empty((n_steps + 1, n, n))
+    powers[0], noise[0] = np.eye(n), 0.0
     for k in range(n_steps):  # once per speed bin, not per prediction
         powers[k + 1] = f @ powers[k]
         noise[k + 1] = f @ noise[k] @ f.T + q
     impulse = powers[:n_steps] @ g  # (N, 4): F^i G
-    responses = np.zeros((n_steps + 1, 4, n_steps))
+    responses = np.zeros((n_steps + 1, n, n_steps))
     for k in range(1, n_steps + 1):
         responses[k, :, :k] = impulse[k - 1::-1].T
     return HorizonModel(step, powers, responses, 0.5 * (noise + noise.transpose(0, 2, 1)),
@@ -275,11 +278,12 @@ class Predictor:
         self._models: OrderedDict[float, HorizonModel] = OrderedDict()
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
-        self._roll = roll_output()
+        self._roll = roll_output(N_DYNAMIC)
 
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        a, b = continuous_matrices(self.vehicle, speed)
-        return a, b, model_noise_density(self.vehicle, speed, self.noise)
+        # 'ignore' starts them at zero and holds them there: the plain linear model.
+        mode = "decay" if self.config.disturbance == "decay" else "hold"
+        return dynamic_model(self.vehicle, speed, self.noise, mode)
 
     def horizon_model(self, speed: float) -> HorizonModel:
         """Precomputed horizon matrices for ``speed`` [m/s] (cached per speed bin).
@@ -314,8 +318,9 @@ class Predictor:
         """State mean and covariance along the horizon (vectorised).
 
         Args:
-            x: state ``[beta, r, phi_dot, phi]`` (extra bias entries are ignored).
-            P: its covariance (the leading 4x4 block is used).
+            x: state ``[beta, r, phi_dot, phi]``, optionally followed by the filter's
+                disturbances ``d_F, d_M`` (further bias entries are ignored).
+            P: its covariance (the matching leading block is used).
             speed: forward speed [m/s], held over the horizon.
             delta: current road-wheel angle [rad] (> 0 left).
             delta_rate: current steering rate [rad/s] (used by ``'extrapolate'``).
@@ -324,8 +329,7 @@ class Predictor:
 
     def _propagate(self, model: HorizonModel, x: np.ndarray, P: np.ndarray, delta: float,
                    delta_rate: float) -> Horizon:
-        x0 = np.asarray(x, dtype=float)[:4]
-        p0 = np.asarray(P, dtype=float)[:4, :4]
+        x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
         steer = self._capped(self.steering_profile(delta, delta_rate), model)
         inputs = 0.5 * (steer[:-1] + steer[1:])
         means = model.powers @ x0 + model.responses @ inputs
@@ -349,13 +353,26 @@ class Predictor:
         else:
             risk_mean, risk_std, limit = roll_mean, roll_std, self.config.roll_limit
         peak = int(np.argmax(np.abs(ltr_mean)))
+        now, now_std = model.ltr.value_and_std(*_dynamic(x, P, True), delta)
         return Prediction(
-            ltr_now=float(ltr_mean[0]), ltr_now_std=float(ltr_std[0]),
+            ltr_now=now, ltr_now_std=now_std,
             ltr_peak=float(ltr_mean[peak]), t_peak=float(self.t[peak]),
             time_to_rollover=first_crossing(self.t, np.abs(risk_mean), limit),
             exceedance_probability=exceedance_probability(risk_mean, risk_std, limit),
             limit=self.config.limit, t=self.t, ltr_mean=ltr_mean, ltr_std=ltr_std,
             roll_mean=roll_mean, roll_std=roll_std, steer=hz.steer)
+
+
+def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Leading ``[beta, r, phi_dot, phi, d_F, d_M]`` block, zero-padded, disturbances optional."""
+    x = np.asarray(x, dtype=float)
+    P = np.asarray(P, dtype=float)
+    m = min(len(x), N_DYNAMIC if disturbances else 4)
+    x0 = np.zeros(N_DYNAMIC)
+    p0 = np.zeros((N_DYNAMIC, N_DYNAMIC))
+    x0[:m] = x[:m]
+    p0[:m, :m] = P[:m, :m]
+    return x0, p0
 
 
 def _output_along(output: LinearOutput, hz: Horizon) -> tuple[np.ndarray, np.ndarray]:

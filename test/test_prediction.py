@@ -20,6 +20,8 @@ LOADED = PRESETS["paper_loaded"]
 SPEED = 80 / 3.6
 X0 = np.array([0.005, 0.08, 0.02, 0.015])
 P0 = np.diag([1e-4, 4e-4, 1e-3, 2e-4]) + 1e-5
+X6 = np.r_[X0, -800.0, 300.0]  # with the filter's tyre-force disturbances
+P6 = np.diag([1e-4, 4e-4, 1e-3, 2e-4, 1e6, 1e6]) + 1e-5
 
 
 def _loop(predictor, x, p, speed, inputs):
@@ -32,29 +34,34 @@ def _loop(predictor, x, p, speed, inputs):
     return np.array(xs), np.array(ps)
 
 
-@pytest.mark.parametrize("steering", ["hold", "extrapolate"])
-def test_vectorised_equals_loop(steering):
-    predictor = Predictor(LOADED, PredictionConfig(steering=steering))
-    hz = predictor.propagate(X0, P0, SPEED, 0.04, delta_rate=0.1)
-    xs, ps = _loop(predictor, X0, P0, SPEED, hz.inputs)
-    np.testing.assert_allclose(hz.x, xs, rtol=0, atol=1e-10)
-    np.testing.assert_allclose(hz.P, ps, rtol=0, atol=1e-10)
-    pred = predictor.predict(X0, P0, SPEED, 0.04, delta_rate=0.1)
+@pytest.mark.parametrize("steering, disturbance", [
+    ("hold", "hold"), ("extrapolate", "hold"), ("hold", "decay"), ("hold", "ignore")])
+def test_vectorised_equals_loop(steering, disturbance):
+    predictor = Predictor(LOADED, PredictionConfig(steering=steering, disturbance=disturbance))
+    hz = predictor.propagate(X6, P6, SPEED, 0.04, delta_rate=0.1)
+    x0, p0 = X6.copy(), P6.copy()
+    if disturbance == "ignore":
+        x0[4:] = 0.0
+        p0[4:, :] = p0[:, 4:] = 0.0
+    xs, ps = _loop(predictor, x0, p0, SPEED, hz.inputs)
+    np.testing.assert_allclose(hz.x, xs, rtol=1e-12, atol=1e-10)
+    np.testing.assert_allclose(hz.P, ps, rtol=1e-12, atol=1e-10)
+    pred = predictor.predict(X6, P6, SPEED, 0.04, delta_rate=0.1)
     out = predictor.horizon_model(SPEED).ltr
     ltr_loop = xs @ out.row + out.feed * hz.steer
     std_loop = np.sqrt([out.variance(pk) for pk in ps])
     np.testing.assert_allclose(pred.ltr_mean, ltr_loop, atol=1e-10)
     np.testing.assert_allclose(pred.ltr_std, std_loop, atol=1e-10)
-    assert pred.ltr_now == pytest.approx(out.value(X0, 0.04))
+    assert pred.ltr_now == pytest.approx(out.value(X6, 0.04))  # disturbances always included
     assert pred.t[0] == 0 and pred.t[-1] == pytest.approx(3.0) and len(pred.t) == 61
 
 
 def test_extra_bias_states_are_ignored():
     predictor = Predictor(LOADED)
-    x7 = np.r_[X0, 0.3, 0.01, 0.02]
-    p7 = np.eye(7) * 1e-3
-    p7[:4, :4] = P0
-    a, b = predictor.predict(x7, p7, SPEED, 0.02), predictor.predict(X0, P0, SPEED, 0.02)
+    x7 = np.r_[X6, 0.3, 0.01, 0.02]
+    p7 = np.eye(9) * 1e-3
+    p7[:6, :6] = P6
+    a, b = predictor.predict(x7, p7, SPEED, 0.02), predictor.predict(X6, P6, SPEED, 0.02)
     np.testing.assert_array_equal(a.ltr_mean, b.ltr_mean)
 
 
@@ -65,7 +72,7 @@ def test_long_horizon_reaches_steady_state():
     centre = predictor.horizon_model(SPEED).step.speed
     ss = steady_state(LOADED, centre)
     expected = delta * np.array([ss.sideslip_gain, ss.yaw_rate_gain, 0.0, ss.roll_gain])
-    np.testing.assert_allclose(hz.x[-1], expected, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(hz.x[-1, :4], expected, rtol=1e-6, atol=1e-9)
     # The covariance converges too (stable model): the last steps barely change.
     assert np.max(np.abs(hz.P[-1] - hz.P[-2])) < 1e-9 * np.max(np.abs(hz.P[-1]))
 

@@ -1,0 +1,288 @@
+"""Time-aligned sensor samples to estimates, predictions and warnings (the node's core).
+
+:class:`RollPipeline` is what the ROS node, the bag replay and the offline evaluation all run:
+it takes timestamped steering, speed and IMU samples (message time, seconds), keeps the latest
+steering and speed (zero-order hold), and on each IMU sample predicts the filter over the step
+since the previous IMU sample, updates it, propagates the prediction horizon and updates the
+warning level. Bad input never reaches the filter: non-finite values, duplicate and out-of-order
+stamps are dropped and counted per input; a backward jump larger than ``backward_jump`` (a bag
+that loops) and a forward gap beyond ``max_gap`` re-initialise the filter (keeping learned sensor
+biases); steering or speed older than ``input_timeout`` in message time make the estimate inactive
+instead of propagating on stale data.
+
+IMU vectors are given in the IMU frame and rotated into the vehicle frame (x forward, y left,
+z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame).
+The steering input is converted to a road-wheel angle as ``(raw - offset) / ratio``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from .estimator import EstimatorConfig, RollEstimator
+from .prediction import Prediction, PredictionConfig, Predictor
+from .vehicle import VehicleParams
+from .warning import WarningConfig, WarningLogic
+
+INPUTS: tuple[str, ...] = ("imu", "steering", "speed")
+
+
+def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rotation from the IMU frame to the vehicle frame, ``R = Rz(yaw) Ry(pitch) Rx(roll)``."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+@dataclass(frozen=True)
+class InputConfig:
+    """How raw inputs are turned into model inputs, and the time rules (seconds).
+
+    Attributes:
+        steering_ratio: raw steering units per road-wheel radian (1 for a road-wheel angle,
+            e.g. 20 for a steering-wheel angle in rad).
+        steering_offset: raw steering value when the wheels point straight ahead.
+        imu_rotation: (roll, pitch, yaw) [rad] of the IMU frame in the vehicle frame.
+        input_timeout: steering or speed older than this [s] (message time) is stale.
+        max_gap: an IMU gap longer than this [s] re-initialises the filter.
+        backward_jump: an IMU stamp this much [s] before the previous one is a time jump
+            (reset), a smaller step back is an out-of-order sample (dropped).
+        steer_rate_time_constant: low-pass time constant [s] of the steering-rate estimate.
+    """
+
+    steering_ratio: float = 1.0
+    steering_offset: float = 0.0
+    imu_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    input_timeout: float = 0.5
+    max_gap: float = 0.5
+    backward_jump: float = 1.0
+    steer_rate_time_constant: float = 0.1
+
+    def __post_init__(self) -> None:
+        """Validate ranges; ``ValueError`` names the parameter."""
+        ranges = {"steering_ratio": (0.05, 100.0), "steering_offset": (-10.0, 10.0),
+                  "input_timeout": (0.001, 60.0), "max_gap": (0.001, 60.0),
+                  "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0)}
+        for name, (low, high) in ranges.items():
+            value = getattr(self, name)
+            if not math.isfinite(value) or not low <= value <= high:
+                raise ValueError(f"{name} = {value} is outside [{low}, {high}]")
+        if len(self.imu_rotation) != 3 or not all(
+                math.isfinite(a) and abs(a) <= math.pi for a in self.imu_rotation):
+            raise ValueError("imu.rotation must be three finite angles in [-pi, pi] rad")
+
+
+@dataclass
+class StepResult:
+    """Everything one filter step produces (SI units, radians, seconds).
+
+    ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
+    """
+
+    t: float
+    active: bool
+    state: np.ndarray
+    covariance: np.ndarray
+    ay: float
+    ay_var: float
+    ltr: float
+    prediction: Prediction | None
+    warning_level: int
+    nis: float
+    accepted: tuple[str, ...]
+    rejected: tuple[str, ...]
+    speed: float
+    steer: float
+
+
+@dataclass
+class _Held:
+    """Latest sample of a held input."""
+
+    t: float = math.nan
+    value: float = math.nan
+
+
+@dataclass
+class InputHealth:
+    """Per-input counters for diagnostics."""
+
+    received: int = 0
+    last_stamp: float = math.nan
+    dropped: Counter = field(default_factory=Counter)
+
+
+class RollPipeline:
+    """Estimator, predictor and warning logic behind one time-keeping front."""
+
+    def __init__(self, vehicle: VehicleParams, estimator: EstimatorConfig = EstimatorConfig(),
+                 prediction: PredictionConfig = PredictionConfig(),
+                 warning: WarningConfig = WarningConfig(),
+                 inputs: InputConfig = InputConfig()) -> None:
+        self.vehicle = vehicle
+        self.inputs = inputs
+        self.estimator = RollEstimator(vehicle, estimator)
+        self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
+        self.warning = WarningLogic(warning)
+        self._rotation = rotation_matrix(*inputs.imu_rotation)
+        self._steer = _Held()
+        self._speed = _Held()
+        self._steer_rate = 0.0
+        self._last_imu = math.nan
+        self.health = {name: InputHealth() for name in INPUTS}
+        self.resets: Counter = Counter()
+        self.inactive_reason = "waiting for inputs"
+
+    # ----------------------------------------------------------------------- configuration
+    def configure(self, vehicle: VehicleParams | None = None,
+                  estimator: EstimatorConfig | None = None,
+                  prediction: PredictionConfig | None = None,
+                  warning: WarningConfig | None = None,
+                  inputs: InputConfig | None = None) -> None:
+        """Change configuration at run time, keeping the estimate where the state layout allows."""
+        if vehicle is not None or estimator is not None:
+            old = self.estimator
+            self.vehicle = vehicle or self.vehicle
+            self.estimator = RollEstimator(self.vehicle, estimator or old.config)
+            if self.estimator.n == old.n:
+                self.estimator.x, self.estimator.P = old.x.copy(), old.P.copy()
+                self.estimator.active = old.active
+                self.estimator.model = None
+        if vehicle is not None or estimator is not None or prediction is not None:
+            self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
+                                       noise=self.estimator.config.noise)
+        if warning is not None:
+            self.warning = WarningLogic(warning)
+        if inputs is not None:
+            self.inputs = inputs
+            self._rotation = rotation_matrix(*inputs.imu_rotation)
+
+    def reset(self, reason: str) -> None:
+        """Re-initialise filter and warning logic (keeping sensor biases); count the reason."""
+        self.resets[reason] += 1
+        self.estimator.reset(keep_biases=True)
+        self.warning.reset()
+        self._last_imu = math.nan
+        self.inactive_reason = f"reset: {reason}"
+
+    # ----------------------------------------------------------------------- held inputs
+    def _accept_held(self, name: str, held: _Held, t: float, value: float) -> bool:
+        health = self.health[name]
+        health.received += 1
+        if not (math.isfinite(t) and math.isfinite(value)):
+            health.dropped["non-finite"] += 1
+            return False
+        if math.isfinite(held.t) and t <= held.t:
+            if t < held.t - self.inputs.backward_jump:
+                held.t = math.nan  # time jump: start this input afresh
+            else:
+                health.dropped["duplicate" if t == held.t else "out-of-order"] += 1
+                return False
+        health.last_stamp = t
+        return True
+
+    def on_steering(self, t: float, raw: float) -> bool:
+        """Steering sample at message time ``t`` [s], raw units; returns whether it was used."""
+        if not self._accept_held("steering", self._steer, t, raw):
+            return False
+        delta = (raw - self.inputs.steering_offset) / self.inputs.steering_ratio
+        if math.isfinite(self._steer.t):
+            dt = t - self._steer.t
+            rate = (delta - self._steer.value) / dt
+            alpha = dt / (dt + self.inputs.steer_rate_time_constant)
+            self._steer_rate += alpha * (rate - self._steer_rate)
+        self._steer = _Held(t, delta)
+        return True
+
+    def on_speed(self, t: float, speed: float) -> bool:
+        """Forward speed sample [m/s] at message time ``t`` [s]; returns whether it was used."""
+        if not self._accept_held("speed", self._speed, t, speed):
+            return False
+        if abs(speed) > 100.0:
+            self.health["speed"].dropped["out-of-range"] += 1
+            return False
+        self._speed = _Held(t, speed)
+        return True
+
+    def input_age(self, name: str, now: float) -> float:
+        """Age [s] of the latest steering or speed sample at time ``now`` (inf if none)."""
+        held = self._steer if name == "steering" else self._speed
+        return now - held.t if math.isfinite(held.t) else math.inf
+
+    # ----------------------------------------------------------------------- IMU step
+    def on_imu(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
+               std: Mapping[str, float] | None = None) -> StepResult | None:
+        """One filter step on an IMU sample (vectors in the IMU frame, rad/s and m/s²).
+
+        Returns None when the sample is dropped (bad stamp), else the step's result.
+        """
+        health = self.health["imu"]
+        health.received += 1
+        if not math.isfinite(t):
+            health.dropped["non-finite stamp"] += 1
+            return None
+        dt = t - self._last_imu if math.isfinite(self._last_imu) else math.nan
+        if dt <= 0.0:
+            if dt < -self.inputs.backward_jump:
+                self.reset("time jump backwards")
+                dt = math.nan
+            else:
+                health.dropped["duplicate" if dt == 0.0 else "out-of-order"] += 1
+                return None
+        elif dt > self.inputs.max_gap:
+            self.reset("gap")
+            dt = math.nan
+        health.last_stamp = t
+        self._last_imu = t
+        z = self._channels(angular_velocity, linear_acceleration)
+        active = math.isfinite(dt) and self._propagate(t, dt)
+        report = self.estimator.update(z, std) if active else None
+        return self._result(t, active, report)
+
+    def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
+                  ) -> dict[str, float]:
+        omega = self._rotation @ np.asarray(angular_velocity, dtype=float)
+        acc = self._rotation @ np.asarray(linear_acceleration, dtype=float)
+        z = {"yaw_rate": omega[2], "roll_rate": omega[0], "lateral_accel": acc[1]}
+        bad = [k for k, v in z.items() if not math.isfinite(v)]
+        if bad:
+            self.health["imu"].dropped["non-finite channel"] += 1
+        return {k: float(v) for k, v in z.items() if k not in bad}
+
+    def _propagate(self, t: float, dt: float) -> bool:
+        timeout = self.inputs.input_timeout
+        for name in ("steering", "speed"):
+            if self.input_age(name, t) > timeout:
+                self.inactive_reason = f"{name} missing or stale"
+                self.estimator.active = False
+                return False
+        if not self.estimator.predict(dt, self._speed.value, self._steer.value):
+            self.inactive_reason = "speed below minimum"
+            return False
+        self.inactive_reason = ""
+        return True
+
+    def _result(self, t: float, active: bool, report) -> StepResult:
+        est = self.estimator
+        if not active:
+            nan4 = np.full(4, math.nan)
+            level = self.warning.update(t, None)
+            return StepResult(t, False, nan4, np.full((4, 4), math.nan), math.nan, math.nan,
+                              math.nan, None, level, math.nan, (), (), self._speed.value,
+                              self._steer.value)
+        x, p = est.dynamic_state
+        ay, ay_var = est.lateral_acceleration()
+        speed, delta = est.model.speed, est.delta
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate)
+        level = self.warning.update(t, pred)
+        return StepResult(t, True, x[:4], p[:4, :4], ay, ay_var, pred.ltr_now, pred, level,
+                          report.nis, report.accepted, report.rejected, self._speed.value, delta)
