@@ -24,7 +24,7 @@ from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
 
 LIMIT = 0.9
-FRICTION = ("none", "cap_steer")
+FRICTION = ("none", "brush")
 
 
 def timing(repeats: int = 5000) -> None:

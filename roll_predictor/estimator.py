@@ -153,14 +153,15 @@ class UpdateReport:
 
 
 def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
-                  disturbance: str = "decay") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  disturbance: str = "decay", driven: bool = True
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Continuous ``(A, B, Qc)`` of ``[beta, r, phi_dot, phi, d_F, d_M]`` at ``speed`` [m/s].
 
     The 3-DOF model with the tyre-force disturbances entering the lateral and yaw equations
     through the mass matrix; white lateral force, yaw moment, roll moment and steering noise.
     ``disturbance = 'decay'`` makes d_F, d_M first-order Gauss-Markov processes (time constant
-    and stationary spread from ``noise``); ``'hold'`` keeps them constant and noise-free (what
-    a prediction that trusts the current tyre-force deficit to persist assumes).
+    and stationary spread from ``noise``; ``driven = False`` leaves out their driving noise, so
+    they only relax towards zero); ``'hold'`` keeps them constant and noise-free.
     """
     if disturbance not in DISTURBANCE_MODES:
         raise ValueError(f"disturbance = {disturbance!r} must be one of {DISTURBANCE_MODES}")
@@ -178,8 +179,9 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
     if disturbance == "decay":
         tau = noise.disturbance_time_constant
         a[DIST_F, DIST_F] = a[DIST_M, DIST_M] = -1.0 / tau
-        qc[DIST_F, DIST_F] = 2.0 * noise.disturbance_force_std ** 2 / tau
-        qc[DIST_M, DIST_M] = 2.0 * noise.disturbance_moment_std ** 2 / tau
+        if driven:
+            qc[DIST_F, DIST_F] = 2.0 * noise.disturbance_force_std ** 2 / tau
+            qc[DIST_M, DIST_M] = 2.0 * noise.disturbance_moment_std ** 2 / tau
     return a, b, qc
 
 

@@ -10,9 +10,10 @@ discretised over ``step`` [s], is propagated over ``horizon`` [s]::
 
 The disturbances carry what the linear tyres get wrong right now (friction saturation, load
 sensitivity); the current LTR (``ltr_now``) always includes them. Along the horizon
-``disturbance = 'hold'`` keeps them constant, i.e. trusts the current tyre-force deficit to
-persist while the steer is held; ``'decay'`` lets them relax as the filter's Gauss-Markov model
-does; ``'ignore'`` (default) drops them (pure linear tyres from the current model state).
+``disturbance = 'decay'`` (default) relaxes them towards zero with the filter's time constant,
+so the prediction starts from the tyre forces the truck has now and settles where the friction
+model below puts it; ``'hold'`` keeps them constant (trusts the current deficit to persist);
+``'ignore'`` drops them (pure linear tyres from the current model state).
 
 The steering ``u_j`` over step ``j`` is given by the steering assumption:
 
@@ -30,11 +31,13 @@ horizon). The LTR (:mod:`roll_predictor.load_transfer`) along the horizon is Gau
 noise model (:class:`roll_predictor.estimator.FilterNoise`), so the spread grows with the
 horizon as the filter's own one-step uncertainty would.
 
-Friction limit (``friction = 'cap_steer'``): linear tyres keep building lateral force with steer
-while a real truck slides near ``|a_y| = mu g``, which makes the held-steer prediction
-pessimistic (MODEL.md). The steering along the horizon is therefore clipped to the angle whose
-steady-state lateral acceleration is ``mu g`` at the current speed; ``friction = 'none'`` keeps
-the plain linear prediction.
+Friction limit (``friction = 'brush'``): linear tyres keep building lateral force with steer
+while a real truck's tyres saturate (and cannot exceed ``|a_y| = mu g``), which makes the
+held-steer prediction pessimistic (MODEL.md). The steering along the horizon is therefore
+replaced by its *equivalent* angle: the one whose linear steady state is the steady turn of the
+same truck on brush tyres of friction ``mu`` (:mod:`roll_predictor.steady_cornering`), so the
+linear transient settles where saturating tyres would; ``friction = 'none'`` keeps the plain
+linear prediction.
 
 Time to rollover is the first time the predicted mean ``|LTR|`` (or ``|phi|`` with
 ``limit = 'roll'``) reaches the limit, linearly interpolated between steps, ``None`` when it does
@@ -57,12 +60,12 @@ from scipy.special import ndtr
 from .discrete import DiscreteModel, DiscreteModelCache
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model
 from .load_transfer import LinearOutput, ltr_output, roll_output
-from .model import steady_state
-from .vehicle import GRAVITY, VehicleParams
+from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
+from .vehicle import VehicleParams
 
 STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
 LIMITS: tuple[str, ...] = ("ltr", "roll")
-FRICTION_MODELS: tuple[str, ...] = ("none", "cap_steer")
+FRICTION_MODELS: tuple[str, ...] = ("none", "brush")
 DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
 
@@ -88,8 +91,8 @@ class PredictionConfig:
             users without track geometry).
         ltr_limit: LTR limit of the time to rollover (1 = wheel lift).
         roll_limit: roll-angle limit [rad] of the ``'roll'`` alternative.
-        friction: ``'cap_steer'`` (steer clipped to the steady-state ``a_y = mu g`` angle) or
-            ``'none'`` (plain linear prediction).
+        friction: ``'brush'`` (steer replaced by its brush-tyre equivalent, see the module
+            docstring) or ``'none'`` (plain linear prediction).
         mu: tyre-road friction coefficient of the friction limit.
         disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
             along the horizon (see the module docstring).
@@ -104,9 +107,9 @@ class PredictionConfig:
     limit: str = "ltr"
     ltr_limit: float = 0.9
     roll_limit: float = math.radians(6.0)
-    friction: str = "cap_steer"
+    friction: str = "brush"
     mu: float = 0.9
-    disturbance: str = "ignore"
+    disturbance: str = "decay"
     speed_resolution: float = 0.25
     min_speed: float = 3.0
 
@@ -226,7 +229,7 @@ class HorizonModel:
         responses: (N+1, n, N) ``F^(k-1-j) G`` in ``[k, :, j]`` for ``j < k``, zero otherwise.
         noise: (N+1, n, n) ``Q_k``.
         ltr: LTR output at this speed.
-        max_steer: road-wheel angle [rad] whose steady-state ``|a_y|`` is ``mu g``.
+        cornering: steady turn on brush tyres (the friction limit) at this speed.
     """
 
     step: DiscreteModel
@@ -234,11 +237,11 @@ class HorizonModel:
     responses: np.ndarray
     noise: np.ndarray
     ltr: LinearOutput
-    max_steer: float
+    cornering: CorneringTable
 
 
-def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput, max_steer: float
-                        ) -> HorizonModel:
+def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
+                        cornering: CorneringTable) -> HorizonModel:
     """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model."""
     f, g, q = step.F, step.G, step.Q
     n = f.shape[0]
@@ -253,7 +256,7 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput, ma
     for k in range(1, n_steps + 1):
         responses[k, :, :k] = impulse[k - 1::-1].T
     return HorizonModel(step, powers, responses, 0.5 * (noise + noise.transpose(0, 2, 1)),
-                        ltr, max_steer)
+                        ltr, cornering)
 
 
 class Predictor:
@@ -281,9 +284,11 @@ class Predictor:
         self._roll = roll_output(N_DYNAMIC)
 
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        # 'ignore' starts them at zero and holds them there: the plain linear model.
+        # 'ignore' starts them at zero and holds them there: the plain linear model. 'decay'
+        # relaxes the current deficit with the filter's time constant (not driven further: the
+        # steady state is the friction model's job).
         mode = "decay" if self.config.disturbance == "decay" else "hold"
-        return dynamic_model(self.vehicle, speed, self.noise, mode)
+        return dynamic_model(self.vehicle, speed, self.noise, mode, driven=False)
 
     def horizon_model(self, speed: float) -> HorizonModel:
         """Precomputed horizon matrices for ``speed`` [m/s] (cached per speed bin).
@@ -295,11 +300,9 @@ class Predictor:
         if model is not None:
             self._models.move_to_end(step.speed)
             return model
-        gain = steady_state(self.vehicle, step.speed).lateral_acceleration_gain
-        max_steer = self.config.mu * GRAVITY / abs(gain)
         model = build_horizon_model(step, self.config.n_steps,
                                     ltr_output(self.vehicle, step.A, step.B, step.speed),
-                                    max_steer)
+                                    cornering_table(self.vehicle, step.speed, self.config.mu))
         self._models[step.speed] = model
         if len(self._models) > self.max_entries:
             self._models.popitem(last=False)
@@ -330,16 +333,16 @@ class Predictor:
     def _propagate(self, model: HorizonModel, x: np.ndarray, P: np.ndarray, delta: float,
                    delta_rate: float) -> Horizon:
         x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
-        steer = self._capped(self.steering_profile(delta, delta_rate), model)
+        steer = self._effective(self.steering_profile(delta, delta_rate), model)
         inputs = 0.5 * (steer[:-1] + steer[1:])
         means = model.powers @ x0 + model.responses @ inputs
         covs = model.powers @ p0 @ model.powers.transpose(0, 2, 1) + model.noise
         return Horizon(self.t, means, covs, steer, inputs)
 
-    def _capped(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
+    def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
         if self.config.friction == "none":
             return steer
-        return np.clip(steer, -model.max_steer, model.max_steer)
+        return equivalent_steer(model.cornering, steer)
 
     def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
                 delta_rate: float = 0.0) -> Prediction:

@@ -66,7 +66,7 @@ def test_extra_bias_states_are_ignored():
 
 
 def test_long_horizon_reaches_steady_state():
-    predictor = Predictor(LOADED, PredictionConfig(horizon=30.0, step=0.05))
+    predictor = Predictor(LOADED, PredictionConfig(horizon=30.0, step=0.05, friction="none"))
     delta = 0.01
     hz = predictor.propagate(np.zeros(4), np.zeros((4, 4)), SPEED, delta)
     centre = predictor.horizon_model(SPEED).step.speed
@@ -146,8 +146,8 @@ def test_first_crossing_interpolates():
 
 
 def test_extrapolate_differs_from_hold_in_the_expected_direction():
-    hold = Predictor(LOADED, PredictionConfig(steering="hold"))
-    extra = Predictor(LOADED, PredictionConfig(steering="extrapolate",
+    hold = Predictor(LOADED, PredictionConfig(steering="hold", friction="none"))
+    extra = Predictor(LOADED, PredictionConfig(steering="extrapolate", friction="none",
                                                steer_rate_time_constant=0.3))
     args = (np.zeros(4), P0, SPEED, 0.03)
     h, e = hold.predict(*args, delta_rate=0.1), extra.predict(*args, delta_rate=0.1)
@@ -177,21 +177,23 @@ def test_roll_limit_alternative():
     assert pred.roll_std[0] == pytest.approx(math.sqrt(P0[3, 3]))
 
 
-def test_friction_cap_reduces_predicted_peak():
-    linear = Predictor(PRESETS["paper_unloaded"], PredictionConfig(friction="none"))
-    capped = Predictor(PRESETS["paper_unloaded"], PredictionConfig(friction="cap_steer", mu=0.9))
+def test_brush_friction_reduces_predicted_peak_and_respects_mu_g():
+    vehicle = PRESETS["paper_unloaded"]
+    linear = Predictor(vehicle, PredictionConfig(friction="none"))
+    brush = Predictor(vehicle, PredictionConfig(friction="brush", mu=0.9))
     speed = 60 / 3.6
-    model = capped.horizon_model(speed)
-    big = 2.0 * model.max_steer
-    lin, cap = (p.predict(np.zeros(4), P0, speed, big) for p in (linear, capped))
-    assert abs(cap.ltr_peak) < abs(lin.ltr_peak)
-    np.testing.assert_allclose(cap.steer, model.max_steer)
-    # The capped steady state is the mu g one.
-    gain = steady_state(PRESETS["paper_unloaded"], model.step.speed).lateral_acceleration_gain
-    assert abs(gain) * model.max_steer == pytest.approx(0.9 * 9.81)
-    small = 0.5 * model.max_steer
-    np.testing.assert_array_equal(linear.predict(X0, P0, speed, small).ltr_mean,
-                                  capped.predict(X0, P0, speed, small).ltr_mean)
+    model = brush.horizon_model(speed)
+    gain = steady_state(vehicle, model.step.speed).lateral_acceleration_gain
+    big = 2.0 * 0.9 * 9.81 / gain  # linear steady state at twice mu g
+    lin, sat = (p.predict(np.zeros(4), P0, speed, big) for p in (linear, brush))
+    assert abs(sat.ltr_peak) < abs(lin.ltr_peak)
+    # The held steer is replaced by one whose linear steady a_y is the saturated one (< mu g).
+    assert np.all(np.abs(sat.steer) * gain <= 0.9 * 9.81 + 1e-9)
+    # Small steer: brush tyres are nearly linear (within their cubic term).
+    small = 0.05 * big
+    a = linear.predict(X0, P0, speed, small).ltr_mean
+    b = brush.predict(X0, P0, speed, small).ltr_mean
+    assert np.max(np.abs(a - b)) < 0.02 * np.max(np.abs(a))
 
 
 def test_low_speed_raises():
