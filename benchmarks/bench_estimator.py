@@ -1,0 +1,87 @@
+"""Estimator accuracy against the alternatives on the truth plant, and per-step cost.
+
+Prints, per preset and scenario (mean over seeds), the filter's roll and side-slip RMSE and the
+roll RMSE of kinematic roll, quasi-static roll and the open-loop model, with the ratio of the
+filter to the best alternative; then the median and p99 cost of one filter step (predict +
+update) and of one full pipeline step (filter + horizon prediction + warning logic).
+
+    .venv/bin/python benchmarks/bench_estimator.py [--seeds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+
+from roll_predictor.accuracy import ALTERNATIVES, roll_accuracy
+from roll_predictor.estimator import RollEstimator
+from roll_predictor.offline import events, feed
+from roll_predictor.pipeline import RollPipeline
+from roll_predictor.plant import simulate
+from roll_predictor.vehicle import PRESETS
+
+SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "fishhook",
+             "normal_driving", "straight", "banked_straight")
+
+
+def accuracy_table(seeds: int) -> None:
+    """Print the accuracy table (RMSE in degrees, mean over ``seeds``)."""
+    head = (f"{'preset':15s} {'scenario':16s} {'roll':>6s} {'beta':>6s} "
+            + " ".join(f"{n:>12s}" for n in ALTERNATIVES) + f" {'filter/best':>11s}")
+    print(head)
+    for name, vehicle in PRESETS.items():
+        for scenario in SCENARIOS:
+            rows = [roll_accuracy(simulate(scenario, vehicle, seed=s), vehicle)
+                    for s in range(seeds)]
+            mean = {k: statistics.fmean(r[k] for r in rows) for k in rows[0]}
+            alts = " ".join(f"{mean[n]:12.3f}" for n in ALTERNATIVES)
+            print(f"{name:15s} {scenario:16s} {mean['filter_roll']:6.3f} "
+                  f"{mean['filter_beta']:6.3f} {alts} "
+                  f"{mean['filter_roll'] / mean['best_alternative']:11.2f}", flush=True)
+
+
+def _quantiles(samples: list[float]) -> str:
+    us = np.array(samples) * 1e6
+    return f"median {np.median(us):6.1f} us, p99 {np.percentile(us, 99):6.1f} us"
+
+
+def step_costs() -> None:
+    """Print the per-step cost of the filter alone and of the whole pipeline."""
+    vehicle = PRESETS["paper_loaded"]
+    result = simulate("normal_driving", vehicle, seed=0)
+    imu = result.imu
+    est = RollEstimator(vehicle)
+    speed = float(np.median(result.speed_sensor["speed"]))
+    filter_costs = []
+    for i in range(1, len(imu["t"])):
+        z = {"yaw_rate": float(imu["gyro_z"][i]), "roll_rate": float(imu["gyro_x"][i]),
+             "lateral_accel": float(imu["acc_y"][i])}
+        start = time.perf_counter()
+        est.predict(0.01, speed, 0.01)
+        est.update(z)
+        filter_costs.append(time.perf_counter() - start)
+    print(f"filter step (predict + update): {_quantiles(filter_costs)}")
+    pipeline = RollPipeline(vehicle)
+    pipe_costs = []
+    for t, name, value in events(result):
+        start = time.perf_counter()
+        feed(pipeline, t, name, value)
+        if name == "imu":
+            pipe_costs.append(time.perf_counter() - start)
+    print(f"pipeline IMU step (filter + 3 s prediction + warning): {_quantiles(pipe_costs)}")
+
+
+def main() -> None:
+    """Run the benchmark."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seeds", type=int, default=3)
+    args = parser.parse_args()
+    accuracy_table(args.seeds)
+    step_costs()
+
+
+if __name__ == "__main__":
+    main()

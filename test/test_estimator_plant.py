@@ -1,0 +1,42 @@
+"""Estimator acceptance on the nonlinear truth plant (a model the filter does not share)."""
+
+import pytest
+
+from roll_predictor.accuracy import ALTERNATIVES, roll_accuracy
+from roll_predictor.plant import simulate
+from roll_predictor.vehicle import PRESETS
+
+ROLL_LIMIT_DEG = {"lane_change_80": 0.15, "lane_change_120": 0.15, "steady_turn": 0.15,
+                  "normal_driving": 0.15, "fishhook": 0.3}
+BETA_LIMIT_DEG = {"lane_change_80": 0.3, "lane_change_120": 0.3}
+
+
+@pytest.fixture(scope="module")
+def accuracy():
+    """Accuracy figures per (preset, scenario), computed once for the module."""
+    return {(p, s): roll_accuracy(simulate(s, PRESETS[p], seed=1), PRESETS[p])
+            for p in PRESETS for s in ROLL_LIMIT_DEG}
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("scenario", sorted(ROLL_LIMIT_DEG))
+def test_roll_and_side_slip_accuracy(accuracy, preset, scenario):
+    acc = accuracy[(preset, scenario)]
+    assert acc["active_fraction"] > 0.9
+    assert acc["filter_roll"] <= ROLL_LIMIT_DEG[scenario], acc
+    if scenario in BETA_LIMIT_DEG:
+        assert acc["filter_beta"] <= BETA_LIMIT_DEG[scenario], acc
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+@pytest.mark.parametrize("scenario", sorted(ROLL_LIMIT_DEG))
+def test_filter_never_worse_than_the_alternatives(accuracy, preset, scenario):
+    acc = accuracy[(preset, scenario)]
+    for name in ALTERNATIVES:
+        assert acc["filter_roll"] <= acc[name], (name, acc)
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_filter_beats_the_best_alternative_by_30_percent_on_the_fishhook(accuracy, preset):
+    acc = accuracy[(preset, "fishhook")]
+    assert acc["filter_roll"] <= 0.7 * acc["best_alternative"], acc
