@@ -15,10 +15,12 @@ step and current speed with the steering angle as input; white process noise is 
 lateral force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steering
 error [rad], the disturbance and the bias drives, all discretised with Van Loan. Updates are
 linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
-a body-fixed IMU) with the Joseph-form covariance update of filterpy; each channel's normalised
-innovation is gated on a chi-square threshold. Below ``min_speed`` the model is not propagated
-and the estimate is flagged inactive; it re-enters from the straight-ahead state once the speed
-is back above ``min_speed + speed_hysteresis``, keeping the learned biases.
+a body-fixed IMU); prediction is filterpy's ``predict``, the update is filterpy's Joseph form
+written out so that the innovation covariance computed for the gate is reused (one small inverse
+per step). Each channel's normalised innovation is gated on a chi-square threshold. Below
+``min_speed`` the model is not propagated and the estimate is flagged inactive; it re-enters
+from the straight-ahead state once the speed is back above ``min_speed + speed_hysteresis``,
+keeping the learned biases.
 """
 
 from __future__ import annotations
@@ -29,7 +31,6 @@ from typing import Mapping, Sequence
 
 import numpy as np
 from filterpy.kalman import predict as kf_predict
-from filterpy.kalman import update as kf_update
 
 from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
@@ -201,6 +202,7 @@ class RollEstimator:
         self._rejections = {name: 0 for name in measurement.CHANNELS}
         self.x = np.zeros(self.n)
         self.P = np.zeros((self.n, self.n))
+        self._eye = np.eye(self.n)
         self.active = False
         self.delta = 0.0
         self.model = None
@@ -293,21 +295,35 @@ class RollEstimator:
         std = std or {}
         expected, h = self.expected(names)
         y = np.array([z[name] for name in names], dtype=float) - expected
-        sigma = [std.get(name, self.config.noise.measurement_std(name)) for name in names]
-        r = np.diag(np.square(sigma))
-        s = h @ self.P @ h.T + r
+        noise = self.config.noise
+        var = np.square([std.get(name, noise.measurement_std(name)) for name in names])
+        pht = self.P @ h.T
+        s = h @ pht + np.diag(var)
         keep = self._gate(names, y, np.diag(s))
         if not keep.all():
-            h, y, r, s = h[keep], y[keep], r[np.ix_(keep, keep)], s[np.ix_(keep, keep)]
+            h, y, var = h[keep], y[keep], var[keep]
+            pht, s = pht[:, keep], s[np.ix_(keep, keep)]
         accepted = tuple(n for n, k in zip(names, keep) if k)
         rejected = tuple(n for n, k in zip(names, keep) if not k)
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
-        nis = float(y @ np.linalg.solve(s, y))
-        # Linearised at the prediction: z_eff - H x = z - h(x).
-        self.x, self.P = kf_update(self.x, self.P, y + h @ self.x, r, h)
-        self.P = 0.5 * (self.P + self.P.T)
+        nis = self._joseph_update(h, y, var, pht, s)
         return UpdateReport(accepted, rejected, nis, len(accepted))
+
+    def _joseph_update(self, h: np.ndarray, y: np.ndarray, var: np.ndarray, pht: np.ndarray,
+                       s: np.ndarray) -> float:
+        """Kalman update with innovation ``y`` in Joseph form (as filterpy's ``update``).
+
+        Written out to reuse ``P H'`` and ``S`` from the gate: one small inverse per step.
+        Returns the normalised innovation squared ``y' S^-1 y``.
+        """
+        si = np.linalg.inv(s)
+        k = pht @ si
+        self.x = self.x + k @ y
+        i_kh = self._eye - k @ h
+        p = i_kh @ self.P @ i_kh.T + (k * var) @ k.T
+        self.P = 0.5 * (p + p.T)
+        return float(y @ si @ y)
 
     def _gate(self, names: list[str], y: np.ndarray, s_diag: np.ndarray) -> np.ndarray:
         keep = np.ones(len(names), dtype=bool)
