@@ -1,0 +1,148 @@
+# Parameters of the roll_predictor node, every one at its default. Generated:
+#   python -m roll_predictor.params yaml > config/roll_predictor.yaml
+# (test/test_params.py checks it is current). Floats are written as floats: ROS 2 rejects
+# an integer for a double parameter.
+/**:
+  ros__parameters:
+    # vehicle preset whose values are the defaults of vehicle.*; paper_unloaded | paper_loaded (read-only)
+    vehicle_preset: paper_loaded
+    # The preset's values; uncomment a line to override it.
+    # vehicle:
+      # total vehicle mass m; [100, 200000] kg
+      # mass: 7660.0
+      # sprung mass m_s (<= mass); [50, 200000] kg
+      # sprung_mass: 7660.0
+      # yaw moment of inertia I; [10, 5e+06] kg m^2
+      # yaw_inertia: 24000.0
+      # roll moment of inertia I_phi about the roll axis; [10, 5e+06] kg m^2
+      # roll_inertia: 15000.0
+      # roll-yaw product of inertia I_xz (the paper uses 0); [-1e+06, 1e+06] kg m^2
+      # roll_yaw_product_of_inertia: 0.0
+      # roll moment arm h_s: sprung CG above roll axis; [0.01, 5] m
+      # roll_moment_arm: 0.9499
+      # distance CG to front axle l_f; [0.1, 15] m
+      # cg_to_front_axle: 2.056
+      # distance CG to rear axle l_r; [0.1, 15] m
+      # cg_to_rear_axle: 1.674
+      # cornering stiffness K_f of one front tyre; [100, 2e+06] N/rad
+      # front_cornering_stiffness: 32750.0
+      # cornering stiffness K_r of one rear tyre; [100, 2e+06] N/rad
+      # rear_cornering_stiffness: 46000.0
+      # total roll stiffness K_phi; [100, 1e+08] N m/rad
+      # roll_stiffness: 300000.0
+      # total roll damping C_phi; [1, 1e+07] N m s/rad
+      # roll_damping: 22800.0
+      # front roll steer d(alpha_f)/d(phi); < 0 is roll understeer; [-1, 1] rad/rad
+      # front_roll_steer: -0.1
+      # rear roll steer d(alpha_r)/d(phi); > 0 is roll understeer; [-1, 1] rad/rad
+      # rear_roll_steer: 0.1
+      # track width T (for load transfer); [0.5, 4] m
+      # track_width: 1.8
+      # roll-centre height h_R above ground (for load transfer); [0, 3] m
+      # roll_center_height: 0.7
+    imu:
+      # IMU mounting model: body (on the sprung mass, raw specific force), chassis (does not roll), gravity_compensated; body | chassis | gravity_compensated (read-only)
+      mounting: body
+      # height of the IMU above the roll axis (sprung mountings); [-3, 3] m
+      lever_arm: 0.3
+      # (roll, pitch, yaw) of the IMU frame in the vehicle frame; [-3.14159, 3.14159] rad
+      rotation: [0.0, 0.0, 0.0]
+      # update with the roll-rate gyro (angular_velocity.x); false for chassis (read-only)
+      use_roll_rate: true
+    filter:
+      # process noise: PSD of unmodelled lateral force; (0, 1e+12] N^2 s
+      lateral_force_psd: 100000.0
+      # steady-state std of the lateral tyre-force disturbance d_F (Gauss-Markov state); (0, 1e+06] N
+      disturbance_force_std: 20000.0
+      # steady-state std of the yaw-moment disturbance d_M (Gauss-Markov state); (0, 1e+07] N m
+      disturbance_moment_std: 20000.0
+      # correlation time of the tyre-force disturbances; (0, 1000] s
+      disturbance_time_constant: 1.0
+      # process noise: PSD of unmodelled yaw moment; (0, 1e+13] (N m)^2 s
+      yaw_moment_psd: 100000.0
+      # process noise: PSD of unmodelled roll moment; (0, 1e+13] (N m)^2 s
+      roll_moment_psd: 10000.0
+      # process noise: PSD of the road-wheel angle error; (0, 1] rad^2 s
+      steer_psd: 1.0e-06
+      # random-walk PSD of the lateral accelerometer bias (also absorbs road bank); (0, 1] (m/s^2)^2/s
+      accel_bias_psd: 0.0001
+      # random-walk PSD of the yaw gyro bias; (0, 1] (rad/s)^2/s
+      yaw_gyro_bias_psd: 1.0e-08
+      # random-walk PSD of the roll gyro bias; (0, 1] (rad/s)^2/s
+      roll_gyro_bias_psd: 1.0e-08
+      # yaw-rate noise std of one sample (when the message has no covariance); (0, 1] rad/s
+      yaw_rate_std: 0.003
+      # roll-rate noise std of one sample (when the message has no covariance); (0, 1] rad/s
+      roll_rate_std: 0.003
+      # lateral specific-force noise std of one sample (when the message has no covariance); (0, 10] m/s^2
+      lateral_accel_std: 0.08
+      # below this speed the model is not propagated; [0.5, 50] m/s
+      min_speed: 3.0
+      # re-entry needs min_speed + speed_hysteresis; [0, 20] m/s
+      speed_hysteresis: 0.5
+      # per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables gating; [0, 1e+06]
+      gate_threshold: 30.0
+      # after this many rejections in a row a channel is accepted again, so a persistent change is followed instead of ignored; [1, 100000]
+      max_consecutive_rejections: 25
+    prediction:
+      # prediction horizon; [0.05, 60] s
+      horizon: 3.0
+      # propagation step; horizon / step is rounded to a whole number of steps; [0.001, 1] s
+      step: 0.05
+      # 'hold' or 'extrapolate' (see the module docstring); hold | extrapolate
+      steering: hold
+      # decay time constant of the extrapolated steering rate; [0.01, 10] s
+      steer_rate_time_constant: 0.3
+      # 'ltr' (|LTR| >= ltr_limit) or 'roll' (|phi| >= roll_limit, for users without track geometry); ltr | roll
+      limit: ltr
+      # LTR limit of the time to rollover (1 = wheel lift); [0.05, 2]
+      ltr_limit: 0.9
+      # roll-angle limit of the 'roll' alternative; [0.001, 1] rad
+      roll_limit: 0.10471975511965978
+      # 'brush' (steer replaced by its brush-tyre equivalent, see the module docstring) or 'none' (plain linear prediction); none | brush
+      friction: brush
+      # tyre-road friction coefficient of the friction limit; [0.05, 2]
+      mu: 0.9
+      # 'hold', 'decay' or 'ignore': the tyre-force disturbance states along the horizon (see the module docstring); hold | decay | ignore
+      disturbance: decay
+      # speed bin of the precomputed horizon matrices; [0.001, 5] m/s
+      speed_resolution: 0.25
+      # below this speed the 1/V model is not valid (no prediction); [0.5, 50] m/s
+      min_speed: 3.0
+    warning:
+      # caution when the time to rollover is <= this; [0, 20] s
+      caution_time: 2.0
+      # critical when the time to rollover is <= this; [0, 20] s
+      critical_time: 1.2
+      # caution when the exceedance probability is >= this (1 disables); [0, 1]
+      caution_probability: 0.8
+      # critical when the exceedance probability is >= this (1 disables); [0, 1]
+      critical_probability: 0.95
+      # a level is kept while the time to rollover is <= its threshold plus this; [0, 10] s
+      time_hysteresis: 0.3
+      # a level is kept while the probability is >= its threshold minus this; [0, 1]
+      probability_hysteresis: 0.1
+      # a level drops only after its keep condition was false this long; [0, 60] s
+      hold_time: 1.0
+      # a step back in message time larger than this resets the logic; [0, 1e+06] s
+      backward_jump: 1.0
+    steering:
+      # message type on vehicle/steering_angle: std_msgs/Float64 or sensor_msgs/JointState; float64 | joint_state (read-only)
+      type: float64
+      # JointState joint whose position is the steering angle (steering.type joint_state)
+      joint_name: steering
+      # raw steering units per road-wheel radian (1 for a road-wheel angle, e.g. 20 for a steering-wheel angle in rad); [0.05, 100]
+      ratio: 1.0
+      # raw steering value when the wheels point straight ahead; [-10, 10]
+      offset: 0.0
+    speed:
+      # message type on vehicle/speed: std_msgs/Float64, nav_msgs/Odometry (twist.twist.linear.x) or geometry_msgs/TwistStamped (twist.linear.x); float64 | odometry | twist_stamped (read-only)
+      type: float64
+    # steering or speed older than this (message time) is stale; [0.001, 60] s
+    input_timeout: 0.5
+    # an IMU gap longer than this re-initialises the filter; [0.001, 60] s
+    max_gap: 0.5
+    # period of the /diagnostics report (ROS time); [0.05, 60] s
+    diagnostics_period: 1.0
+    # vehicle frame of the outputs (child_frame_id of ~/state, frame_id of ~/lateral_acceleration)
+    frame_id: base_link

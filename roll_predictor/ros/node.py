@@ -1,0 +1,282 @@
+"""The ``roll_predictor`` ROS 2 node: sensor messages in, estimate, prediction and warning out.
+
+A thin shell around :class:`roll_predictor.pipeline.RollPipeline`: callbacks convert messages
+(:mod:`.conversions`), call the pipeline and publish; parameters come from the core table
+(:mod:`.parameters`, :mod:`roll_predictor.params`); ``/diagnostics`` from the pipeline's health
+(:mod:`.diagnostics`). Every callback catches, counts and logs (throttled) whatever goes wrong,
+so no input can stop the node.
+
+Time: header stamps of Imu, JointState, Odometry and TwistStamped (an unset, zero stamp falls
+back to the node clock); Float64 inputs get the node clock's ``now()``, which is simulated time
+under replay with ``use_sim_time``. The IMU drives the filter. A backward jump of the node clock
+(a looping bag under sim time) resets the filter through a clock jump callback.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import time
+from collections import Counter
+from typing import Any, Callable
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import AccelWithCovarianceStamped, TwistStamped
+from nav_msgs.msg import Odometry
+from rclpy.clock import ClockChange, JumpThreshold, TimeJump
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from sensor_msgs.msg import Imu, JointState
+from std_msgs.msg import Float64, Float64MultiArray, UInt8
+
+from ..pipeline import INPUTS, RollPipeline, StepResult, rotation_matrix
+from . import conversions
+from .diagnostics import DiagnosticsReporter, FilterStats
+from .parameters import ParameterHandler
+
+NODE_NAME = "roll_predictor"
+
+#: Topic names (relative inputs, private outputs).
+IMU_TOPIC = "imu/data"
+STEERING_TOPIC = "vehicle/steering_angle"
+SPEED_TOPIC = "vehicle/speed"
+STATE_TOPIC = "~/state"
+ACCEL_TOPIC = "~/lateral_acceleration"
+PREDICTION_TOPIC = "~/prediction"
+WARNING_TOPIC = "~/warning_level"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+
+#: Output QoS: reliable, keep last 100 (one second at 100 Hz, no loss in a burst).
+OUTPUT_QOS = QoSProfile(depth=100)
+
+#: Input QoS: ``qos_profile_sensor_data`` (best effort, volatile, keep last) with a depth of 100
+#: instead of 5, so that a scheduling hiccup of a few ms at 1 kHz does not drop IMU samples.
+SENSOR_QOS = copy.copy(qos_profile_sensor_data)
+SENSOR_QOS.depth = 100
+
+#: Minimum interval [s] between two log lines of the same kind (log throttling only).
+LOG_INTERVAL = 5.0
+
+_STEERING_TYPES = {"float64": Float64, "joint_state": JointState}
+_SPEED_TYPES = {"float64": Float64, "odometry": Odometry, "twist_stamped": TwistStamped}
+
+
+class RollPredictorNode(Node):
+    """Rollover prediction node (see the README's "ROS 2 node" section).
+
+    Args:
+        node_name: the node name (``roll_predictor``).
+        **kwargs: passed to :class:`rclpy.node.Node` (``context``, ``parameter_overrides``,
+            ``cli_args``, ``namespace`` ...).
+    """
+
+    def __init__(self, node_name: str = NODE_NAME, **kwargs: Any) -> None:
+        super().__init__(node_name, **kwargs)
+        self.node_drops: dict[str, Counter] = {name: Counter() for name in INPUTS}
+        self.errors: Counter = Counter()
+        self.stats = FilterStats()
+        self._last_log: dict[str, float] = {}
+        self._params = ParameterHandler(self, self._on_parameters)
+        values = self._params.values
+        self.pipeline = RollPipeline(*self._params.configs)
+        self._rotation = rotation_matrix(*self.pipeline.inputs.imu_rotation)
+        self.frame_id = str(values["frame_id"])
+        self.joint_name = str(values["steering.joint_name"])
+        self._create_publishers()
+        self._create_subscriptions(str(values["steering.type"]), str(values["speed.type"]))
+        self._diagnostics = DiagnosticsReporter(self.get_name(), hardware_id=self.get_name())
+        self._diag_timer = self.create_timer(float(values["diagnostics_period"]),
+                                             self.publish_diagnostics)
+        threshold = JumpThreshold(
+            min_forward=None, min_backward=Duration(seconds=-self.pipeline.inputs.backward_jump),
+            on_clock_change=True)
+        self._jump_handle = self.get_clock().create_jump_callback(
+            threshold, post_callback=self._on_clock_jump)
+        self.get_logger().info(
+            f"roll_predictor: vehicle_preset {values['vehicle_preset']}, imu.mounting "
+            f"{values['imu.mounting']}, steering {values['steering.type']}, speed "
+            f"{values['speed.type']}")
+
+    # ------------------------------------------------------------------ set-up
+    def _create_publishers(self) -> None:
+        self.state_pub = self.create_publisher(Odometry, STATE_TOPIC, OUTPUT_QOS)
+        self.accel_pub = self.create_publisher(AccelWithCovarianceStamped, ACCEL_TOPIC,
+                                               OUTPUT_QOS)
+        self.prediction_pub = self.create_publisher(Float64MultiArray, PREDICTION_TOPIC,
+                                                    OUTPUT_QOS)
+        self.warning_pub = self.create_publisher(UInt8, WARNING_TOPIC, OUTPUT_QOS)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+
+    def _create_subscriptions(self, steering_type: str, speed_type: str) -> None:
+        qos = SENSOR_QOS
+        self.create_subscription(Imu, IMU_TOPIC, self._guard("imu", self._on_imu), qos)
+        steering_cb = (self._on_steering_float if steering_type == "float64"
+                       else self._on_steering_joint)
+        self.create_subscription(_STEERING_TYPES[steering_type], STEERING_TOPIC,
+                                 self._guard("steering", steering_cb), qos)
+        speed_cb = {"float64": self._on_speed_float, "odometry": self._on_speed_odometry,
+                    "twist_stamped": self._on_speed_twist}[speed_type]
+        self.create_subscription(_SPEED_TYPES[speed_type], SPEED_TOPIC,
+                                 self._guard("speed", speed_cb), qos)
+
+    # ------------------------------------------------------------------ robustness
+    def _guard(self, name: str, callback: Callable[[Any], None]) -> Callable[[Any], None]:
+        """Wrap a callback: any exception is counted, logged (throttled) and swallowed."""
+        def guarded(msg: Any) -> None:
+            try:
+                callback(msg)
+            except Exception as exc:  # noqa: BLE001 - never let bad input stop the node
+                self.errors[name] += 1
+                self._warn(f"error:{name}", f"{name} callback failed "
+                           f"({self.errors[name]} so far): {type(exc).__name__}: {exc}")
+        return guarded
+
+    def _warn(self, key: str, text: str) -> None:
+        """Log a warning at most once per :data:`LOG_INTERVAL` per ``key``."""
+        now = time.monotonic()
+        if now - self._last_log.get(key, -math.inf) >= LOG_INTERVAL:
+            self._last_log[key] = now
+            self.get_logger().warning(text)
+
+    def _drop(self, name: str, reason: str) -> None:
+        self.node_drops[name][reason] += 1
+        self._warn(f"drop:{name}:{reason}", f"{name} message dropped: {reason} "
+                   f"({self.node_drops[name][reason]} so far)")
+
+    def now_seconds(self) -> float:
+        """Node clock (ROS time: simulated under ``use_sim_time``) in seconds.
+
+        Computed like :func:`.conversions.stamp_seconds` of the same instant, so a Float64 input
+        at clock time t and a header stamp t give the identical float.
+        """
+        sec, nanosec = divmod(self.get_clock().now().nanoseconds, 1_000_000_000)
+        return float(sec) + 1e-9 * float(nanosec)
+
+    def _stamp(self, stamp: Any) -> float:
+        """Header stamp in seconds; the node clock for an unset (zero) stamp."""
+        if conversions.is_zero_stamp(stamp):
+            return self.now_seconds()
+        return conversions.stamp_seconds(stamp)
+
+    # ------------------------------------------------------------------ inputs
+    def _on_imu(self, msg: Imu) -> None:
+        stamp = msg.header.stamp
+        t = self._stamp(stamp)
+        if conversions.is_zero_stamp(stamp):
+            stamp = conversions.seconds_stamp(t)
+        omega, acc = conversions.imu_vectors(msg)
+        std = conversions.imu_std(msg, self._rotation)
+        result = self.pipeline.on_imu(t, omega, acc, std)
+        if result is None:
+            self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
+                       "stamp); see /diagnostics")
+            return
+        self.publish_step(result, stamp)
+
+    def _on_steering_float(self, msg: Float64) -> None:
+        self._steering(self.now_seconds(), float(msg.data))
+
+    def _on_steering_joint(self, msg: JointState) -> None:
+        try:
+            value = conversions.joint_position(msg, self.joint_name)
+        except LookupError:
+            self._drop("steering", f"joint {self.joint_name!r} missing")
+            return
+        self._steering(self._stamp(msg.header.stamp), value)
+
+    def _steering(self, t: float, raw: float) -> None:
+        if not self.pipeline.on_steering(t, raw):
+            self._warn("steering:bad", "steering sample dropped (non-finite or bad stamp)")
+
+    def _on_speed_float(self, msg: Float64) -> None:
+        self._speed(self.now_seconds(), float(msg.data))
+
+    def _on_speed_odometry(self, msg: Odometry) -> None:
+        self._speed(self._stamp(msg.header.stamp), conversions.odometry_speed(msg))
+
+    def _on_speed_twist(self, msg: TwistStamped) -> None:
+        self._speed(self._stamp(msg.header.stamp), conversions.twist_speed(msg))
+
+    def _speed(self, t: float, speed: float) -> None:
+        if not self.pipeline.on_speed(t, speed):
+            self._warn("speed:bad", "speed sample dropped (non-finite, out of range or bad "
+                       "stamp)")
+
+    # ------------------------------------------------------------------ outputs
+    def publish_step(self, result: StepResult, stamp: Any) -> None:
+        """Publish one filter step: state and a_y when active, prediction and level always."""
+        self.stats.add(result)
+        if result.active:
+            self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
+            self.accel_pub.publish(
+                conversions.lateral_acceleration_message(result, stamp, self.frame_id))
+        self.prediction_pub.publish(conversions.prediction_message(result))
+        self.warning_pub.publish(conversions.warning_message(result.warning_level))
+
+    def publish_diagnostics(self) -> None:
+        """Publish one ``/diagnostics`` report (timer callback, ROS time)."""
+        try:
+            now = self.get_clock().now()
+            statuses = self._diagnostics.statuses(self.now_seconds(), self.pipeline,
+                                                  self.node_drops, self.errors, self.stats)
+            self.stats = FilterStats()
+            self.diagnostics_pub.publish(self._diagnostics.array(now.to_msg(), statuses))
+        except Exception as exc:  # noqa: BLE001
+            self.errors["diagnostics"] += 1
+            self._warn("error:diagnostics", f"diagnostics failed: {exc}")
+
+    # ------------------------------------------------------------------ time and parameters
+    def _on_clock_jump(self, jump: TimeJump) -> None:
+        """Reset on a backward jump of the node clock or a switch of its time source."""
+        if jump.clock_change in (ClockChange.ROS_TIME_ACTIVATED,
+                                 ClockChange.ROS_TIME_DEACTIVATED):
+            self.pipeline.reset("clock source changed")
+        elif jump.delta.nanoseconds < 0:
+            self.pipeline.reset("clock jump backwards")
+            self._warn("clock", f"clock jumped back {-jump.delta.nanoseconds * 1e-9:.3f} s: "
+                       "filter reset")
+
+    def _on_parameters(self, configs: tuple, groups: set, values: dict) -> None:
+        """Apply accepted parameter changes without a restart."""
+        vehicle, estimator, prediction, warning, inputs = configs
+        changes = {key: cfg for key, cfg in (("vehicle", vehicle), ("estimator", estimator),
+                                             ("prediction", prediction), ("warning", warning),
+                                             ("inputs", inputs)) if key in groups}
+        if changes:
+            self.pipeline.configure(**changes)
+            self._rotation = rotation_matrix(*self.pipeline.inputs.imu_rotation)
+        self.frame_id = str(values["frame_id"])
+        self.joint_name = str(values["steering.joint_name"])
+        period = float(values["diagnostics_period"])
+        if not math.isclose(self._diag_timer.timer_period_ns * 1e-9, period):
+            self._diag_timer.cancel()
+            self.destroy_timer(self._diag_timer)
+            self._diag_timer = self.create_timer(period, self.publish_diagnostics)
+        self.get_logger().info(f"parameters applied ({', '.join(sorted(groups))})")
+
+
+def main(args: list[str] | None = None) -> int:
+    """Entry point of ``ros2 run roll_predictor roll_predictor_node``."""
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = RollPredictorNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, ParameterException) as exc:
+        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
+        return 1
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
