@@ -41,6 +41,8 @@ from .vehicle import VehicleParams
 DIST_F, DIST_M, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8
 #: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the biases follow).
 N_DYNAMIC = 6
+#: Step resolution [s] of the cached discrete models.
+DT_RESOLUTION = 1e-4
 #: First index of the sensor biases (kept across resets).
 _BIASES = BIAS_AY
 #: How the tyre-force disturbances evolve: Gauss-Markov decay (the filter), or held constant.
@@ -198,7 +200,10 @@ class RollEstimator:
         self.vehicle = vehicle
         self.config = config
         self.n = 9 if config.use_roll_rate else 8
-        self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed)
+        # IMU stamps jitter by tens of microseconds: steps are binned at 0.1 ms so that a steady
+        # rate reuses a handful of cached discrete models (a 100 Hz step is then within 0.5 %).
+        self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed,
+                                          dt_resolution=DT_RESOLUTION)
         self._rejections = {name: 0 for name in measurement.CHANNELS}
         self.x = np.zeros(self.n)
         self.P = np.zeros((self.n, self.n))
