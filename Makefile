@@ -11,6 +11,7 @@ STAMP  := $(VENV)/.stamp
 export AMENT_PREFIX_PATH := $(abspath $(VENV))$(if $(AMENT_PREFIX_PATH),:$(AMENT_PREFIX_PATH))
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export MPLBACKEND ?= Agg
+export OPENBLAS_NUM_THREADS ?= 1
 
 .PHONY: venv test demo lint bench clean
 
@@ -31,8 +32,15 @@ $(STAMP): $(REQ_STAMP) setup.py setup.cfg package.xml
 test: $(STAMP)
 	$(VPY) -m pytest -q test
 
+# The main job: the paper's loaded truck on the 80 km/h lane change and the fishhook, simulated
+# into bags and evaluated through the node (real DDS, sim time); metrics table and plots.
+DEMO_BAGS := out/demo/lane_change_80.mcap out/demo/fishhook.mcap
 demo: $(STAMP)
-	$(VPY) -m roll_predictor analyze --preset paper_loaded --speed 33.333 --plot out/demo
+	rm -rf $(DEMO_BAGS)
+	$(VPY) -m roll_predictor simulate lane_change_80 --preset paper_loaded -o out/demo/lane_change_80.mcap
+	$(VPY) -m roll_predictor simulate fishhook --preset paper_loaded -o out/demo/fishhook.mcap
+	$(VPY) -m roll_predictor evaluate $(DEMO_BAGS) --out out/demo
+	$(VPY) -m roll_predictor analyze --preset paper_loaded --plot out/demo/analysis
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check roll_predictor test benchmarks setup.py

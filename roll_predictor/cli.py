@@ -89,10 +89,175 @@ def _run_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+# --------------------------------------------------------------------------- bags
+def _add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
+    from .bag.io import START_TIME, STORAGES
+
+    parser.add_argument("scenario", nargs="?", metavar="SCENARIO",
+                        help="scenario name (see --list)")
+    parser.add_argument("--list", action="store_true", help="list the scenarios and exit")
+    add_vehicle_arguments(parser)
+    parser.add_argument("-o", "--output", type=Path, metavar="BAG",
+                        help="rosbag2 directory to create")
+    parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
+                        help="storage plugin (default mcap)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    parser.add_argument("--start-time", type=float, default=START_TIME, metavar="S",
+                        help=f"bag time [s] of the first sample (default {START_TIME})")
+
+
+def _run_simulate(args: argparse.Namespace) -> int:
+    from .plant import SCENARIOS, simulate, summarize
+
+    if args.list:
+        width = max(len(name) for name in SCENARIOS)
+        for name, scenario in SCENARIOS.items():
+            print(f"{name:<{width}}  {scenario.description}")
+        return 0
+    if args.scenario is None or args.output is None:
+        raise ValueError("give SCENARIO and -o BAG (or --list)")
+    from .bag.io import write_simulation
+
+    vehicle, source = vehicle_from_args(args)
+    result = simulate(args.scenario, vehicle, seed=args.seed)
+    path = write_simulation(result, args.output, args.storage, args.start_time)
+    info = summarize(result)
+    print(f"wrote {path} ({args.storage}): {args.scenario} on {source}, seed {args.seed}, "
+          f"{info['duration']:.2f} s, peak |LTR| {info['peak_ltr']:.2f}, wheel lift "
+          f"{'yes' if info['wheel_lift'] else 'no'}, rolled over "
+          f"{'yes' if info['rolled_over'] else 'no'}")
+    return 0
+
+
+def _add_replay_input_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--params", action="append", default=[], type=Path,
+                        metavar="FILE.yaml", help="ROS params YAML for the node, repeatable "
+                        "(applied in order)")
+    parser.add_argument("--remap", action="append", default=[], metavar="FROM:=TO",
+                        help="play bag topic FROM as TO (repeatable)")
+    parser.add_argument("--fast", action="store_true",
+                        help="feed the core directly, without the node and DDS")
+
+
+def _add_replay_arguments(parser: argparse.ArgumentParser) -> None:
+    from .bag.io import STORAGES
+
+    parser.add_argument("bag", type=Path, metavar="BAG", help="rosbag2 (mcap or sqlite3)")
+    _add_replay_input_arguments(parser)
+    parser.add_argument("--csv", type=Path, required=True, metavar="OUT.csv",
+                        help="one row per filter step")
+    parser.add_argument("--bag", dest="out_bag", type=Path, metavar="OUT_BAG",
+                        help="record the node's outputs into this new bag")
+    parser.add_argument("--storage", choices=sorted(STORAGES), default="mcap",
+                        help="storage plugin of --bag (default mcap)")
+
+
+def _run_replay(args: argparse.Namespace) -> int:
+    from .bag import csvout
+    from .bag.evaluate import replay_rows
+    from .bag.plan import load_parameters, make_plan
+    from .bag.progress import Progress
+
+    plan = make_plan(args.bag, load_parameters(args.params), args.remap)
+    progress = Progress()
+    rows, wall = replay_rows(plan, args.fast, args.out_bag and str(args.out_bag),
+                             args.storage, progress=lambda d, t: progress.update("replay", d, t))
+    progress.close()
+    csvout.write_rows(args.csv, rows)
+    active = sum(row[csvout.COLUMNS.index("active")] == 1.0 for row in rows)
+    print(f"replayed {plan.bag} ({'fast' if args.fast else 'node'} path): {len(rows)} steps, "
+          f"{active} active, {plan.info.duration:.1f} s of bag in {wall:.1f} s "
+          f"({plan.info.duration / wall:.1f}x real time); wrote {args.csv}"
+          + (f" and {args.out_bag}" if args.out_bag else ""))
+    if plan.ignored:
+        print(f"ignored topics: {', '.join(plan.ignored)}")
+    return 0
+
+
+def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("bags", nargs="+", type=Path, metavar="BAG", help="rosbag2 directories")
+    _add_replay_input_arguments(parser)
+    parser.add_argument("--out", type=Path, default=Path("out/evaluate"), metavar="DIR",
+                        help="output directory (default out/evaluate)")
+    parser.add_argument("--truth", type=Path, metavar="TRUTH.csv",
+                        help="truth CSV (one bag) instead of the bag's /truth/state")
+    parser.add_argument("--jobs", type=int, metavar="N",
+                        help="parallel processes (default: the CPU count)")
+
+
+def _run_evaluate(args: argparse.Namespace) -> int:
+    from .bag.evaluate import evaluate_bags, format_table, jobs_for, write_summary
+    from .bag.plan import load_parameters
+
+    flat = load_parameters(args.params)
+    jobs = jobs_for(args.bags, flat, args.remap, args.out, args.fast,
+                    args.truth and str(args.truth))
+    summaries = evaluate_bags(jobs, args.jobs)
+    print(format_table(summaries))
+    for path in write_summary(summaries, args.out):
+        print(f"wrote {path}")
+    for summary in summaries:
+        print(f"wrote {summary['csv']} and {summary['plot']}")
+    return 0
+
+
+def _add_identify_arguments(parser: argparse.ArgumentParser) -> None:
+    from .identify import DEFAULT_FIT, FITTABLE
+
+    parser.add_argument("inputs", nargs="+", metavar="BAG", type=Path,
+                        help="rosbag2 directories (node topics) or plant CSV directories")
+    add_vehicle_arguments(parser)
+    parser.add_argument("--fix", action="append", default=[], metavar="NAME=VALUE",
+                        help="give a vehicle parameter (SI units) instead of fitting or "
+                        "taking it from the preset; repeatable")
+    parser.add_argument("--fit", metavar="NAME,...", default=",".join(DEFAULT_FIT),
+                        help=f"parameters to fit, among {list(FITTABLE)} (default: %(default)s)")
+    parser.add_argument("--params", action="append", default=[], type=Path, metavar="FILE",
+                        help="node params YAML for reading bags (steering.offset/ratio, "
+                        "imu.rotation); repeatable")
+    parser.add_argument("-o", "--output", type=Path, metavar="vehicle.yaml",
+                        help="write the identified vehicle as a ROS params YAML")
+    parser.add_argument("--plot", type=Path, metavar="FILE.png",
+                        help="write measured against fitted yaw rate, a_y and roll rate")
+
+
+def _run_identify(args: argparse.Namespace) -> int:
+    from .identify import IdentifyConfig, identify, load_recording, parse_assignments
+    from .vehicle import save_yaml
+
+    base, source = vehicle_from_args(args)
+    config = IdentifyConfig(fit=tuple(n.strip() for n in args.fit.split(",") if n.strip()))
+    fixed = parse_assignments(args.fix)
+    recordings = [load_recording(path, args.params) for path in args.inputs]
+    result = identify(recordings, base, config, fixed)
+    print(f"base vehicle: {source}")
+    print(result.format_table())
+    if args.output is not None:
+        save_yaml(result.vehicle, args.output)
+        print(f"wrote {args.output}")
+    if args.plot is not None:
+        if result.trace is None:
+            print("no plot: nothing was fitted")
+        else:
+            from .plots import identification_figure
+
+            print(f"wrote {identification_figure(result.trace, args.plot)}")
+    return 0
+
+
 #: Registered subcommands, in help order.
 COMMANDS: list[Command] = [
     Command("analyze", "matrices, coupling terms, steady-state gains, modes and paper figures "
             "of the linear 3-DOF model", _add_analyze_arguments, _run_analyze),
+    Command("simulate", "simulate a scenario on the truth plant and write a rosbag2 with the "
+            "node's inputs and the truth", _add_simulate_arguments, _run_simulate),
+    Command("replay", "run the node (or, with --fast, its core) over a rosbag2 and write one "
+            "CSV row per filter step", _add_replay_arguments, _run_replay),
+    Command("evaluate", "replay rosbag2s and score estimates and warnings against the truth",
+            _add_evaluate_arguments, _run_evaluate),
+    Command("identify", "fit cornering and roll stiffness (and what else the data identify) "
+            "from recorded driving; write a vehicle params YAML", _add_identify_arguments,
+            _run_identify),
 ]
 
 

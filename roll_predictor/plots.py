@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Sequence
+from typing import Any, Sequence
 
 import matplotlib
 
@@ -203,3 +203,100 @@ def write_paper_figures(vehicle: VehicleParams, speed: float, directory: str | P
                    fig8_rear_roll_steer):
         paths.append(figure(vehicle, speed, steer, out / next(names)))
     return paths
+
+
+# --------------------------------------------------------------------------- replay evaluation
+#: Panels of :func:`evaluation_figure`: (label, CSV column, truth field, scale to the unit).
+EVALUATION_PANELS = (("steer delta [deg]", None, "steer", math.degrees(1.0)),
+                     ("yaw rate r [deg/s]", "yaw_rate", "yaw_rate", math.degrees(1.0)),
+                     ("roll phi [deg]", "roll", "roll", math.degrees(1.0)),
+                     ("a_y [m/s^2]", "ay", "ay", 1.0),
+                     ("LTR [-]", "ltr", "ltr", 1.0))
+
+#: Shading of the warning levels (level, colour, label).
+_WARNING_SHADES = ((1, "gold", "caution"), (2, "red", "critical"))
+
+
+def _shade_warnings(axes: Sequence, t: np.ndarray, level: np.ndarray) -> None:
+    """Shade the time spans at each warning level (caution yellow, critical red)."""
+    for value, colour, label in _WARNING_SHADES:
+        on = np.concatenate([[False], level == value, [False]]).astype(int)
+        starts, ends = np.flatnonzero(np.diff(on) == 1), np.flatnonzero(np.diff(on) == -1) - 1
+        for k, (i, j) in enumerate(zip(starts, ends)):
+            for ax in axes:
+                ax.axvspan(t[i], t[min(j + 1, t.size - 1)], color=colour, alpha=0.2, lw=0,
+                           label=f"warning: {label}" if k == 0 and ax is axes[0] else None)
+
+
+def evaluation_figure(rows: dict, truth: dict, path: Path, title: str = "",
+                      ltr_limit: float = 0.9) -> Path:
+    """Estimate against truth over a replay, in the style of the paper's Figs. 10-11.
+
+    Stacked panels: steer, yaw rate, roll, a_y and LTR (the predicted LTR peak dotted), the
+    estimate solid and the truth dashed, warnings shaded; time [s] from the first step.
+    ``rows`` are the replay CSV columns, ``truth`` the truth arrays (``t`` [s], SI, rad).
+    """
+    t0 = rows["t"][0]
+    t, tt = rows["t"] - t0, truth["t"] - t0
+    keep = (tt >= t[0] - 0.5) & (tt <= t[-1] + 0.5)
+    panels = [p for p in EVALUATION_PANELS if p[2] in truth or p[1] is not None]
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.0 * len(panels) + 1), sharex=True)
+    _shade_warnings(axes, t, rows["warning_level"].astype(int))
+    for ax, (label, column, field, scale) in zip(axes, panels):
+        if field in truth:
+            ax.plot(tt[keep], scale * truth[field][keep], "k--", lw=1.2, label="truth")
+        if column is not None:
+            ax.plot(t, scale * rows[column], "b-", lw=1.2, label="estimate")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    ltr_ax = axes[-1]
+    ltr_ax.plot(t, rows["ltr_peak_predicted"], "m:", lw=1.0, label="predicted LTR peak")
+    for sign in (1.0, -1.0):
+        ltr_ax.axhline(sign * ltr_limit, color="r", lw=0.8, ls="-.",
+                       label=f"|LTR| = {ltr_limit:g}" if sign > 0 else None)
+    ltr_ax.set_ylim(-1.3, 1.3)
+    handles, labels = [], []
+    for ax in (axes[0], ltr_ax):
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            if lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    fig.legend(handles, labels, fontsize=9, loc="upper center", ncol=len(labels),
+               bbox_to_anchor=(0.5, 0.965), frameon=False)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(title or "replay: estimate against truth")
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
+    return _save(fig, Path(path))
+
+
+#: Panels of the identification fit: (channel, label, scale to the plotted unit).
+IDENTIFY_PANELS = (("yaw_rate", "yaw rate gyro_z [deg/s]", math.degrees(1.0)),
+                   ("lateral_accel", "lateral specific force acc_y [m/s^2]", 1.0),
+                   ("roll_rate", "roll rate gyro_x [deg/s]", math.degrees(1.0)))
+
+
+def identification_figure(trace: Any, path: str | Path, title: str = "") -> Path:
+    """Measured against fitted yaw rate, lateral specific force and roll rate of a fit.
+
+    ``trace`` is a :class:`roll_predictor.identify.FitTrace` (segments joined by nan rows);
+    the fitted signals include the estimated sensor offsets.
+    """
+    panels = [p for p in IDENTIFY_PANELS if p[0] in trace.channels]
+    fig, axes = plt.subplots(len(panels), 1, sharex=True, figsize=(10, 2.6 * len(panels)),
+                             squeeze=False)
+    x = np.arange(len(trace.t))
+    for ax, (channel, label, scale) in zip(axes[:, 0], panels):
+        i = trace.channels.index(channel)
+        ax.plot(x, scale * trace.measured[:, i], color="0.6", lw=0.8, label="measured")
+        ax.plot(x, scale * trace.fitted[:, i], color="C0", lw=1.2, label="fitted model")
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="upper right", ncol=2, fontsize="small")
+    ticks = np.linspace(0, len(x) - 1, 7).astype(int)
+    axes[-1, 0].set_xticks(ticks)
+    axes[-1, 0].set_xticklabels([f"{trace.t[k]:.0f}" if np.isfinite(trace.t[k]) else ""
+                                 for k in ticks])
+    axes[-1, 0].set_xlabel("time in recording [s] (fitted segments joined)")
+    fig.suptitle(title or "identification: measured against fitted")
+    fig.tight_layout()
+    return _save(fig, Path(path))

@@ -115,7 +115,9 @@ def test_help_exits_0(capsys):
 
 
 def test_commands_are_registrations():
-    assert [c.name for c in COMMANDS] == ['analyze']
+    names = [c.name for c in COMMANDS]
+    assert names[0] == 'analyze' and len(set(names)) == len(names)
+    assert {'simulate', 'replay', 'evaluate', 'identify'} <= set(names)
     assert all(callable(c.add_arguments) and callable(c.run) for c in COMMANDS)
 
 

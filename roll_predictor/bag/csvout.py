@@ -1,0 +1,75 @@
+"""The replay CSV: one row per filter step, written the same way by the node and fast paths.
+
+Columns (SI units, radians): :data:`COLUMNS`. ``t`` is the IMU header stamp [s]; the estimate
+columns (``beta`` ... ``ay``, ``speed``) come from ``~/state`` and ``~/lateral_acceleration``
+and are empty on inactive steps; ``ltr`` ... ``active`` come from ``~/prediction`` (empty for
+NaN: no estimate, or no crossing of the limit within the horizon for ``time_to_rollover``).
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+#: The columns every replay CSV starts with, in this order (fixed interface).
+REQUIRED_COLUMNS: tuple[str, ...] = ("t", "beta", "yaw_rate", "roll_rate", "roll", "ay", "ltr",
+                                     "ltr_peak_predicted", "time_to_rollover", "warning_level")
+#: Extra columns after the required ones.
+EXTRA_COLUMNS: tuple[str, ...] = ("t_peak", "exceedance_probability", "active", "speed")
+COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
+
+#: Integer columns (written without a decimal point).
+_INTEGER = frozenset({"warning_level", "active"})
+
+Row = tuple[float, ...]
+
+
+def make_row(prediction: Mapping[str, float], state: Mapping[str, float] | None,
+             ay: float | None) -> Row:
+    """One CSV row from one step's outputs.
+
+    Args:
+        prediction: ``~/prediction`` fields (``roll_predictor.ros.conversions.parse_prediction``).
+        state: ``beta, r, phi_dot, phi, speed`` of ``~/state`` (``state_from_message``), None
+            on an inactive step.
+        ay: ``accel.linear.y`` of ``~/lateral_acceleration`` [m/s²], None when inactive.
+    """
+    nan = math.nan
+    s = state or {}
+    return (prediction["stamp"], s.get("beta", nan), s.get("r", nan), s.get("phi_dot", nan),
+            s.get("phi", nan), nan if ay is None else ay, prediction["ltr"],
+            prediction["ltr_peak_predicted"], prediction["time_to_rollover"],
+            prediction["warning_level"], prediction["t_peak"],
+            prediction["exceedance_probability"], prediction["active"], s.get("speed", nan))
+
+
+def _text(name: str, value: float) -> str:
+    if not math.isfinite(value):
+        return ""
+    return str(int(value)) if name in _INTEGER else repr(float(value))
+
+
+def write_rows(path: str | Path, rows: Iterable[Sequence[float]]) -> Path:
+    """Write the header and ``rows`` (shortest round-trip floats, NaN as empty)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(COLUMNS)
+        for row in rows:
+            writer.writerow([_text(n, v) for n, v in zip(COLUMNS, row)])
+    return path
+
+
+def read_rows(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a replay CSV into ``{column: float array}`` (empty cells as NaN)."""
+    with open(path, newline="", encoding="utf-8") as fh:
+        reader = csv.reader(fh)
+        header = next(reader)
+        cells = [[float(c) if c else math.nan for c in line] for line in reader]
+    table = np.array(cells, dtype=float).reshape(-1, len(header))
+    return {name: table[:, i] for i, name in enumerate(header)}

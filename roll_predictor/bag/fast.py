@@ -1,0 +1,87 @@
+"""The fast path: bag messages straight into the core pipeline, no DDS.
+
+Each message is turned into a sample exactly as the node's callbacks do (header stamp, or the
+receive time for an unset stamp and for Float64 inputs, which the node stamps with its sim-time
+clock = the bag time), fed with :func:`roll_predictor.offline.feed`, and each step's outputs
+go through the node's message conversions, so the rows equal the node path's.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable, Iterator
+
+from builtin_interfaces.msg import Time
+
+from ..offline import feed
+from ..pipeline import RollPipeline, StepResult, rotation_matrix
+from ..ros import conversions as cv
+from . import io
+from .csvout import Row, make_row
+from .plan import ReplayPlan
+
+#: ``progress(done, total)``, called every :data:`PROGRESS_EVERY` input messages.
+ProgressCallback = Callable[[int, int], None]
+PROGRESS_EVERY = 500
+
+
+def _stamped(msg: Any, recv_ns: int) -> float:
+    stamp = msg.header.stamp
+    return io.ns_seconds(recv_ns) if cv.is_zero_stamp(stamp) else cv.stamp_seconds(stamp)
+
+
+def message_sample(name: str, msgtype: str, msg: Any, recv_ns: int, joint: str,
+                   rotation: Any) -> tuple[float, Any] | None:
+    """``(t [s], value)`` for :func:`roll_predictor.offline.feed`, None if the node drops it.
+
+    ``value`` is ``(omega, acc, std)`` for the IMU (vectors in the IMU frame, covariance stds
+    in vehicle axes), the raw steering value, or the speed [m/s].
+    """
+    if name == "imu":
+        omega, acc = cv.imu_vectors(msg)
+        return _stamped(msg, recv_ns), (omega, acc, cv.imu_std(msg, rotation))
+    if msgtype == io.FLOAT64_TYPE:
+        return io.ns_seconds(recv_ns), float(msg.data)
+    if name == "steering":
+        try:
+            return _stamped(msg, recv_ns), cv.joint_position(msg, joint)
+        except LookupError:
+            return None
+    speed = cv.odometry_speed(msg) if msgtype.endswith("Odometry") else cv.twist_speed(msg)
+    return _stamped(msg, recv_ns), speed
+
+
+def samples(plan: ReplayPlan, rotation: Any, progress: ProgressCallback | None = None
+            ) -> Iterator[tuple[float, str, Any]]:
+    """Yield ``(t, input, value)`` of the plan's input messages in bag order."""
+    joint, total = str(plan.flat["steering.joint_name"]), plan.message_count
+    messages = io.read_messages(plan.bag, plan.sources, deserialize=True)
+    for i, (topic, msgtype, recv_ns, msg) in enumerate(messages):
+        if progress is not None and i % PROGRESS_EVERY == 0:
+            progress(i, total)
+        name = plan.sources[topic]
+        sample = message_sample(name, msgtype, msg, recv_ns, joint, rotation)
+        if sample is not None:
+            yield sample[0], name, sample[1]
+    if progress is not None:
+        progress(total, total)
+
+
+def step_row(result: StepResult) -> Row:
+    """Return the CSV row of one step, made through the node's output conversions."""
+    prediction = dict(zip(cv.PREDICTION_FIELDS, cv.prediction_values(result)))
+    if not result.active:
+        return make_row(prediction, None, None)
+    state = cv.state_from_message(cv.state_message(result, Time(), ""))
+    return make_row(prediction, state, float(result.ay))
+
+
+def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
+             ) -> tuple[list[Row], float]:
+    """Replay ``plan`` through the core; returns the rows and the wall time [s] taken."""
+    start = time.perf_counter()
+    pipeline = RollPipeline(*plan.configs)
+    rotation = rotation_matrix(*pipeline.inputs.imu_rotation)
+    rows = [step_row(step) for t, name, value in samples(plan, rotation, progress)
+            if (step := feed(pipeline, t, name, value)) is not None]
+    return rows, time.perf_counter() - start
