@@ -212,6 +212,7 @@ class RollEstimator:
         self.delta = 0.0
         self.model = None
         self._rows: tuple | None = None
+        self._layouts: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.reset()
 
     # ----------------------------------------------------------------------- model
@@ -283,9 +284,19 @@ class RollEstimator:
         """Predicted channels (biases included) and their Jacobian over the full state."""
         values, h = measurement.channels(names, self.config.mounting, self.x, self.delta,
                                          self._output_rows())
-        bias = [_BIAS_OF[name] for name in names]
-        h[np.arange(len(names)), bias] = 1.0
+        rows, bias, _ = self._channel_layout(tuple(names))
+        h[rows, bias] = 1.0
         return values + self.x[bias], h
+
+    def _channel_layout(self, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Row indices, bias-state indices and default variances of a channel set (cached)."""
+        layout = self._layouts.get(names)
+        if layout is None:
+            noise = self.config.noise
+            layout = (np.arange(len(names)), np.array([_BIAS_OF[n] for n in names]),
+                      np.square([noise.measurement_std(n) for n in names]))
+            self._layouts[names] = layout
+        return layout
 
     def update(self, z: Mapping[str, float], std: Mapping[str, float] | None = None
                ) -> UpdateReport:
@@ -300,8 +311,9 @@ class RollEstimator:
         std = std or {}
         expected, h = self.expected(names)
         y = np.array([z[name] for name in names], dtype=float) - expected
-        noise = self.config.noise
-        var = np.square([std.get(name, noise.measurement_std(name)) for name in names])
+        var = self._channel_layout(tuple(names))[2]
+        if std:
+            var = np.square([std.get(n, math.sqrt(v)) for n, v in zip(names, var)])
         pht = self.P @ h.T
         s = h @ pht + np.diag(var)
         keep = self._gate(names, y, np.diag(s))

@@ -230,6 +230,9 @@ class HorizonModel:
         noise: (N+1, n, n) ``Q_k``.
         ltr: LTR output at this speed.
         cornering: steady turn on brush tyres (the friction limit) at this speed.
+        ltr_along: the LTR output projected on the horizon (what :meth:`Predictor.predict`
+            needs, without propagating the full state covariance).
+        roll_along: the same for the roll angle.
     """
 
     step: DiscreteModel
@@ -238,6 +241,43 @@ class HorizonModel:
     noise: np.ndarray
     ltr: LinearOutput
     cornering: CorneringTable
+    ltr_along: "OutputAlong"
+    roll_along: "OutputAlong"
+
+
+@dataclass(frozen=True)
+class OutputAlong:
+    """A linear output ``y = row . x + feed delta`` projected on the horizon steps.
+
+    ``y_k = gains[k] . x0 + inputs[k] . u + feed delta_k`` and
+    ``var(y_k) = gains[k] P0 gains[k]' + noise[k]``.
+
+    Attributes:
+        gains: (N+1, n) ``row F^k``.
+        inputs: (N+1, N) ``row F^(k-1-j) G``.
+        noise: (N+1,) ``row Q_k row'``.
+        feed: steer feed-through of the output.
+    """
+
+    gains: np.ndarray
+    inputs: np.ndarray
+    noise: np.ndarray
+    feed: float
+
+    @classmethod
+    def project(cls, output: LinearOutput, powers: np.ndarray, responses: np.ndarray,
+                noise: np.ndarray) -> "OutputAlong":
+        """Project ``output`` on stacked ``F^k``, responses and ``Q_k``."""
+        row = output.row
+        return cls(row @ powers, np.einsum("i,kij->kj", row, responses),
+                   np.einsum("i,kij,j->k", row, noise, row), output.feed)
+
+    def along(self, x0: np.ndarray, p0: np.ndarray, inputs: np.ndarray, steer: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and standard deviation of the output at every horizon step."""
+        mean = self.gains @ x0 + self.inputs @ inputs + self.feed * steer
+        var = np.einsum("ki,ij,kj->k", self.gains, p0, self.gains) + self.noise
+        return mean, np.sqrt(np.maximum(var, 0.0))
 
 
 def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
@@ -255,8 +295,10 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     responses = np.zeros((n_steps + 1, n, n_steps))
     for k in range(1, n_steps + 1):
         responses[k, :, :k] = impulse[k - 1::-1].T
-    return HorizonModel(step, powers, responses, 0.5 * (noise + noise.transpose(0, 2, 1)),
-                        ltr, cornering)
+    noise = 0.5 * (noise + noise.transpose(0, 2, 1))
+    return HorizonModel(step, powers, responses, noise, ltr, cornering,
+                        OutputAlong.project(ltr, powers, responses, noise),
+                        OutputAlong.project(roll_output(n), powers, responses, noise))
 
 
 class Predictor:
@@ -281,7 +323,6 @@ class Predictor:
         self._models: OrderedDict[float, HorizonModel] = OrderedDict()
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
-        self._roll = roll_output(N_DYNAMIC)
 
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # 'ignore' starts them at zero and holds them there: the plain linear model. 'decay'
@@ -328,16 +369,18 @@ class Predictor:
             delta: current road-wheel angle [rad] (> 0 left).
             delta_rate: current steering rate [rad/s] (used by ``'extrapolate'``).
         """
-        return self._propagate(self.horizon_model(speed), x, P, delta, delta_rate)
-
-    def _propagate(self, model: HorizonModel, x: np.ndarray, P: np.ndarray, delta: float,
-                   delta_rate: float) -> Horizon:
+        model = self.horizon_model(speed)
         x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
-        steer = self._effective(self.steering_profile(delta, delta_rate), model)
-        inputs = 0.5 * (steer[:-1] + steer[1:])
+        steer, inputs = self._inputs(model, delta, delta_rate)
         means = model.powers @ x0 + model.responses @ inputs
         covs = model.powers @ p0 @ model.powers.transpose(0, 2, 1) + model.noise
         return Horizon(self.t, means, covs, steer, inputs)
+
+    def _inputs(self, model: HorizonModel, delta: float, delta_rate: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Assumed steer at the horizon times and held over each step (friction applied)."""
+        steer = self._effective(self.steering_profile(delta, delta_rate), model)
+        return steer, 0.5 * (steer[:-1] + steer[1:])
 
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
         if self.config.friction == "none":
@@ -348,9 +391,10 @@ class Predictor:
                 delta_rate: float = 0.0) -> Prediction:
         """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`)."""
         model = self.horizon_model(speed)
-        hz = self._propagate(model, x, P, delta, delta_rate)
-        ltr_mean, ltr_std = _output_along(model.ltr, hz)
-        roll_mean, roll_std = _output_along(self._roll, hz)
+        x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
+        steer, inputs = self._inputs(model, delta, delta_rate)
+        ltr_mean, ltr_std = model.ltr_along.along(x0, p0, inputs, steer)
+        roll_mean, roll_std = model.roll_along.along(x0, p0, inputs, steer)
         if self.config.limit == "ltr":
             risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
         else:
@@ -363,7 +407,7 @@ class Predictor:
             time_to_rollover=first_crossing(self.t, np.abs(risk_mean), limit),
             exceedance_probability=exceedance_probability(risk_mean, risk_std, limit),
             limit=self.config.limit, t=self.t, ltr_mean=ltr_mean, ltr_std=ltr_std,
-            roll_mean=roll_mean, roll_std=roll_std, steer=hz.steer)
+            roll_mean=roll_mean, roll_std=roll_std, steer=steer)
 
 
 def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarray, np.ndarray]:
@@ -376,13 +420,6 @@ def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarr
     x0[:m] = x[:m]
     p0[:m, :m] = P[:m, :m]
     return x0, p0
-
-
-def _output_along(output: LinearOutput, hz: Horizon) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and standard deviation of a linear output along the horizon."""
-    mean = hz.x @ output.row + output.feed * hz.steer
-    var = np.einsum("i,kij,j->k", output.row, hz.P, output.row)
-    return mean, np.sqrt(np.maximum(var, 0.0))
 
 
 def first_crossing(t: np.ndarray, magnitude: np.ndarray, limit: float) -> float | None:
