@@ -15,6 +15,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from .estimator import EstimatorConfig
+from .load_estimation import LoadEstimationConfig
 from .pipeline import InputConfig, RollPipeline, StepResult
 from .prediction import PredictionConfig
 from .vehicle import VehicleParams
@@ -65,7 +66,9 @@ def run_core(result: Any, vehicle: VehicleParams,
              estimator_config: EstimatorConfig | None = None,
              prediction_config: PredictionConfig | None = None,
              warning_config: WarningConfig | None = None,
-             input_config: InputConfig | None = None) -> dict[str, np.ndarray]:
+             input_config: InputConfig | None = None,
+             load_estimation_config: LoadEstimationConfig | None = None
+             ) -> dict[str, np.ndarray]:
     """Estimate, predict and warn over a run with the pipeline the node uses.
 
     Args:
@@ -73,7 +76,8 @@ def run_core(result: Any, vehicle: VehicleParams,
             ``steering`` (``t``, ``angle`` [rad]) and ``speed_sensor`` (``t``, ``speed``
             [m/s]) mappings of arrays, e.g. a :class:`roll_predictor.plant.SimulationResult`;
             ``truth`` (``t``, ``ltr``, ``roll``) is resampled onto the steps when present.
-        vehicle: the vehicle the filter and predictor assume.
+        vehicle: the vehicle the filter and predictor assume (at the start, with load
+            estimation enabled in ``load_estimation_config``).
 
     Returns:
         Arrays, one entry per filter step (IMU sample not dropped), at ``t`` [s]: ``active``
@@ -81,11 +85,14 @@ def run_core(result: Any, vehicle: VehicleParams,
         prediction ``ltr``, ``ltr_std`` (now), ``ltr_peak``, ``t_peak``, ``time_to_rollover``
         (nan: no crossing), ``exceedance_probability``, ``ltr_ahead`` (predicted mean LTR
         :data:`AHEAD` s ahead); the held inputs ``speed``, ``delta``; ``nis``; ``level``
-        (int); and, with a truth, ``truth_ltr`` and ``truth_roll``. Inactive steps hold nan.
+        (int); ``roll_moment_arm`` [m] and ``roll_moment_arm_std`` [m] (the online estimate,
+        or the configured value and nan when load estimation is disabled, on every step);
+        and, with a truth, ``truth_ltr`` and ``truth_roll``. Inactive steps hold nan.
     """
     pipeline = RollPipeline(vehicle, estimator_config or EstimatorConfig(),
                             prediction_config or PredictionConfig(),
-                            warning_config or WarningConfig(), input_config or InputConfig())
+                            warning_config or WarningConfig(), input_config or InputConfig(),
+                            load_estimation_config or LoadEstimationConfig())
     steps = [step for t, name, value in events(result)
              if (step := feed(pipeline, t, name, value)) is not None]
     out = collect(steps)
@@ -102,7 +109,10 @@ def collect(steps: list[StepResult]) -> dict[str, np.ndarray]:
     out = {name: np.full(n, math.nan) for name in _FIELDS}
     out.update(t=np.array([s.t for s in steps], dtype=float),
                active=np.array([s.active for s in steps], dtype=bool),
-               level=np.array([s.warning_level for s in steps], dtype=int))
+               level=np.array([s.warning_level for s in steps], dtype=int),
+               roll_moment_arm=np.array([s.roll_moment_arm for s in steps], dtype=float),
+               roll_moment_arm_std=np.array([s.roll_moment_arm_std for s in steps],
+                                            dtype=float))
     for i, step in enumerate(steps):
         out["speed"][i], out["delta"][i] = step.speed, step.steer
         if step.active:

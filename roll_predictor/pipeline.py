@@ -25,6 +25,13 @@ from typing import Mapping
 import numpy as np
 
 from .estimator import EstimatorConfig, RollEstimator
+from .load_estimation import (
+    FilterHistory,
+    LoadEstimationConfig,
+    LoadEstimator,
+    make_estimator,
+    relative_change,
+)
 from .prediction import Prediction, PredictionConfig, Predictor
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
@@ -86,6 +93,9 @@ class StepResult:
     """Everything one filter step produces (SI units, radians, seconds).
 
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
+    ``roll_moment_arm`` [m] is the online estimate of h_s with its standard deviation
+    ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
+    configured vehicle's h_s and the standard deviation is NaN (not estimated).
     """
 
     t: float
@@ -102,6 +112,8 @@ class StepResult:
     rejected: tuple[str, ...]
     speed: float
     steer: float
+    roll_moment_arm: float = math.nan
+    roll_moment_arm_std: float = math.nan
 
 
 @dataclass
@@ -127,7 +139,8 @@ class RollPipeline:
     def __init__(self, vehicle: VehicleParams, estimator: EstimatorConfig = EstimatorConfig(),
                  prediction: PredictionConfig = PredictionConfig(),
                  warning: WarningConfig = WarningConfig(),
-                 inputs: InputConfig = InputConfig()) -> None:
+                 inputs: InputConfig = InputConfig(),
+                 load_estimation: LoadEstimationConfig = LoadEstimationConfig()) -> None:
         self.vehicle = vehicle
         self.inputs = inputs
         self.estimator = RollEstimator(vehicle, estimator)
@@ -141,6 +154,13 @@ class RollPipeline:
         self.health = {name: InputHealth() for name in INPUTS}
         self.resets: Counter = Counter()
         self.inactive_reason = "waiting for inputs"
+        # --- load estimation (roll_predictor.load_estimation): None when disabled ---
+        self.load: LoadEstimator | None = (
+            make_estimator(load_estimation, vehicle, estimator.mounting)
+            if load_estimation.enabled else None)
+        self._load_t = math.nan  # time of the last sample fed to the load estimator
+        self._load_fed_back = math.nan  # time the vehicle was last fed back
+        self._history = FilterHistory(load_estimation.max_rebuild_time)
 
     # ----------------------------------------------------------------------- configuration
     def configure(self, vehicle: VehicleParams | None = None,
@@ -173,6 +193,8 @@ class RollPipeline:
         self.warning.reset()
         self._last_imu = math.nan
         self.inactive_reason = f"reset: {reason}"
+        if self.load is not None:
+            self.load.restart()
 
     # ----------------------------------------------------------------------- held inputs
     def _accept_held(self, name: str, held: _Held, t: float, value: float) -> bool:
@@ -246,7 +268,47 @@ class RollPipeline:
         z = self._channels(angular_velocity, linear_acceleration)
         active = math.isfinite(dt) and self._propagate(t, dt)
         report = self.estimator.update(z, std) if active else None
-        return self._result(t, active, report)
+        step = self._result(t, active, report)
+        self._learn_load(t, dt, z, std, step)
+        return step
+
+    # ----------------------------------------------------------------------- load estimation
+    def _learn_load(self, t: float, dt: float, z: Mapping[str, float],
+                    std: Mapping[str, float] | None, step: StepResult) -> None:
+        """Feed the load estimator after an accepted update; feed the vehicle back."""
+        load = self.load
+        if load is None:
+            step.roll_moment_arm = self.vehicle.roll_moment_arm
+            return
+        if not step.active:
+            load.restart()
+            self._history.drop()
+            self._load_t = math.nan
+        else:
+            self._history.record(dt, self._speed.value, self._steer.value, z, std)
+            if {"roll_rate", "lateral_accel"} <= set(step.accepted):
+                if math.isfinite(self._load_t):
+                    load.update(t - self._load_t, z["roll_rate"], z["lateral_accel"],
+                                step.speed, step.ltr)
+                self._load_t = t
+            if not load.excited and abs(step.ay) < load.config.min_lateral_excitation:
+                self._history.checkpoint(self.estimator)
+            self._feed_back(t)
+        step.roll_moment_arm = load.roll_moment_arm
+        step.roll_moment_arm_std = load.roll_moment_arm_std
+
+    def _feed_back(self, t: float) -> None:
+        """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
+        cfg = self.load.config
+        if math.isfinite(self._load_fed_back) and t - self._load_fed_back < cfg.update_period:
+            return
+        self._load_fed_back = t
+        vehicle = self.load.vehicle()
+        if relative_change(self.vehicle, vehicle) > cfg.min_relative_change:
+            change = abs(vehicle.roll_moment_arm / self.vehicle.roll_moment_arm - 1.0)
+            self.configure(vehicle=vehicle)
+            if change > cfg.rebuild_change:
+                self._history.rebuild(self.estimator)
 
     def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:

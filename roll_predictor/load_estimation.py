@@ -1,0 +1,668 @@
+"""Online learning of the load: roll moment ``m_s h_s``, load fraction and roll moment arm.
+
+What is identifiable. The roll equation of the 3-DOF model (MODEL.md), written with what a
+body-fixed IMU measures (``acc_y = a_y cos(phi) + g sin(phi) - h_imu phi''`` + bias, gyro_x =
+``phi'`` + bias), is::
+
+    (I_phi - m_s h_s h_imu) phi'' + C_phi phi' + K_phi phi = m_s h_s acc_y
+
+It identifies the roll moment ``theta = m_s h_s`` [kg m] (and, weakly, I_phi), not h_s alone:
+the two presets differ in mass, inertias, axle distances and cornering stiffnesses too. So the
+estimate is mapped through a **load model**: a payload fraction ``lambda`` interpolates between
+two load cases (default ``paper_unloaded`` at 0 and ``paper_loaded`` at 1). Every vehicle field
+is linear in ``lambda`` except the two that follow from first moments (a payload of fixed
+position adds mass and moment linearly): ``m_s h_s`` and ``m l_f`` are linear, so
+``h_s = (m_s h_s)(lambda) / m_s(lambda)``, ``l_f = (m l_f)(lambda) / m(lambda)`` and
+``l_r = L(lambda) - l_f``. Then ``theta`` is linear in ``lambda`` and ``I_phi``, ``K_phi``,
+``C_phi`` are affine in ``theta``, so the roll equation stays *linear in theta*.
+
+Signals. Both sides are filtered by the same band-pass ``G(s) = w_l^2 s^2 / ((s + w_h)^2
+(s + w_l)^2)`` (a state-variable filter, exact ZOH per step): the ``s^2`` removes gyro and
+accelerometer biases and a constant road bank, the low-pass the sensor noise, and the pass-band
+gain is one, so ``a_bp`` is the band-passed lateral specific force [m/s²] and ``phi_bp``,
+``phi_dot_bp``, ``phi_ddot_bp`` the band-passed roll angle, rate and acceleration, all from the
+roll-rate gyro alone (the main filter's model-dependent roll estimate is not used)::
+
+    y = K0 phi_bp + C0 phi_dot_bp + I0 phi_ddot_bp
+      = theta (a_bp - K1 phi_bp - C1 phi_dot_bp - (I1 - h_imu) phi_ddot_bp) = theta x
+
+with ``K(theta) = K0 + K1 theta`` etc. from the load model (``+ g phi_bp`` in ``x`` for a
+gravity-compensated IMU).
+
+Methods (``load_estimation.method``):
+
+``rls``
+    scalar recursive least squares on ``y = theta x`` every ``sample_period`` with exponential
+    forgetting (time constant ``forgetting_time``) and equation-error variance
+    ``equation_noise_std**2``.
+``ekf``
+    an output-error extended Kalman filter on the raw roll rate: states ``[phi, phi_dot,
+    theta, b_gx]`` driven by the measured lateral specific force, theta a random walk
+    (``random_walk`` in load fraction per sqrt(s)).
+
+Excitation gating (both methods): the parameter and its variance are frozen (no update, no
+forgetting, no random walk) unless the exponentially weighted RMS (time constant
+``excitation_window``) of ``a_bp`` exceeds ``min_lateral_excitation`` and that of
+``phi_dot_bp`` exceeds ``min_roll_rate_excitation``; also below ``min_speed`` and when the
+filter's ``|LTR|`` exceeds ``max_ltr`` (near wheel lift the roll equation no longer holds). The
+estimate is clipped to ``[min_roll_moment_arm, max_roll_moment_arm]``.
+
+No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it and swaps the vehicle.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+from scipy.linalg import expm
+
+from .estimator import N_DYNAMIC
+from .measurement import ImuMounting, Mounting
+from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
+
+METHODS: tuple[str, ...] = ("rls", "ekf")
+
+_RANGES: dict[str, tuple[float, float, str]] = {
+    "forgetting_time": (1.0, 1.0e5, "s"),
+    "equation_noise_std": (1.0e-3, 1.0e7, "N m"),
+    "random_walk": (0.0, 10.0, "1/sqrt(s)"),
+    "sample_period": (0.001, 10.0, "s"),
+    "band_low": (0.001, 5.0, "Hz"),
+    "band_high": (0.05, 50.0, "Hz"),
+    "excitation_window": (0.05, 600.0, "s"),
+    "min_lateral_excitation": (0.0, 20.0, "m/s^2"),
+    "min_roll_rate_excitation": (0.0, 1.0, "rad/s"),
+    "min_speed": (0.0, 100.0, "m/s"),
+    "max_ltr": (0.05, 2.0, ""),
+    "update_period": (0.01, 3600.0, "s"),
+    "min_relative_change": (0.0, 1.0, ""),
+    "rebuild_change": (0.0, 10.0, ""),
+    "max_rebuild_time": (0.0, 600.0, "s"),
+    "min_roll_moment_arm": (0.01, 5.0, "m"),
+    "max_roll_moment_arm": (0.01, 5.0, "m"),
+    "initial_std": (1.0e-3, 5.0, "m"),
+}
+
+
+@dataclass(frozen=True)
+class LoadEstimationConfig:
+    """Configuration of the online load estimation (parameters ``load_estimation.*``).
+
+    Attributes:
+        enabled: learn the load online (off: the configured vehicle is used as is).
+        method: ``'rls'`` or ``'ekf'`` (see the module docstring).
+        empty_preset: vehicle preset of load fraction 0 (the load model).
+        full_preset: vehicle preset of load fraction 1.
+        forgetting_time: RLS forgetting time constant [s] of excited driving.
+        equation_noise_std: RLS equation-error standard deviation [N m] per sample.
+        random_walk: EKF random walk of the load fraction [1/sqrt(s)] while excited.
+        sample_period: RLS regression sample period [s] (decorrelates the band-passed samples).
+        band_low: high-pass corner of the regression band-pass [Hz].
+        band_high: low-pass corner of the regression band-pass [Hz].
+        excitation_window: time constant [s] of the excitation RMS.
+        min_lateral_excitation: minimum RMS of the band-passed lateral specific force [m/s²].
+        min_roll_rate_excitation: minimum RMS of the band-passed roll rate [rad/s].
+        min_speed: no learning below this speed [m/s].
+        max_ltr: no learning while the filter's |LTR| exceeds this.
+        update_period: period [s] (message time) of feeding the vehicle back to the filter.
+        min_relative_change: feed back only when a vehicle field changed by more than this
+            fraction.
+        rebuild_change: a feedback that changes h_s by more than this fraction rebuilds the
+            filter from its state at the last moment without lateral excitation, replaying
+            the samples since with the new vehicle (what the wrong vehicle taught the filter's
+            accelerometer bias and side slip in the meantime is discarded).
+        max_rebuild_time: longest replay [s]; older checkpoints are dropped (plain swap).
+        min_roll_moment_arm: lower bound of the estimate [m].
+        max_roll_moment_arm: upper bound of the estimate [m].
+        initial_std: prior standard deviation of h_s [m] around the configured vehicle.
+    """
+
+    enabled: bool = False
+    method: str = "rls"
+    empty_preset: str = "paper_unloaded"
+    full_preset: str = "paper_loaded"
+    forgetting_time: float = 120.0
+    equation_noise_std: float = 300.0
+    random_walk: float = 0.02
+    sample_period: float = 0.1
+    band_low: float = 0.03
+    band_high: float = 1.5
+    excitation_window: float = 2.0
+    min_lateral_excitation: float = 0.25
+    min_roll_rate_excitation: float = 0.0005
+    min_speed: float = 5.0
+    max_ltr: float = 0.6
+    update_period: float = 1.0
+    min_relative_change: float = 0.01
+    rebuild_change: float = 0.0
+    max_rebuild_time: float = 30.0
+    min_roll_moment_arm: float = 0.3
+    max_roll_moment_arm: float = 1.2
+    initial_std: float = 0.3
+
+    def __post_init__(self) -> None:
+        """Validate every field; ``ValueError`` names ``load_estimation.<field>`` and range."""
+        if not isinstance(self.enabled, bool):
+            raise ValueError(f"load_estimation.enabled must be true or false, "
+                             f"got {self.enabled!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"load_estimation.method = {self.method!r} must be one of "
+                             f"{list(METHODS)}")
+        for name in ("empty_preset", "full_preset"):
+            if getattr(self, name) not in PRESETS:
+                raise ValueError(f"load_estimation.{name} = {getattr(self, name)!r} must be one "
+                                 f"of {sorted(PRESETS)}")
+        for name, (low, high, unit) in _RANGES.items():
+            value = getattr(self, name)
+            ok = (not isinstance(value, bool) and isinstance(value, (int, float))
+                  and math.isfinite(value) and low <= value <= high)
+            if not ok:
+                raise ValueError(f"load_estimation.{name} = {value!r} must be a number in "
+                                 f"[{low}, {high}] {unit}".rstrip())
+        if self.min_roll_moment_arm >= self.max_roll_moment_arm:
+            raise ValueError(f"load_estimation.min_roll_moment_arm = "
+                             f"{self.min_roll_moment_arm} m must be below "
+                             f"load_estimation.max_roll_moment_arm = "
+                             f"{self.max_roll_moment_arm} m")
+        if self.band_low >= self.band_high:
+            raise ValueError(f"load_estimation.band_low = {self.band_low} Hz must be below "
+                             f"load_estimation.band_high = {self.band_high} Hz")
+
+    @classmethod
+    def from_mapping(cls, values: dict[str, Any]) -> "LoadEstimationConfig":
+        """Build from ``{field: value}`` (e.g. the node's ``load_estimation.*`` parameters)."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - known)
+        if unknown:
+            raise ValueError(f"unknown load_estimation parameter(s) {unknown}; known: "
+                             f"{sorted(known)}")
+        return replace(cls(), **values)
+
+
+# --------------------------------------------------------------------------- load model
+
+
+class LoadModel:
+    """Vehicle as a function of the payload fraction ``lambda`` between two load cases.
+
+    ``lambda = 0`` is ``empty``, ``1`` is ``full``; values outside [0, 1] extrapolate. All
+    fields are linear in ``lambda`` except ``roll_moment_arm`` and the axle distances, which
+    follow from the linear first moments ``m_s h_s`` and ``m l_f`` (module docstring).
+    """
+
+    def __init__(self, empty: VehicleParams, full: VehicleParams) -> None:
+        self.empty, self.full = empty, full
+        self.moment0 = _moment(empty)
+        self.dmoment = _moment(full) - self.moment0
+        if abs(self.dmoment) < 1e-6 * max(abs(self.moment0), 1.0):
+            raise ValueError("load model: the two load cases have the same roll moment "
+                             "sprung_mass*roll_moment_arm, so the load is not identifiable")
+
+    @classmethod
+    def from_config(cls, config: LoadEstimationConfig) -> "LoadModel":
+        """Load model of the configured presets."""
+        return cls(PRESETS[config.empty_preset], PRESETS[config.full_preset])
+
+    def fraction(self, moment: float) -> float:
+        """Load fraction of a roll moment ``m_s h_s`` [kg m]."""
+        return (moment - self.moment0) / self.dmoment
+
+    def moment(self, fraction: float) -> float:
+        """Roll moment ``m_s h_s`` [kg m] at a load fraction."""
+        return self.moment0 + fraction * self.dmoment
+
+    def _linear(self, name: str, fraction: float) -> float:
+        a, b = getattr(self.empty, name), getattr(self.full, name)
+        return a + fraction * (b - a)
+
+    def affine(self, name: str) -> tuple[float, float]:
+        """``(c0, c1)`` with field ``name`` = ``c0 + c1 theta`` along the model."""
+        a, b = getattr(self.empty, name), getattr(self.full, name)
+        slope = (b - a) / self.dmoment
+        return a - slope * self.moment0, slope
+
+    def roll_moment_arm(self, moment: float) -> float:
+        """Roll moment arm h_s [m] of a roll moment [kg m]."""
+        return moment / self._linear("sprung_mass", self.fraction(moment))
+
+    def arm_slope(self, moment: float) -> float:
+        """Return the derivative d h_s / d theta [m per kg m] at a roll moment."""
+        ms = self._linear("sprung_mass", self.fraction(moment))
+        dms = (self.full.sprung_mass - self.empty.sprung_mass) / self.dmoment
+        return (ms - moment * dms) / ms ** 2
+
+    def moment_of_arm(self, arm: float) -> float:
+        """Roll moment [kg m] whose roll moment arm is ``arm`` [m] (inverse of the above)."""
+        ms0, ms1 = self.empty.sprung_mass, self.full.sprung_mass
+        fraction = (arm * ms0 - self.moment0) / (self.dmoment - arm * (ms1 - ms0))
+        return self.moment(fraction)
+
+    def vehicle(self, fraction: float) -> VehicleParams:
+        """Return the vehicle at a load fraction (validated; ``ValueError`` if unphysical)."""
+        values = {name: self._linear(name, fraction) for name in FIELD_NAMES}
+        wheelbase = values["cg_to_front_axle"] + values["cg_to_rear_axle"]
+        mass_lf = self._linear_product("mass", "cg_to_front_axle", fraction)
+        values["cg_to_front_axle"] = mass_lf / values["mass"]
+        values["cg_to_rear_axle"] = wheelbase - values["cg_to_front_axle"]
+        values["roll_moment_arm"] = self.moment(fraction) / values["sprung_mass"]
+        return VehicleParams(**values)
+
+    def _linear_product(self, a: str, b: str, fraction: float) -> float:
+        p0 = getattr(self.empty, a) * getattr(self.empty, b)
+        p1 = getattr(self.full, a) * getattr(self.full, b)
+        return p0 + fraction * (p1 - p0)
+
+
+def _moment(vehicle: VehicleParams) -> float:
+    return vehicle.sprung_mass * vehicle.roll_moment_arm
+
+
+def updated_vehicle(model: LoadModel, moment: float) -> VehicleParams:
+    """Turn a roll-moment estimate [kg m] into the load model's vehicle."""
+    return model.vehicle(model.fraction(moment))
+
+
+def relative_change(old: VehicleParams, new: VehicleParams) -> float:
+    """Largest relative change of any field between two vehicles."""
+    return max(abs(getattr(new, n) - getattr(old, n)) / max(abs(getattr(old, n)), 1e-9)
+               for n in FIELD_NAMES)
+
+
+# --------------------------------------------------------------------------- signals
+
+
+class BandPass:
+    """State-variable band-pass ``s^k w_l^2 / ((s + w_h)^2 (s + w_l)^2)``, k = 0..3.
+
+    Filters several input columns at once; outputs per column the band-passed integral,
+    value, derivative and second derivative of the input (pass-band gain one for k = 1).
+    Exact zero-order-hold discretisation per step, cached by step.
+    """
+
+    def __init__(self, low_hz: float, high_hz: float, columns: int) -> None:
+        wh, wl = 2 * math.pi * low_hz, 2 * math.pi * high_hz
+        d = np.polymul(np.polymul([1.0, wh], [1.0, wh]), np.polymul([1.0, wl], [1.0, wl]))
+        self.gain = wl * wl
+        self.a = np.zeros((4, 4))
+        self.a[:3, 1:] = np.eye(3)
+        self.a[3] = -d[:0:-1]
+        self.d0 = float(d[-1])
+        self.z = np.zeros((4, columns))
+        self.started = False
+        self._cache: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+
+    def _discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        key = round(dt * 1e7)
+        if key not in self._cache:
+            m = np.zeros((5, 5))
+            m[:4, :4], m[3, 4] = self.a * dt, dt
+            e = expm(m)
+            self._cache[key] = (e[:4, :4], e[:4, 4])
+            if len(self._cache) > 64:
+                self._cache.popitem(last=False)
+        return self._cache[key]
+
+    def restart(self) -> None:
+        """Forget the history; the next input starts the filter in its steady state."""
+        self.started = False
+
+    def step(self, dt: float, u: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
+        """Advance by ``dt`` [s] with input ``u`` (one value per column); returns (4, columns).
+
+        Row k is the band-passed k-th derivative of the integral, i.e. row 0 is the
+        integral, row 1 the value, row 2 the derivative and row 3 the second derivative. On
+        the first step after a restart the filter starts in the steady state of the constant
+        input ``initial`` (default ``u``).
+        """
+        if not self.started:
+            self.z[:] = 0.0
+            self.z[0] = (u if initial is None else initial) / self.d0
+            self.started = True
+        else:
+            f, g = self._discrete(dt)
+            self.z = f @ self.z + np.outer(g, u)
+        return self.gain * self.z
+
+
+class Excitation:
+    """Exponentially weighted RMS of band-passed signals over a time constant [s]."""
+
+    def __init__(self, window: float, size: int) -> None:
+        self.window = window
+        self.mean_square = np.zeros(size)
+
+    def step(self, dt: float, values: np.ndarray) -> np.ndarray:
+        """Add a sample after ``dt`` [s]; returns the current RMS per signal."""
+        alpha = 1.0 - math.exp(-dt / self.window)
+        self.mean_square += alpha * (np.square(values) - self.mean_square)
+        return np.sqrt(self.mean_square)
+
+    def reset(self) -> None:
+        """Forget the history (no excitation)."""
+        self.mean_square[:] = 0.0
+
+
+@dataclass(frozen=True)
+class RollRegression:
+    """Coefficients of ``y = theta x`` on the band-passed roll equation (module docstring)."""
+
+    k: tuple[float, float]
+    c: tuple[float, float]
+    i: tuple[float, float]
+    lever_arm: float
+    gravity_in_x: float
+
+    @classmethod
+    def of(cls, model: LoadModel, mounting: ImuMounting) -> "RollRegression":
+        """Coefficients for a load model and an IMU mounting."""
+        if not mounting.has_roll_rate:
+            raise ValueError("load_estimation.enabled = true needs a roll-rate gyro (imu."
+                             "mounting 'body' or 'gravity_compensated'), not 'chassis'")
+        gravity = GRAVITY if mounting.kind is Mounting.GRAVITY_COMPENSATED else 0.0
+        return cls(model.affine("roll_stiffness"), model.affine("roll_damping"),
+                   model.affine("roll_inertia"), mounting.lever_arm, gravity)
+
+    def sides(self, roll: np.ndarray, accel: float) -> tuple[float, float]:
+        """``(y, x)`` from band-passed ``[phi, phi_dot, phi_ddot]`` and ``a_bp``."""
+        phi, rate, acc = roll
+        y = self.k[0] * phi + self.c[0] * rate + self.i[0] * acc
+        x = (accel + self.gravity_in_x * phi - self.k[1] * phi - self.c[1] * rate
+             - (self.i[1] - self.lever_arm) * acc)
+        return float(y), float(x)
+
+    def inertia(self, theta: float) -> float:
+        """Effective roll inertia ``I_phi(theta) - theta h_imu`` [kg m²]."""
+        return self.i[0] + (self.i[1] - self.lever_arm) * theta
+
+
+# --------------------------------------------------------------------------- estimators
+
+
+class LoadEstimator:
+    """Common part: load model, band-pass, excitation gate, bounds and outputs.
+
+    Subclasses hold the parameter ``theta = m_s h_s`` [kg m] and its variance and implement
+    :meth:`_learn`. Call :meth:`update` once per accepted filter step.
+    """
+
+    def __init__(self, config: LoadEstimationConfig, vehicle: VehicleParams,
+                 mounting: ImuMounting = ImuMounting(), model: LoadModel | None = None
+                 ) -> None:
+        self.config = config
+        self.model = model or LoadModel.from_config(config)
+        self.regression = RollRegression.of(self.model, mounting)
+        self.bounds = tuple(self.model.moment_of_arm(h) for h in
+                            (config.min_roll_moment_arm, config.max_roll_moment_arm))
+        for name, h in (("min", config.min_roll_moment_arm), ("max", config.max_roll_moment_arm)):
+            try:
+                updated_vehicle(self.model, self.model.moment_of_arm(h))
+            except ValueError as err:
+                raise ValueError(f"load_estimation.{name}_roll_moment_arm = {h} m gives an "
+                                 f"unphysical vehicle on the load model: {err}") from None
+        self.theta = float(np.clip(_moment(vehicle), *self.bounds))
+        self.variance = (config.initial_std / self.model.arm_slope(self.theta)) ** 2
+        self.band = BandPass(config.band_low, config.band_high, 3)
+        self.excitation = Excitation(config.excitation_window, 2)
+        self.excited = False
+        self.updates = 0
+
+    # ----------------------------------------------------------------------- per step
+    def restart(self) -> None:
+        """Signal break (filter reset or gap): restart the signal filters, keep the estimate."""
+        self.band.restart()
+        self.excitation.reset()
+        self.excited = False
+        self._restart()
+
+    def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
+               ltr: float = 0.0) -> bool:
+        """Feed one step; return whether theta was learned.
+
+        ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
+        raw), speed [m/s] and the filter's LTR.
+        """
+        # Third column: the response to a unit step at the restart (start-up transient).
+        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
+                            initial=np.array([roll_rate, lateral_accel, 0.0]))
+        rms = self.excitation.step(dt, bp[2, :2])
+        cfg = self.config
+        self.excited = bool(rms[1] >= cfg.min_lateral_excitation
+                            and rms[0] >= cfg.min_roll_rate_excitation
+                            and speed >= cfg.min_speed and abs(ltr) <= cfg.max_ltr)
+        learned = self._learn(dt, bp, roll_rate, lateral_accel, self.excited)
+        self.theta = float(np.clip(self.theta, *self.bounds))
+        self.updates += int(learned)
+        return learned
+
+    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+               excited: bool) -> bool:
+        """Learn from one step.
+
+        ``bp`` is the band-pass output (rows: integral, value, rate, acceleration; columns:
+        roll rate, lateral specific force, unit step).
+        """
+        raise NotImplementedError
+
+    def _restart(self) -> None:
+        """Restart the subclass's signal state (hook)."""
+
+    # ----------------------------------------------------------------------- outputs
+    @property
+    def roll_moment(self) -> float:
+        """Estimated roll moment ``m_s h_s`` [kg m]."""
+        return self.theta
+
+    @property
+    def load_fraction(self) -> float:
+        """Estimated load fraction (0: empty case, 1: full case)."""
+        return self.model.fraction(self.theta)
+
+    @property
+    def load_fraction_std(self) -> float:
+        """Standard deviation of the load fraction."""
+        return math.sqrt(self.variance) / abs(self.model.dmoment)
+
+    @property
+    def roll_moment_arm(self) -> float:
+        """Estimated roll moment arm h_s [m]."""
+        return self.model.roll_moment_arm(self.theta)
+
+    @property
+    def roll_moment_arm_std(self) -> float:
+        """Standard deviation of the roll moment arm [m] (linearised)."""
+        return abs(self.model.arm_slope(self.theta)) * math.sqrt(self.variance)
+
+    def vehicle(self) -> VehicleParams:
+        """Return the load model's vehicle at the current estimate."""
+        return updated_vehicle(self.model, self.theta)
+
+
+class RlsLoadEstimator(LoadEstimator):
+    """Recursive least squares with forgetting on ``y = theta x`` (module docstring).
+
+    Two nuisance parameters absorb the start-up transient of the band-pass (it starts from
+    the steady state of the first, noisy, sample; its slow high-pass would otherwise bias the
+    first tens of seconds): the unknown gyro and accelerometer steps times the filter's
+    unit-step response. Forgetting applies to theta only, so the nuisance variances, whose
+    regressors decay to zero, cannot wind up.
+    """
+
+    #: Prior standard deviations of the start-up gyro [rad/s] and accelerometer [m/s²] steps.
+    _STEP_STD = (0.01, 0.3)
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._since_sample = 0.0
+        self._restart()
+
+    def _restart(self) -> None:
+        self.nuisance = np.zeros(2)
+        self._p = np.zeros((3, 3))
+        self._p[1, 1] = (self._STEP_STD[0] * self.regression.k[0]) ** 2
+        self._p[2, 2] = (self._STEP_STD[1] * self.bounds[1]) ** 2
+
+    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+               excited: bool) -> bool:
+        cfg = self.config
+        self._since_sample += dt
+        if self._since_sample + 1e-9 < cfg.sample_period:
+            return False
+        self._since_sample = 0.0
+        if not excited:
+            return False
+        y, x = self.regression.sides(bp[1:, 0], float(bp[2, 1]))
+        step_y, _ = self.regression.sides(bp[1:, 2], 0.0)
+        phi = np.array([x, step_y, float(bp[2, 2])])
+        p = self._p
+        p[0, 0] = self.variance
+        p[0, :] *= self._forget
+        p[:, 0] *= self._forget
+        params = np.r_[self.theta, self.nuisance]
+        ph = p @ phi
+        gain = ph / (float(phi @ ph) + cfg.equation_noise_std ** 2)
+        params += gain * (y - float(phi @ params))
+        self._p = p - np.outer(gain, ph)
+        self.theta, self.nuisance = float(params[0]), params[1:]
+        self.variance = float(self._p[0, 0])
+        return True
+
+    @property
+    def _forget(self) -> float:
+        """Per-sample inflation of theta's standard deviation (exponential forgetting)."""
+        return math.exp(0.5 * self.config.sample_period / self.config.forgetting_time)
+
+
+class EkfLoadEstimator(LoadEstimator):
+    """Output-error EKF on ``[phi, phi_dot, theta, b_gx]`` driven by acc_y (module docstring).
+
+    The roll angle here is the integral of the roll rate (its offset absorbs the constant
+    accelerometer bias and road bank); only theta is reported.
+    """
+
+    _GYRO_STD = 0.003  # rad/s per sample
+    _ACCEL_STD = 0.08  # m/s² per sample
+    _BIAS_PSD = 1.0e-8  # (rad/s)²/s
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._restart()
+
+    def _restart(self) -> None:
+        self.x = np.zeros(4)
+        self._p_roll = np.diag([0.05 ** 2, 0.05 ** 2, 0.0, 0.01 ** 2])
+        self.started = False
+
+    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+               excited: bool) -> bool:
+        if not self.started:
+            self.x[:] = (0.0, roll_rate, self.theta, 0.0)
+            self.started = True
+            self._covariance = self._p_roll.copy()
+            self._covariance[2, 2] = self.variance
+        self.x[2] = self.theta
+        self._covariance[2, 2] = self.variance
+        self._predict(dt, lateral_accel, excited)
+        self._correct(roll_rate, excited)
+        self.theta, self.variance = float(self.x[2]), float(self._covariance[2, 2])
+        return excited
+
+    def _predict(self, dt: float, accel: float, excited: bool) -> None:
+        reg = self.regression
+        phi, rate, theta, _ = self.x
+        inertia = reg.inertia(theta)
+        u = accel + reg.gravity_in_x * phi
+        stiff = reg.k[0] + reg.k[1] * theta
+        damp = reg.c[0] + reg.c[1] * theta
+        moment = theta * u - stiff * phi - damp * rate
+        acc = moment / inertia
+        jac = np.zeros((4, 4))
+        jac[0, 1] = 1.0
+        jac[1, 0] = (reg.gravity_in_x * theta - stiff) / inertia
+        jac[1, 1] = -damp / inertia
+        jac[1, 2] = ((u - reg.k[1] * phi - reg.c[1] * rate) / inertia
+                     - moment * (reg.i[1] - reg.lever_arm) / inertia ** 2)
+        f = np.eye(4) + jac * dt + 0.5 * (jac @ jac) * dt * dt
+        self.x = self.x + np.array([rate + 0.5 * acc * dt, acc, 0.0, 0.0]) * dt
+        q = np.zeros((4, 4))
+        q[1, 1] = (theta * self._ACCEL_STD / inertia) ** 2 * dt  # accelerometer noise as input
+        q[3, 3] = self._BIAS_PSD * dt
+        if excited:
+            q[2, 2] = (self.config.random_walk * self.model.dmoment) ** 2 * dt
+        self._covariance = f @ self._covariance @ f.T + q
+
+    def _correct(self, roll_rate: float, excited: bool) -> None:
+        h = np.array([0.0, 1.0, 0.0, 1.0])
+        p = self._covariance
+        s = float(h @ p @ h) + self._GYRO_STD ** 2
+        gain = p @ h / s
+        if not excited:
+            gain[2] = 0.0  # Schmidt update: theta and its variance stay as they are
+        self.x = self.x + gain * (roll_rate - float(h @ self.x))
+        i_kh = np.eye(4) - np.outer(gain, h)
+        self._covariance = i_kh @ p @ i_kh.T + np.outer(gain, gain) * self._GYRO_STD ** 2
+
+
+class FilterHistory:
+    """Checkpoint of the main filter at the last unexcited step plus the samples since.
+
+    :meth:`rebuild` restores the checkpoint into a filter built for a new vehicle and replays
+    the recorded steps (predict and update, nothing else), i.e. it gives the estimate a filter
+    configured with that vehicle from the checkpoint on would have had. The checkpoint's
+    model-dependent states (side slip, yaw and roll, tyre-force disturbances) restart with the
+    filter's initial covariance, the sensor biases keep their learned mean and covariance.
+    """
+
+    def __init__(self, max_time: float) -> None:
+        self.max_time = max_time
+        self.state: tuple[np.ndarray, np.ndarray] | None = None
+        self.steps: list[tuple[float, float, float, dict, Any]] = []
+        self._span = 0.0
+
+    def checkpoint(self, estimator: Any) -> None:
+        """Remember the filter's state and covariance now; forget older steps."""
+        self.state = (estimator.x.copy(), estimator.P.copy())
+        self.steps.clear()
+        self._span = 0.0
+
+    def record(self, dt: float, speed: float, delta: float, z: dict, std: Any) -> None:
+        """Record one filter step after the checkpoint (dropped once too long)."""
+        if self.state is None:
+            return
+        self._span += dt
+        if self._span > self.max_time:
+            self.drop()
+            return
+        self.steps.append((dt, speed, delta, dict(z), std))
+
+    def drop(self) -> None:
+        """Forget the checkpoint (after a filter reset or a too long excitation)."""
+        self.state = None
+        self.steps.clear()
+
+    def rebuild(self, estimator: Any) -> bool:
+        """Restore the checkpoint into ``estimator`` and replay; returns whether it did."""
+        if self.state is None:
+            return False
+        x, p = self.state
+        estimator.reset()  # the initial covariance of the model-dependent states ...
+        n = N_DYNAMIC  # ... around the checkpoint's means, which the old vehicle shaped
+        estimator.x[:] = x
+        estimator.P[n:, n:] = p[n:, n:]  # the sensor biases keep what they had learned
+        estimator.active = True
+        for dt, speed, delta, z, std in self.steps:
+            if estimator.predict(dt, speed, delta):
+                estimator.update(z, std)
+        return True
+
+
+_CLASSES = {"rls": RlsLoadEstimator, "ekf": EkfLoadEstimator}
+
+
+def make_estimator(config: LoadEstimationConfig, vehicle: VehicleParams,
+                   mounting: ImuMounting = ImuMounting()) -> LoadEstimator:
+    """Make the configured method's estimator, starting from ``vehicle``'s roll moment."""
+    return _CLASSES[config.method](config, vehicle, mounting)

@@ -1,0 +1,150 @@
+"""Online load (roll moment arm) estimation: configuration, load model and acceptance."""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+plant = pytest.importorskip("roll_predictor.plant")
+
+from roll_predictor.load_estimation import (  # noqa: E402
+    LoadEstimationConfig,
+    LoadModel,
+    make_estimator,
+)
+from roll_predictor.offline import lead_times, run_core  # noqa: E402
+from roll_predictor.plant.scenarios import (  # noqa: E402
+    KMH,
+    LinePath,
+    Manoeuvre,
+    PreviewDriver,
+    Scenario,
+    constant,
+)
+from roll_predictor.vehicle import PRESETS  # noqa: E402
+
+LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
+ENABLED = LoadEstimationConfig(enabled=True)
+
+
+def long_straight(duration: float) -> Scenario:
+    """Straight at 80 km/h for ``duration`` [s], preview driver holding the lane."""
+    def build(vehicle, seed=0, config=None):
+        return Manoeuvre("long_straight", duration, constant(80.0 * KMH),
+                         PreviewDriver(vehicle, LinePath()), constant(0.0))
+    return Scenario("long_straight", f"{duration:.0f} s straight", build)
+
+
+@functools.lru_cache(maxsize=None)
+def _sim(name, preset, seed=0):
+    scenario = long_straight(120.0) if name == "straight_120" else name
+    return plant.simulate(scenario, PRESETS[preset], seed=seed)
+
+
+@functools.lru_cache(maxsize=None)
+def _run(name, truth, configured, enabled=True):
+    config = ENABLED if enabled else None
+    return run_core(_sim(name, truth), PRESETS[configured], load_estimation_config=config)
+
+
+def _roll_rmse(run, since):
+    m = run["t"] >= since
+    return math.sqrt(np.nanmean((run["phi"][m] - run["truth_roll"][m]) ** 2))
+
+
+# --------------------------------------------------------------------------- configuration
+
+
+@pytest.mark.parametrize("change, field", [
+    ({"method": "kalman"}, "method"), ({"forgetting_time": -1.0}, "forgetting_time"),
+    ({"min_roll_moment_arm": 1.0, "max_roll_moment_arm": 0.9}, "min_roll_moment_arm"),
+    ({"band_low": 2.0, "band_high": 1.0}, "band_low"), ({"full_preset": "bus"}, "full_preset"),
+    ({"update_period": float("nan")}, "update_period"), ({"enabled": "yes"}, "enabled"),
+])
+def test_config_rejects_bad_values_naming_the_parameter(change, field):
+    with pytest.raises(ValueError, match=f"load_estimation.{field}"):
+        LoadEstimationConfig(**change)
+
+
+def test_config_from_mapping_rejects_unknown_names():
+    assert LoadEstimationConfig.from_mapping({"enabled": True}).enabled
+    with pytest.raises(ValueError, match="unknown load_estimation"):
+        LoadEstimationConfig.from_mapping({"forgeting_time": 10.0})
+
+
+def test_bounds_that_make_an_unphysical_vehicle_are_rejected():
+    with pytest.raises(ValueError, match="load_estimation.max_roll_moment_arm"):
+        make_estimator(LoadEstimationConfig(max_roll_moment_arm=2.0), LOADED)
+
+
+def test_load_model_reproduces_the_two_cases_and_inverts():
+    model = LoadModel(UNLOADED, LOADED)
+    for fraction, preset in ((0.0, UNLOADED), (1.0, LOADED)):
+        vehicle = model.vehicle(fraction)
+        for name, value in preset.to_dict().items():
+            assert getattr(vehicle, name) == pytest.approx(value, rel=1e-12, abs=1e-12), name
+    moment = model.moment_of_arm(0.7)
+    assert model.roll_moment_arm(moment) == pytest.approx(0.7)
+    assert model.vehicle(0.5).roll_moment_arm == pytest.approx(model.roll_moment_arm(
+        model.moment(0.5)))
+
+
+def test_chassis_mounting_is_rejected():
+    from roll_predictor.measurement import ImuMounting
+    with pytest.raises(ValueError, match="roll-rate"):
+        make_estimator(ENABLED, LOADED, ImuMounting("chassis"))
+
+
+# --------------------------------------------------------------------------- pipeline
+
+
+def test_disabled_changes_nothing_and_reports_the_configured_arm():
+    off = _run("fishhook", "paper_loaded", "paper_loaded", enabled=False)
+    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)
+    for name in ("phi", "ltr", "time_to_rollover", "level"):
+        np.testing.assert_array_equal(off[name], default[name])
+    assert np.all(off["roll_moment_arm"] == LOADED.roll_moment_arm)
+    assert np.all(np.isnan(off["roll_moment_arm_std"]))
+
+
+@pytest.mark.parametrize("truth, configured", [
+    ("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"),
+], ids=["loaded-truck-unloaded-config", "unloaded-truck-loaded-config"])
+def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, configured):
+    run = _run("normal_driving", truth, configured)
+    reference = _run("normal_driving", truth, truth, enabled=False)
+    h_true = PRESETS[truth].roll_moment_arm
+    late = run["t"] >= 20.0
+    error = np.abs(run["roll_moment_arm"][late] / h_true - 1.0)
+    assert error.max() <= 0.10, f"h_s error {error.max():.3f} after 20 s"
+    assert np.all(run["roll_moment_arm_std"][late] < 0.1 * h_true)
+    ratio = _roll_rmse(run, 20.0) / _roll_rmse(reference, 20.0)
+    assert ratio <= 1.5, f"roll RMSE {ratio:.2f}x the correctly configured filter"
+
+
+@pytest.mark.parametrize("configured", ["paper_unloaded", "paper_loaded"])
+def test_straight_driving_neither_drifts_nor_shrinks_the_uncertainty(configured):
+    run = _run("straight_120", "paper_loaded", configured)
+    active = run["active"]
+    h, std = run["roll_moment_arm"][active], run["roll_moment_arm_std"][active]
+    assert np.ptp(h) == 0.0
+    assert h[0] == pytest.approx(PRESETS[configured].roll_moment_arm, rel=1e-9)
+    assert np.all(std >= std[0])
+
+
+def test_loaded_fishhook_still_warns_critical_a_second_ahead():
+    leads = lead_times(_run("fishhook", "paper_loaded", "paper_loaded"), 0.9)
+    assert np.isfinite(leads["t_limit"])
+    assert leads["critical"] >= 1.0, leads
+
+
+@pytest.mark.parametrize("name, preset", [
+    ("straight", "paper_loaded"), ("straight", "paper_unloaded"),
+    ("normal_driving", "paper_loaded"), ("normal_driving", "paper_unloaded"),
+    ("lane_change_80", "paper_unloaded"),
+])
+def test_no_warning_with_load_estimation(name, preset):
+    run = _run(name, preset, preset)
+    assert run["active"].mean() > 0.9
+    assert run["level"].max() == 0
