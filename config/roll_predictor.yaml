@@ -109,6 +109,8 @@
       speed_resolution: 0.25
       # below this speed the 1/V model is not valid (no prediction); [0.5, 50] m/s
       min_speed: 3.0
+      # the horizon is recomputed at most this often of message time (0: every filter step); between, the pipeline reuses it with the current LTR and the times shifted, so a 1 kHz IMU does not pay for 1000 horizons a second; [0, 1] s
+      period: 0.02
     warning:
       # caution when the time to rollover is <= this; [0, 20] s
       caution_time: 2.0

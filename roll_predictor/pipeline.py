@@ -151,6 +151,7 @@ class RollPipeline:
         self._speed = _Held()
         self._steer_rate = 0.0
         self._last_imu = math.nan
+        self._prediction: tuple[float, Prediction] | None = None
         self.health = {name: InputHealth() for name in INPUTS}
         self.resets: Counter = Counter()
         self.inactive_reason = "waiting for inputs"
@@ -180,18 +181,29 @@ class RollPipeline:
         if vehicle is not None or estimator is not None or prediction is not None:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
+            self._prediction = None
         if warning is not None:
             self.warning = WarningLogic(warning)
         if inputs is not None:
             self.inputs = inputs
             self._rotation = rotation_matrix(*inputs.imu_rotation)
 
-    def reset(self, reason: str) -> None:
-        """Re-initialise filter and warning logic (keeping sensor biases); count the reason."""
+    def reset(self, reason: str, now: float | None = None) -> None:
+        """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
+
+        ``now`` [s], after a jump back in time: held steering or speed stamped later than it
+        are dropped, else they would look fresh until their stamps are reached again.
+        """
         self.resets[reason] += 1
         self.estimator.reset(keep_biases=True)
         self.warning.reset()
         self._last_imu = math.nan
+        self._prediction = None
+        if now is not None:
+            if self._steer.t > now:
+                self._steer, self._steer_rate = _Held(), 0.0
+            if self._speed.t > now:
+                self._speed = _Held()
         self.inactive_reason = f"reset: {reason}"
         if self.load is not None:
             self.load.restart()
@@ -255,7 +267,7 @@ class RollPipeline:
         dt = t - self._last_imu if math.isfinite(self._last_imu) else math.nan
         if dt <= 0.0:
             if dt < -self.inputs.backward_jump:
-                self.reset("time jump backwards")
+                self.reset("time jump backwards", now=t)
                 dt = math.nan
             else:
                 health.dropped["duplicate" if dt == 0.0 else "out-of-order"] += 1
@@ -333,6 +345,16 @@ class RollPipeline:
         self.inactive_reason = ""
         return True
 
+    def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float
+                 ) -> Prediction:
+        """Horizon prediction, recomputed at most every ``prediction.period`` of message time."""
+        last = self._prediction
+        if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
+            return last[1].aged(t - last[0], *self.predictor.ltr_now(x, p, speed, delta))
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate)
+        self._prediction = (t, pred)
+        return pred
+
     def _result(self, t: float, active: bool, report) -> StepResult:
         est = self.estimator
         if not active:
@@ -344,7 +366,7 @@ class RollPipeline:
         x, p = est.dynamic_state
         ay, ay_var = est.lateral_acceleration()
         speed, delta = est.model.speed, est.delta
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate)
+        pred = self._predict(t, x, p, speed, delta)
         level = self.warning.update(t, pred)
         return StepResult(t, True, x[:4], p[:4, :4], ay, ay_var, pred.ltr_now, pred, level,
                           report.nis, report.accepted, report.rejected, self._speed.value, delta)

@@ -52,7 +52,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from scipy.special import ndtr
@@ -98,6 +98,9 @@ class PredictionConfig:
             along the horizon (see the module docstring).
         speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
         min_speed: below this speed [m/s] the 1/V model is not valid (no prediction).
+        period: the horizon is recomputed at most this often [s] of message time (0: every
+            filter step); between, the pipeline reuses it with the current LTR and the times
+            shifted, so a 1 kHz IMU does not pay for 1000 horizons a second.
     """
 
     horizon: float = 3.0
@@ -112,6 +115,7 @@ class PredictionConfig:
     disturbance: str = "decay"
     speed_resolution: float = 0.25
     min_speed: float = 3.0
+    period: float = 0.02
 
     _RANGES = {
         "horizon": _num(0.05, 60.0, "s"),
@@ -126,6 +130,7 @@ class PredictionConfig:
         "disturbance": _choice(DISTURBANCES),
         "speed_resolution": _num(0.001, 5.0, "m/s"),
         "min_speed": _num(0.5, 50.0, "m/s"),
+        "period": _num(0.0, 1.0, "s"),
     }
 
     def __post_init__(self) -> None:
@@ -194,6 +199,13 @@ class Prediction:
     roll_mean: np.ndarray
     roll_std: np.ndarray
     steer: np.ndarray
+
+    def aged(self, elapsed: float, ltr_now: float, ltr_now_std: float) -> "Prediction":
+        """Return this prediction ``elapsed`` [s] later with the current LTR (times shifted)."""
+        ttr = self.time_to_rollover
+        return replace(self, ltr_now=ltr_now, ltr_now_std=ltr_now_std,
+                       t_peak=max(0.0, self.t_peak - elapsed),
+                       time_to_rollover=None if ttr is None else max(0.0, ttr - elapsed))
 
     def ltr_at(self, ahead: float) -> float:
         """Predicted mean LTR ``ahead`` [s] from now (linear interpolation on the horizon)."""
@@ -387,6 +399,11 @@ class Predictor:
             return steer
         return equivalent_steer(model.cornering, steer)
 
+    def ltr_now(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float
+                ) -> tuple[float, float]:
+        """Return the current LTR and its standard deviation (tyre-force disturbances in)."""
+        return self.horizon_model(speed).ltr.value_and_std(*_dynamic(x, P, True), delta)
+
     def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
                 delta_rate: float = 0.0) -> Prediction:
         """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`)."""
@@ -400,7 +417,7 @@ class Predictor:
         else:
             risk_mean, risk_std, limit = roll_mean, roll_std, self.config.roll_limit
         peak = int(np.argmax(np.abs(ltr_mean)))
-        now, now_std = model.ltr.value_and_std(*_dynamic(x, P, True), delta)
+        now, now_std = self.ltr_now(x, P, speed, delta)
         return Prediction(
             ltr_now=now, ltr_now_std=now_std,
             ltr_peak=float(ltr_mean[peak]), t_peak=float(self.t[peak]),

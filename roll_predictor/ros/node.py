@@ -236,7 +236,7 @@ class RollPredictorNode(Node):
                                  ClockChange.ROS_TIME_DEACTIVATED):
             self.pipeline.reset("clock source changed")
         elif jump.delta.nanoseconds < 0:
-            self.pipeline.reset("clock jump backwards")
+            self.pipeline.reset("clock jump backwards", now=self.now_seconds())
             self._warn("clock", f"clock jumped back {-jump.delta.nanoseconds * 1e-9:.3f} s: "
                        "filter reset")
 
