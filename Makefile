@@ -39,8 +39,9 @@ demo: $(STAMP)
 	rm -rf $(DEMO_BAGS)
 	$(VPY) -m roll_predictor simulate lane_change_80 --preset paper_loaded -o out/demo/lane_change_80.mcap
 	$(VPY) -m roll_predictor simulate fishhook --preset paper_loaded -o out/demo/fishhook.mcap
+	$(VPY) -m roll_predictor analyze --preset paper_loaded --plot out/demo/analysis \
+	  > out/demo/analysis.txt && echo "wrote out/demo/analysis.txt and out/demo/analysis/*.png"
 	$(VPY) -m roll_predictor evaluate $(DEMO_BAGS) --out out/demo
-	$(VPY) -m roll_predictor analyze --preset paper_loaded --plot out/demo/analysis
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check roll_predictor test benchmarks setup.py

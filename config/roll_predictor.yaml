@@ -144,6 +144,51 @@
     input_timeout: 0.5
     # an IMU gap longer than this re-initialises the filter; [0.001, 60] s
     max_gap: 0.5
+    load_estimation:
+      # learn the load online (off: the configured vehicle is used as is) (read-only)
+      enabled: false
+      # estimator of the roll moment: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)
+      method: rls
+      # vehicle preset of load fraction 0 (the load model); paper_unloaded | paper_loaded (read-only)
+      empty_preset: paper_unloaded
+      # vehicle preset of load fraction 1; paper_unloaded | paper_loaded (read-only)
+      full_preset: paper_loaded
+      # RLS forgetting time constant of excited driving; [1, 100000] s
+      forgetting_time: 120.0
+      # RLS equation-error standard deviation per sample; [0.001, 1e+07] N m
+      equation_noise_std: 300.0
+      # EKF random walk of the load fraction while excited; [0, 10] 1/sqrt(s)
+      random_walk: 0.02
+      # RLS regression sample period (decorrelates the band-passed samples); [0.001, 10] s
+      sample_period: 0.1
+      # high-pass corner of the regression band-pass; [0.001, 5] Hz (read-only)
+      band_low: 0.03
+      # low-pass corner of the regression band-pass; [0.05, 50] Hz (read-only)
+      band_high: 1.5
+      # time constant of the excitation RMS; [0.05, 600] s (read-only)
+      excitation_window: 2.0
+      # minimum RMS of the band-passed lateral specific force; [0, 20] m/s^2
+      min_lateral_excitation: 0.25
+      # minimum RMS of the band-passed roll rate; [0, 1] rad/s
+      min_roll_rate_excitation: 0.0005
+      # no learning below this speed; [0, 100] m/s
+      min_speed: 5.0
+      # no learning while the filter's |LTR| exceeds this; [0.05, 2]
+      max_ltr: 0.6
+      # period (message time) of feeding the vehicle back to the filter; [0.01, 3600] s
+      update_period: 1.0
+      # feed back only when a vehicle field changed by more than this fraction; [0, 1]
+      min_relative_change: 0.01
+      # a feedback that changes h_s by more than this fraction rebuilds the filter from its state at the last moment without lateral excitation, replaying the samples since with the new vehicle (what the wrong vehicle taught the filter's accelerometer bias and side slip in the meantime is discarded); [0, 10]
+      rebuild_change: 0.0
+      # longest replay; older checkpoints are dropped (plain swap); [0, 600] s (read-only)
+      max_rebuild_time: 30.0
+      # lower bound of the estimate; [0.01, 5] m (read-only)
+      min_roll_moment_arm: 0.3
+      # upper bound of the estimate; [0.01, 5] m (read-only)
+      max_roll_moment_arm: 1.2
+      # prior standard deviation of h_s around the configured vehicle; [0.001, 5] m (read-only)
+      initial_std: 0.3
     # period of the /diagnostics report (ROS time); [0.05, 60] s
     diagnostics_period: 1.0
     # vehicle frame of the outputs (child_frame_id of ~/state, frame_id of ~/lateral_acceleration)

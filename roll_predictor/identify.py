@@ -218,7 +218,7 @@ def load_recording(path: str | Path, parameters: Sequence[str | Path] = ()) -> R
     from .pipeline import rotation_matrix
 
     plan = make_plan(path, load_parameters(list(parameters)))
-    inputs = plan.configs[-1]
+    inputs = plan.configs[4]
     rotation = rotation_matrix(*inputs.imu_rotation)
     return _recording_from_events(samples(plan, rotation), str(path), rotation,
                                   inputs.steering_offset, inputs.steering_ratio)

@@ -12,6 +12,8 @@ descriptions are taken from the core dataclasses wherever they carry them:
 ``prediction.*``          :class:`~roll_predictor.prediction.PredictionConfig` (``_RANGES``)
 ``warning.*``             :class:`~roll_predictor.warning.WarningConfig` (``warning._RANGES``)
 ``steering.*``, ...       :class:`~roll_predictor.pipeline.InputConfig` (defaults, docs)
+``load_estimation.*``     :class:`~roll_predictor.load_estimation.LoadEstimationConfig`
+                          (defaults, docs, ``load_estimation._RANGES``)
 ========================  ===============================================================
 
 Ranges the dataclasses only enforce inside ``__post_init__`` (EstimatorConfig, InputConfig,
@@ -19,7 +21,9 @@ ImuMounting) are repeated here; ``test/test_params.py`` checks that both agree.
 
 The same table serves the node (descriptors, set-time validation), the README and the offline
 replay, which configures the identical core from YAML with :func:`flat_parameters_from_yaml` and
-:func:`configs_from_parameters`.
+:func:`configs_from_parameters` (the five core configurations) and
+:func:`load_estimation_from_parameters` (the sixth, :func:`pipeline_configs` gives all six in
+:class:`~roll_predictor.pipeline.RollPipeline`'s argument order).
 """
 
 from __future__ import annotations
@@ -33,8 +37,10 @@ from typing import Any, Iterable, Mapping
 
 import yaml
 
+from . import load_estimation as load_module
 from . import warning as warning_module
 from .estimator import EstimatorConfig, FilterNoise
+from .load_estimation import LoadEstimationConfig, make_estimator
 from .measurement import ImuMounting, Mounting
 from .pipeline import InputConfig
 from .prediction import PredictionConfig
@@ -51,7 +57,8 @@ STEERING_TYPES: tuple[str, ...] = ("float64", "joint_state")
 SPEED_TYPES: tuple[str, ...] = ("float64", "odometry", "twist_stamped")
 
 #: Groups of parameters and the configuration object each one feeds.
-GROUPS: tuple[str, ...] = ("vehicle", "estimator", "prediction", "warning", "inputs", "node")
+GROUPS: tuple[str, ...] = ("vehicle", "estimator", "prediction", "warning", "inputs",
+                           "load_estimation", "node")
 
 
 @dataclass(frozen=True)
@@ -352,6 +359,38 @@ def _input_specs() -> list[ParamSpec]:
     ]
 
 
+#: LoadEstimationConfig fields fixed at start-up: the method and load model, and what the
+#: estimator builds once (band-pass, excitation filter, bounds, prior, replay window). The
+#: others are read from the configuration at every step, so the node applies them at run time.
+LOAD_ESTIMATION_READ_ONLY: frozenset[str] = frozenset({
+    "enabled", "method", "empty_preset", "full_preset", "band_low", "band_high",
+    "excitation_window", "max_rebuild_time", "min_roll_moment_arm", "max_roll_moment_arm",
+    "initial_std"})
+
+
+def _load_estimation_specs() -> list[ParamSpec]:
+    docs = attribute_docs(LoadEstimationConfig)
+    docs["method"] = ("estimator of the roll moment: rls (recursive least squares with "
+                      "forgetting) or ekf (output-error extended Kalman filter); see "
+                      "docs/load_estimation.md")
+    choices = {"method": load_module.METHODS, "empty_preset": tuple(PRESETS),
+               "full_preset": tuple(PRESETS)}
+    out = []
+    for f in fields(LoadEstimationConfig):
+        common = {"read_only": f.name in LOAD_ESTIMATION_READ_ONLY, "group": "load_estimation"}
+        name, text = f"load_estimation.{f.name}", _clean(docs.get(f.name, f.name))
+        if isinstance(f.default, bool):
+            out.append(ParamSpec(name, "bool", f.default, text, **common))
+        elif isinstance(f.default, str):
+            out.append(ParamSpec(name, "string", f.default, text, choices=choices[f.name],
+                                 **common))
+        else:
+            low, high, unit = load_module._RANGES[f.name]
+            out.append(ParamSpec(name, "double", float(f.default), text, unit, float(low),
+                                 float(high), **common))
+    return out
+
+
 def _node_specs() -> list[ParamSpec]:
     return [
         ParamSpec("diagnostics_period", "double", 1.0,
@@ -366,7 +405,7 @@ def parameter_table(preset_name: str = DEFAULT_PRESET) -> dict[str, ParamSpec]:
     """Every node parameter, in declaration order; ``vehicle.*`` defaults from the preset."""
     specs: Iterable[ParamSpec] = [
         *_vehicle_specs(preset_name), *_imu_specs(), *_filter_specs(), *_prediction_specs(),
-        *_warning_specs(), *_input_specs(), *_node_specs()]
+        *_warning_specs(), *_input_specs(), *_load_estimation_specs(), *_node_specs()]
     return {s.name: s for s in specs}
 
 
@@ -411,9 +450,38 @@ def configs_from_parameters(flat: Mapping[str, Any]
     """Core configurations from flat (dotted) parameters; missing ones take their defaults.
 
     Raises ``ValueError`` naming the parameter and its allowed range (or the violated
-    cross-field rule) when a value or a combination is invalid.
+    cross-field rule) when a value or a combination is invalid, ``load_estimation.*``
+    included (its configuration: :func:`load_estimation_from_parameters`).
+    """
+    return pipeline_configs(flat)[:5]
+
+
+def load_estimation_from_parameters(flat: Mapping[str, Any]) -> LoadEstimationConfig:
+    """Return the :class:`LoadEstimationConfig` of flat parameters (``load_estimation.*``).
+
+    Checks everything :func:`configs_from_parameters` checks (``ValueError`` likewise).
+    """
+    return pipeline_configs(flat)[5]
+
+
+def pipeline_configs(flat: Mapping[str, Any]) -> tuple[VehicleParams, EstimatorConfig,
+                                                       PredictionConfig, WarningConfig,
+                                                       InputConfig, LoadEstimationConfig]:
+    """All six configurations of :class:`~roll_predictor.pipeline.RollPipeline`, in order.
+
+    :func:`configs_from_parameters` plus the load estimation: ``RollPipeline(*pipeline_configs(
+    flat))`` is the core the node runs with the parameters ``flat``.
     """
     p = checked_parameters(flat)
+    load = LoadEstimationConfig.from_mapping(_prefixed(p, "load_estimation"))
+    if load.enabled and (p["imu.mounting"] == Mounting.CHASSIS.value
+                         or not p["imu.use_roll_rate"]):
+        raise ValueError(
+            f"load_estimation.enabled = true needs the roll-rate gyro on the sprung mass, "
+            f"not imu.mounting = {p['imu.mounting']!r} with imu.use_roll_rate = "
+            f"{str(p['imu.use_roll_rate']).lower()}: use imu.mounting 'body' or "
+            f"'gravity_compensated' with imu.use_roll_rate true, or load_estimation.enabled "
+            f"false")
     vehicle = vehicle_from_overrides(vehicle_preset(p["vehicle_preset"]),
                                      _prefixed(p, "vehicle"))
     noise = FilterNoise(**{f.name: p[f"filter.{f.name}"] for f in fields(FilterNoise)})
@@ -426,7 +494,9 @@ def configs_from_parameters(flat: Mapping[str, Any]
     warning = WarningConfig(**{f.name: p[f"warning.{f.name}"] for f in fields(WarningConfig)})
     inputs = InputConfig(imu_rotation=tuple(p["imu.rotation"]),
                          **{k: p[name] for k, (name, *_) in INPUT_PARAMETERS.items()})
-    return vehicle, estimator, prediction, warning, inputs
+    if load.enabled:
+        make_estimator(load, vehicle, mounting)  # bounds valid on the load model
+    return vehicle, estimator, prediction, warning, inputs, load
 
 
 def flatten(nested: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -96,6 +96,8 @@ class StepResult:
     ``roll_moment_arm`` [m] is the online estimate of h_s with its standard deviation
     ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
     configured vehicle's h_s and the standard deviation is NaN (not estimated).
+    ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case) are NaN
+    when load estimation is disabled.
     """
 
     t: float
@@ -114,6 +116,8 @@ class StepResult:
     steer: float
     roll_moment_arm: float = math.nan
     roll_moment_arm_std: float = math.nan
+    load_fraction: float = math.nan
+    load_fraction_std: float = math.nan
 
 
 @dataclass
@@ -168,8 +172,14 @@ class RollPipeline:
                   estimator: EstimatorConfig | None = None,
                   prediction: PredictionConfig | None = None,
                   warning: WarningConfig | None = None,
-                  inputs: InputConfig | None = None) -> None:
-        """Change configuration at run time, keeping the estimate where the state layout allows."""
+                  inputs: InputConfig | None = None,
+                  load_estimation: LoadEstimationConfig | None = None) -> None:
+        """Change configuration at run time, keeping the estimate where the state layout allows.
+
+        ``load_estimation`` may change only the fields the estimator reads at every step (the
+        run-time ones of :data:`roll_predictor.params.LOAD_ESTIMATION_READ_ONLY`'s complement);
+        it is ignored while load estimation is disabled.
+        """
         if vehicle is not None or estimator is not None:
             old = self.estimator
             self.vehicle = vehicle or self.vehicle
@@ -187,6 +197,8 @@ class RollPipeline:
         if inputs is not None:
             self.inputs = inputs
             self._rotation = rotation_matrix(*inputs.imu_rotation)
+        if load_estimation is not None and self.load is not None:
+            self.load.config = load_estimation
 
     def reset(self, reason: str, now: float | None = None) -> None:
         """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
@@ -308,6 +320,8 @@ class RollPipeline:
             self._feed_back(t)
         step.roll_moment_arm = load.roll_moment_arm
         step.roll_moment_arm_std = load.roll_moment_arm_std
+        step.load_fraction = load.load_fraction
+        step.load_fraction_std = load.load_fraction_std
 
     def _feed_back(self, t: float) -> None:
         """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""

@@ -190,7 +190,7 @@ def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):
 
 def run_against_core(h, events, sim_time=False, cov=None):
     """Publish events to the node and feed the core; return (node outputs, core results)."""
-    core = RollPipeline(*params.configs_from_parameters(h.overrides))
+    core = RollPipeline(*params.pipeline_configs(h.overrides))
     results = []
     for t, _, kind, value in events:
         if sim_time:
@@ -251,6 +251,34 @@ def test_odometry_speed_steering_wheel_ratio_and_imu_covariance(make_harness):
                                cov=cov)
     assert_same(h, results)
     assert h.node.pipeline.inputs.steering_ratio == 20.0
+
+
+def test_load_estimation_publishes_roll_moment_arm(make_harness):
+    """load_estimation.enabled: ~/roll_moment_arm per step, equal to the core's; diagnostics."""
+    h = make_harness(**{"load_estimation.enabled": True, "load_estimation.min_speed": 4.0})
+    assert h.node.pipeline.load is not None
+    arms = []
+    h.io.create_subscription(Float64MultiArray, "/roll_predictor/roll_moment_arm", arms.append,
+                             QOS)
+    h.spin_until(lambda: h.node.roll_moment_arm_pub.get_subscription_count() > 0,
+                 what="discovery")
+    results = run_against_core(h, plant_events(n_imu=200))
+    assert_same(h, results)
+    h.spin_until(lambda: len(arms) == len(results), what="~/roll_moment_arm")
+    assert arms[0].layout.dim[0].label == ("stamp,roll_moment_arm,roll_moment_arm_std,"
+                                           "load_fraction,load_fraction_std")
+    for msg, r in zip(arms, results):
+        np.testing.assert_allclose(msg.data, cv.roll_moment_arm_values(r), rtol=1e-12)
+    last = cv.parse_roll_moment_arm(arms[-1])
+    assert 0.3 <= last["roll_moment_arm"] <= 1.2 and last["roll_moment_arm_std"] > 0.0
+    values = {kv.key: kv.value for kv in h.diagnostics()["load estimation"].values}
+    assert values["enabled"] == "true" and "excited" in values and "updates" in values
+    assert float(values["roll_moment_arm [m]"]) == pytest.approx(last["roll_moment_arm"])
+    # Run-time fields are applied; structural ones are read-only.
+    assert h.node.set_parameters([Parameter("load_estimation.min_speed", value=6.0)])[0].successful
+    assert h.node.pipeline.load.config.min_speed == 6.0
+    assert not h.node.set_parameters([Parameter("load_estimation.enabled",
+                                                value=False)])[0].successful
 
 
 def test_float64_inputs_are_stamped_with_sim_time(make_harness):
@@ -363,7 +391,8 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     h.set_clock(t)
     d = h.diagnostics()
     assert {k: _level(s) for k, s in d.items()} == {
-        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK"}, \
+        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK",
+        "load estimation": "OK"}, \
         {k: s.message for k, s in d.items()}
     assert cv.parse_prediction(h.out["prediction"][-1])["active"] == 1.0
     # NaN / inf fields: dropped and counted, no crash.
@@ -441,7 +470,8 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     h.set_clock(t)
     d = h.diagnostics()
     assert {k: _level(s) for k, s in d.items()} == {
-        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK"}, \
+        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK",
+        "load estimation": "OK"}, \
         {k: s.message for k, s in d.items()}
     state = cv.state_from_message(h.out["state"][-1])
     assert abs(state["phi"]) < 0.01 and abs(state["r"]) < 0.01
@@ -451,11 +481,13 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
 
 def test_diagnostics_timer_runs_on_ros_time(make_harness):
     h = make_harness(sim_time=True, diagnostics_period=0.5)
+    assert h.node.roll_moment_arm_pub is None  # load estimation disabled: no ~/roll_moment_arm
     h.set_clock(T0)
     for k in range(1, 5):  # sim time advances: the timer fires, no wall-clock dependence
         h.clock_pub.publish(Clock(clock=cv.seconds_stamp(T0 + 0.5 * k)))
         h.spin_until(lambda: len(h.out["diag"]) >= k, what="periodic diagnostics")
     names = {s.name for s in h.out["diag"][-1].status}
     assert names == {"roll_predictor: imu input", "roll_predictor: steering input",
-                     "roll_predictor: speed input", "roll_predictor: filter"}
+                     "roll_predictor: speed input", "roll_predictor: filter",
+                     "roll_predictor: load estimation"}
     assert cv.stamp_seconds(h.out["diag"][-1].header.stamp) >= T0 + 0.5

@@ -11,6 +11,7 @@ import yaml
 
 from roll_predictor import params
 from roll_predictor.estimator import EstimatorConfig, FilterNoise
+from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.measurement import ImuMounting
 from roll_predictor.pipeline import InputConfig
 from roll_predictor.prediction import PredictionConfig
@@ -28,6 +29,7 @@ def test_every_dataclass_field_has_a_parameter():
                                            "max_consecutive_rejections")]
                 + [f"prediction.{f.name}" for f in fields(PredictionConfig)]
                 + [f"warning.{f.name}" for f in fields(WarningConfig)]
+                + [f"load_estimation.{f.name}" for f in fields(LoadEstimationConfig)]
                 + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.rotation",
                    "imu.use_roll_rate", "steering.type", "steering.joint_name",
                    "steering.ratio", "steering.offset", "speed.type", "input_timeout",
@@ -46,6 +48,41 @@ def test_defaults_are_the_dataclass_defaults():
     assert prediction == PredictionConfig()
     assert warning == WarningConfig()
     assert inputs == InputConfig()
+    assert params.pipeline_configs({})[:5] == (vehicle, estimator, prediction, warning, inputs)
+    assert params.load_estimation_from_parameters({}) == LoadEstimationConfig()
+    assert params.pipeline_configs({})[5] == LoadEstimationConfig()
+
+
+def test_load_estimation_parameters():
+    table = params.parameter_table()
+    for f in fields(LoadEstimationConfig):
+        spec = table[f"load_estimation.{f.name}"]
+        assert spec.default == f.default and spec.group == "load_estimation"
+        assert spec.read_only == (f.name in params.LOAD_ESTIMATION_READ_ONLY)
+    assert table["load_estimation.method"].choices == ("rls", "ekf")
+    assert table["load_estimation.min_roll_moment_arm"].unit == "m"
+    config = params.load_estimation_from_parameters({
+        "load_estimation.enabled": True, "load_estimation.method": "ekf",
+        "load_estimation.forgetting_time": 60})
+    assert config == LoadEstimationConfig(enabled=True, method="ekf", forgetting_time=60.0)
+    with pytest.raises(ValueError, match=r"load_estimation\.band_low .* below"):
+        params.configs_from_parameters({"load_estimation.band_low": 2.0,
+                                        "load_estimation.band_high": 1.0})
+    with pytest.raises(ValueError, match=r"load_estimation\.max_ltr = 3.0 is outside .*"
+                                         r"\[0.05, 2\]"):
+        params.configs_from_parameters({"load_estimation.max_ltr": 3.0})
+
+
+@pytest.mark.parametrize("use_roll_rate", [True, False])
+def test_load_estimation_rejected_with_a_chassis_imu(use_roll_rate):
+    flat = {"load_estimation.enabled": True, "imu.mounting": "chassis",
+            "imu.use_roll_rate": use_roll_rate}
+    for function in (params.configs_from_parameters, params.pipeline_configs):
+        with pytest.raises(ValueError, match=r"load_estimation\.enabled = true .*imu\.mounting "
+                                             r"= 'chassis'"):
+            function(flat)
+    params.configs_from_parameters({**flat, "load_estimation.enabled": False,
+                                    "imu.use_roll_rate": False})
 
 
 def test_preset_sets_vehicle_defaults_and_explicit_values_override():
@@ -58,7 +95,10 @@ def test_preset_sets_vehicle_defaults_and_explicit_values_override():
 def test_read_only_are_the_structural_parameters():
     ro = {n for n, s in params.parameter_table().items() if s.read_only}
     assert ro == {"vehicle_preset", "imu.mounting", "imu.use_roll_rate", "steering.type",
-                  "speed.type"}
+                  "speed.type"} | {f"load_estimation.{n}" for n in
+                                   params.LOAD_ESTIMATION_READ_ONLY}
+    assert {"load_estimation.enabled", "load_estimation.method", "load_estimation.empty_preset",
+            "load_estimation.full_preset"} <= ro
     assert all(s.runtime != s.read_only for s in params.parameter_table().values())
 
 

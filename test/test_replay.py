@@ -57,6 +57,29 @@ def test_node_path_equals_fast_path(bag, node_rows, tmp_path):
     assert _csv(tmp_path, "node.csv", node_rows) == _csv(tmp_path, "fast.csv", fast_rows)
 
 
+def test_csv_roll_moment_arm_columns(node_rows):
+    assert csvout.COLUMNS[:10] == tuple(HEADER.split(","))
+    assert csvout.COLUMNS[-2:] == ("roll_moment_arm", "roll_moment_arm_std")
+    table = np.array(node_rows)
+    arm = table[:, csvout.COLUMNS.index("roll_moment_arm")]
+    assert np.all(arm == PRESETS["paper_loaded"].roll_moment_arm)  # configured, not estimated
+    assert np.all(np.isnan(table[:, csvout.COLUMNS.index("roll_moment_arm_std")]))
+
+
+def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):
+    plan = make_plan(bag, load_parameters() | {"load_estimation.enabled": True,
+                                               "vehicle_preset": "paper_unloaded"})
+    node, _ = run_node(plan, out_bag=str(tmp_path / "outputs"))
+    fast, _ = run_fast(plan)
+    assert len(node) == len(fast) == io.bag_info(bag).counts[io.IMU_TOPIC]
+    assert _csv(tmp_path, "n.csv", node) == _csv(tmp_path, "f.csv", fast)
+    rows = csvout.read_rows(tmp_path / "n.csv")
+    assert np.all(np.isfinite(rows["roll_moment_arm"]))
+    assert np.all(rows["roll_moment_arm_std"] > 0.0)
+    assert np.ptp(rows["roll_moment_arm"]) > 0.0  # learned from the configured (unloaded) h_s
+    assert io.bag_info(tmp_path / "outputs").counts["/roll_predictor/roll_moment_arm"] == len(node)
+
+
 def test_two_node_runs_identical(bag, node_rows, tmp_path):
     again, _ = run_node(make_plan(bag, load_parameters()))
     assert _csv(tmp_path, "a.csv", node_rows) == _csv(tmp_path, "b.csv", again)

@@ -4,6 +4,9 @@ Columns (SI units, radians): :data:`COLUMNS`. ``t`` is the IMU header stamp [s];
 columns (``beta`` ... ``ay``, ``speed``) come from ``~/state`` and ``~/lateral_acceleration``
 and are empty on inactive steps; ``ltr`` ... ``active`` come from ``~/prediction`` (empty for
 NaN: no estimate, or no crossing of the limit within the horizon for ``time_to_rollover``).
+``roll_moment_arm`` and ``roll_moment_arm_std`` [m] come from ``~/roll_moment_arm`` with
+``load_estimation.enabled`` (the online estimate of h_s); when it is disabled the column holds
+the configured vehicle's ``roll_moment_arm`` and the std column is empty.
 """
 
 from __future__ import annotations
@@ -19,7 +22,8 @@ import numpy as np
 REQUIRED_COLUMNS: tuple[str, ...] = ("t", "beta", "yaw_rate", "roll_rate", "roll", "ay", "ltr",
                                      "ltr_peak_predicted", "time_to_rollover", "warning_level")
 #: Extra columns after the required ones.
-EXTRA_COLUMNS: tuple[str, ...] = ("t_peak", "exceedance_probability", "active", "speed")
+EXTRA_COLUMNS: tuple[str, ...] = ("t_peak", "exceedance_probability", "active", "speed",
+                                  "roll_moment_arm", "roll_moment_arm_std")
 COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
 
 #: Integer columns (written without a decimal point).
@@ -29,7 +33,8 @@ Row = tuple[float, ...]
 
 
 def make_row(prediction: Mapping[str, float], state: Mapping[str, float] | None,
-             ay: float | None) -> Row:
+             ay: float | None, roll_moment_arm: tuple[float, float] = (math.nan, math.nan)
+             ) -> Row:
     """One CSV row from one step's outputs.
 
     Args:
@@ -37,6 +42,8 @@ def make_row(prediction: Mapping[str, float], state: Mapping[str, float] | None,
         state: ``beta, r, phi_dot, phi, speed`` of ``~/state`` (``state_from_message``), None
             on an inactive step.
         ay: ``accel.linear.y`` of ``~/lateral_acceleration`` [m/s²], None when inactive.
+        roll_moment_arm: ``(h_s, std)`` [m]: of ``~/roll_moment_arm`` with load estimation,
+            else the configured h_s and NaN (:func:`roll_moment_arm_cells`).
     """
     nan = math.nan
     s = state or {}
@@ -44,7 +51,20 @@ def make_row(prediction: Mapping[str, float], state: Mapping[str, float] | None,
             s.get("phi", nan), nan if ay is None else ay, prediction["ltr"],
             prediction["ltr_peak_predicted"], prediction["time_to_rollover"],
             prediction["warning_level"], prediction["t_peak"],
-            prediction["exceedance_probability"], prediction["active"], s.get("speed", nan))
+            prediction["exceedance_probability"], prediction["active"], s.get("speed", nan),
+            *roll_moment_arm)
+
+
+def roll_moment_arm_cells(message: Mapping[str, float] | None, configured: float
+                          ) -> tuple[float, float]:
+    """Return a row's ``(roll_moment_arm, roll_moment_arm_std)`` [m].
+
+    From the ``~/roll_moment_arm`` fields (``parse_roll_moment_arm``) when load estimation is
+    enabled (``message`` given), else ``(configured, NaN)``.
+    """
+    if message is None:
+        return float(configured), math.nan
+    return message["roll_moment_arm"], message["roll_moment_arm_std"]
 
 
 def _text(name: str, value: float) -> str:

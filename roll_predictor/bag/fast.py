@@ -17,7 +17,7 @@ from ..offline import feed
 from ..pipeline import RollPipeline, StepResult, rotation_matrix
 from ..ros import conversions as cv
 from . import io
-from .csvout import Row, make_row
+from .csvout import Row, make_row, roll_moment_arm_cells
 from .plan import ReplayPlan
 
 #: ``progress(done, total)``, called every :data:`PROGRESS_EVERY` input messages.
@@ -67,13 +67,20 @@ def samples(plan: ReplayPlan, rotation: Any, progress: ProgressCallback | None =
         progress(total, total)
 
 
-def step_row(result: StepResult) -> Row:
-    """Return the CSV row of one step, made through the node's output conversions."""
+def step_row(result: StepResult, configured_arm: float, load_estimation: bool) -> Row:
+    """Return the CSV row of one step, made through the node's output conversions.
+
+    ``configured_arm`` [m] is the configured vehicle's h_s, written when ``load_estimation``
+    is off (:func:`.csvout.roll_moment_arm_cells`).
+    """
     prediction = dict(zip(cv.PREDICTION_FIELDS, cv.prediction_values(result)))
+    load = (dict(zip(cv.ROLL_MOMENT_ARM_FIELDS, cv.roll_moment_arm_values(result)))
+            if load_estimation else None)
+    arm = roll_moment_arm_cells(load, configured_arm)
     if not result.active:
-        return make_row(prediction, None, None)
+        return make_row(prediction, None, None, arm)
     state = cv.state_from_message(cv.state_message(result, Time(), ""))
-    return make_row(prediction, state, float(result.ay))
+    return make_row(prediction, state, float(result.ay), arm)
 
 
 def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
@@ -82,6 +89,7 @@ def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
     start = time.perf_counter()
     pipeline = RollPipeline(*plan.configs)
     rotation = rotation_matrix(*pipeline.inputs.imu_rotation)
-    rows = [step_row(step) for t, name, value in samples(plan, rotation, progress)
+    arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
+    rows = [step_row(step, arm, enabled) for t, name, value in samples(plan, rotation, progress)
             if (step := feed(pipeline, t, name, value)) is not None]
     return rows, time.perf_counter() - start

@@ -78,8 +78,11 @@ class ReplayPlan:
 
     @property
     def configs(self) -> tuple:
-        """Core configurations ``(vehicle, estimator, prediction, warning, inputs)``."""
-        return params.configs_from_parameters(self.flat)
+        """``RollPipeline`` configurations (:func:`roll_predictor.params.pipeline_configs`).
+
+        ``(vehicle, estimator, prediction, warning, inputs, load_estimation)``.
+        """
+        return params.pipeline_configs(self.flat)
 
 
 def load_parameters(paths: Sequence[str | Path] = ()) -> dict[str, Any]:

@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock
 from ..ros import conversions as cv
 from ..ros.node import RollPredictorNode
 from . import io
-from .csvout import Row, make_row
+from .csvout import Row, make_row, roll_moment_arm_cells
 from .fast import PROGRESS_EVERY, ProgressCallback
 from .plan import INPUT_TOPICS, ReplayPlan
 
@@ -47,7 +47,8 @@ DISCOVERY_TIMEOUT = 30.0
 #: QoS of the player's publishers and the recorder's subscriptions (reliable, deep).
 QOS = QoSProfile(depth=1000)
 
-_OUTPUTS = ("state_pub", "accel_pub", "prediction_pub", "warning_pub", "diagnostics_pub")
+_OUTPUTS = ("state_pub", "accel_pub", "prediction_pub", "warning_pub", "diagnostics_pub",
+            "roll_moment_arm_pub")  # the last only with load estimation enabled
 
 #: Steps the recorder may lag behind the node (well within the node's output QoS depth).
 MAX_LAG = 20
@@ -84,8 +85,11 @@ class _Recorder:
     """The node's outputs as received, in arrival order per topic."""
 
     node: Node
+    #: The configured vehicle's h_s [m]: the CSV's roll_moment_arm without load estimation.
+    configured_arm: float = float("nan")
     outputs: dict[str, list] = field(default_factory=lambda: {
-        "state": [], "accel": [], "prediction": [], "warning": [], "diagnostics": []})
+        "state": [], "accel": [], "prediction": [], "warning": [], "diagnostics": [],
+        "roll_moment_arm": []})
     topics: dict[str, tuple[str, str]] = field(default_factory=dict)
 
     def subscribe(self, name: str, msg_class: type, topic: str) -> None:
@@ -95,35 +99,44 @@ class _Recorder:
     def behind(self, steps: int, active: int) -> int:
         """Return the number of steps whose outputs have not all arrived yet."""
         out = self.outputs
+        arms = steps - len(out["roll_moment_arm"]) if "roll_moment_arm" in self.topics else 0
         return max(steps - len(out["prediction"]), steps - len(out["warning"]),
-                   active - len(out["state"]), active - len(out["accel"]))
+                   active - len(out["state"]), active - len(out["accel"]), arms)
 
     def rows(self) -> list[Row]:
-        """Join the outputs step by step (the k-th active step has the k-th state)."""
+        """Join the outputs step by step (the k-th active step has the k-th state).
+
+        ``~/roll_moment_arm``, when published, has one message per step like ``~/prediction``.
+        """
         states, accels = iter(self.outputs["state"]), iter(self.outputs["accel"])
+        arms = iter(self.outputs["roll_moment_arm"])
+        enabled = "roll_moment_arm" in self.topics
         rows = []
         for msg in self.outputs["prediction"]:
             prediction = cv.parse_prediction(msg)
+            load = cv.parse_roll_moment_arm(next(arms)) if enabled else None
+            arm = roll_moment_arm_cells(load, self.configured_arm)
             if prediction["active"] == 1.0:
                 state = cv.state_from_message(next(states))
-                rows.append(make_row(prediction, state, next(accels).accel.accel.linear.y))
+                rows.append(make_row(prediction, state, next(accels).accel.accel.linear.y,
+                                     arm))
             else:
-                rows.append(make_row(prediction, None, None))
+                rows.append(make_row(prediction, None, None, arm))
         return rows
 
     def write(self, writer: io.BagWriter) -> None:
         """Write every output, timestamped with its message time (deterministic).
 
         Header stamps for ``~/state``, ``~/lateral_acceleration`` and ``/diagnostics``; the
-        step stamp of ``~/prediction``, and of the same step's prediction for
-        ``~/warning_level`` (one of each per step, in order).
+        step stamp of ``~/prediction`` and ``~/roll_moment_arm``, and of the same step's
+        prediction for ``~/warning_level`` (one of each per step, in order).
         """
         out = self.outputs
         step_ns = [int(round(msg.data[0] * 1e9)) for msg in out["prediction"]]
         records = []
         for name, messages in out.items():
             for k, msg in enumerate(messages):
-                ns = (step_ns[k] if name in ("prediction", "warning")
+                ns = (step_ns[k] if name in ("prediction", "warning", "roll_moment_arm")
                       else msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
                 records.append((ns, name, msg))
         records.sort(key=lambda r: r[0])
@@ -208,13 +221,18 @@ class _Session:
         self.pubs = {topic: self.player.create_publisher(message_class(plan.types[name]),
                                                          INPUT_TOPICS[name], QOS)
                      for topic, name in plan.sources.items()}
-        self.recorder = _Recorder(Node("roll_predictor_replay_recorder", **options))
-        for attr in _OUTPUTS:
-            pub = getattr(self.node, attr)
+        self.recorder = _Recorder(Node("roll_predictor_replay_recorder", **options),
+                                  plan.configs[0].roll_moment_arm)
+        for pub, attr in self.outputs():
             self.recorder.subscribe(attr[:-4], pub.msg_type, pub.topic_name)
         self.executor = make_executor(self.context)
         for node in (self.node, self.player, self.recorder.node):
             self.executor.add_node(node)
+
+    def outputs(self) -> list[tuple[Any, str]]:
+        """Return ``(publisher, attribute)`` of the node's outputs (roll_moment_arm if made)."""
+        return [(getattr(self.node, attr), attr) for attr in _OUTPUTS
+                if getattr(self.node, attr) is not None]
 
     def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
         """Spin until ``condition()``; False after ``timeout`` s."""
@@ -234,8 +252,7 @@ class _Session:
         raise RuntimeError(f"replay: no response to {what} after {TRIES * RETRY:.0f} s")
 
     def discover(self) -> None:
-        pubs = [self.clock_pub, *self.pubs.values(),
-                *(getattr(self.node, attr) for attr in _OUTPUTS)]
+        pubs = [self.clock_pub, *self.pubs.values(), *(pub for pub, _ in self.outputs())]
         if not self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs),
                                DISCOVERY_TIMEOUT):
             raise RuntimeError("replay: in-process discovery timed out "

@@ -28,6 +28,12 @@ PREDICTION_FIELDS: tuple[str, ...] = (
     "exceedance_probability", "warning_level", "active")
 PREDICTION_LABEL = ",".join(PREDICTION_FIELDS)
 
+#: Fields of ``~/roll_moment_arm`` (Float64MultiArray, published only with load estimation
+#: enabled), in order; also ``layout.dim[0].label``. Metres for h_s, load fraction 0..1.
+ROLL_MOMENT_ARM_FIELDS: tuple[str, ...] = (
+    "stamp", "roll_moment_arm", "roll_moment_arm_std", "load_fraction", "load_fraction_std")
+ROLL_MOMENT_ARM_LABEL = ",".join(ROLL_MOMENT_ARM_FIELDS)
+
 #: Parent frame of ``~/state`` (the twist and roll are given in ``child_frame_id``).
 ODOM_FRAME = "odom"
 
@@ -210,8 +216,32 @@ def prediction_message(result: StepResult) -> Float64MultiArray:
 
 def parse_prediction(msg: Any) -> dict[str, float]:
     """Inverse of :func:`prediction_message`: ``{field: value}`` using the layout label."""
-    labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else list(PREDICTION_FIELDS)
+    return _parse_labelled(msg, PREDICTION_FIELDS)
+
+
+def _parse_labelled(msg: Any, default: Sequence[str]) -> dict[str, float]:
+    labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else list(default)
     return dict(zip(labels, (float(v) for v in msg.data)))
+
+
+def roll_moment_arm_values(result: StepResult) -> list[float]:
+    """Values of :data:`ROLL_MOMENT_ARM_FIELDS` of one step (NaN where not estimated)."""
+    return [float(result.t), float(result.roll_moment_arm), float(result.roll_moment_arm_std),
+            float(result.load_fraction), float(result.load_fraction_std)]
+
+
+def roll_moment_arm_message(result: StepResult) -> Float64MultiArray:
+    """``std_msgs/Float64MultiArray`` of :func:`roll_moment_arm_values`, labelled."""
+    n = len(ROLL_MOMENT_ARM_FIELDS)
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=ROLL_MOMENT_ARM_LABEL, size=n, stride=n)]
+    msg.data = roll_moment_arm_values(result)
+    return msg
+
+
+def parse_roll_moment_arm(msg: Any) -> dict[str, float]:
+    """Inverse of :func:`roll_moment_arm_message`: ``{field: value}``."""
+    return _parse_labelled(msg, ROLL_MOMENT_ARM_FIELDS)
 
 
 def warning_message(level: int) -> UInt8:

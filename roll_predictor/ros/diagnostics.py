@@ -16,6 +16,10 @@ ERROR     callback errors (exceptions caught) in the period
 STALE     input: never received or older than ``input_timeout``; filter: no IMU step in the
           period
 ========  ==================================================================================
+
+A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled, the
+method, whether the latest step was excited (learning), the number of learning updates, and the
+current h_s ± std [m] and load fraction ± std (the configured vehicle's h_s when disabled).
 """
 
 from __future__ import annotations
@@ -121,6 +125,7 @@ class DiagnosticsReporter:
                                   node_drops.get(name, Counter()), timeout)
                for name in INPUTS]
         out.append(self._filter_status(pipeline, errors, stats))
+        out.append(self._load_status(pipeline))
         self._prev.now = now
         return out
 
@@ -176,6 +181,22 @@ class DiagnosticsReporter:
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
         level, message = self._filter_level(stats, reason, nis, new_resets, new_errors)
         return status(f"{self.node_name}: filter", level, message, values, self.hardware_id)
+
+    # ------------------------------------------------------------------ load estimation
+    def _load_status(self, pipeline: Any) -> DiagnosticStatus:
+        load = getattr(pipeline, "load", None)
+        name = f"{self.node_name}: load estimation"
+        if load is None:
+            values = {"enabled": False, "roll_moment_arm [m]": pipeline.vehicle.roll_moment_arm}
+            return status(name, OK, "disabled: configured vehicle", values, self.hardware_id)
+        h, h_std = load.roll_moment_arm, load.roll_moment_arm_std
+        values = {"enabled": True, "method": load.config.method, "excited": load.excited,
+                  "updates": load.updates, "roll_moment_arm [m]": h,
+                  "roll_moment_arm std [m]": h_std, "load_fraction": load.load_fraction,
+                  "load_fraction std": load.load_fraction_std}
+        state = "learning" if load.excited else "holding (not excited)"
+        message = f"{state}; h_s {h:.3f} ± {h_std:.3f} m, {load.updates} update(s)"
+        return status(name, OK, message, values, self.hardware_id)
 
     @staticmethod
     def _filter_level(stats: FilterStats, reason: str, nis: float, new_resets: int,

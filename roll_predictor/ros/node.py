@@ -48,6 +48,8 @@ STATE_TOPIC = "~/state"
 ACCEL_TOPIC = "~/lateral_acceleration"
 PREDICTION_TOPIC = "~/prediction"
 WARNING_TOPIC = "~/warning_level"
+#: Published only with ``load_estimation.enabled``, one message per filter step.
+ROLL_MOMENT_ARM_TOPIC = "~/roll_moment_arm"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
 #: Output QoS: reliable, keep last 100 (one second at 100 Hz, no loss in a burst).
@@ -109,6 +111,9 @@ class RollPredictorNode(Node):
         self.prediction_pub = self.create_publisher(Float64MultiArray, PREDICTION_TOPIC,
                                                     OUTPUT_QOS)
         self.warning_pub = self.create_publisher(UInt8, WARNING_TOPIC, OUTPUT_QOS)
+        self.roll_moment_arm_pub = (
+            self.create_publisher(Float64MultiArray, ROLL_MOMENT_ARM_TOPIC, OUTPUT_QOS)
+            if self.pipeline.load is not None else None)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
 
     def _create_subscriptions(self, steering_type: str, speed_type: str) -> None:
@@ -208,7 +213,10 @@ class RollPredictorNode(Node):
 
     # ------------------------------------------------------------------ outputs
     def publish_step(self, result: StepResult, stamp: Any) -> None:
-        """Publish one filter step: state and a_y when active, prediction and level always."""
+        """Publish one filter step: state and a_y when active, prediction and level always.
+
+        With load estimation enabled also ``~/roll_moment_arm`` (every step).
+        """
         self.stats.add(result)
         if result.active:
             self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
@@ -216,6 +224,8 @@ class RollPredictorNode(Node):
                 conversions.lateral_acceleration_message(result, stamp, self.frame_id))
         self.prediction_pub.publish(conversions.prediction_message(result))
         self.warning_pub.publish(conversions.warning_message(result.warning_level))
+        if self.roll_moment_arm_pub is not None:
+            self.roll_moment_arm_pub.publish(conversions.roll_moment_arm_message(result))
 
     def publish_diagnostics(self) -> None:
         """Publish one ``/diagnostics`` report (timer callback, ROS time)."""
@@ -242,10 +252,8 @@ class RollPredictorNode(Node):
 
     def _on_parameters(self, configs: tuple, groups: set, values: dict) -> None:
         """Apply accepted parameter changes without a restart."""
-        vehicle, estimator, prediction, warning, inputs = configs
-        changes = {key: cfg for key, cfg in (("vehicle", vehicle), ("estimator", estimator),
-                                             ("prediction", prediction), ("warning", warning),
-                                             ("inputs", inputs)) if key in groups}
+        names = ("vehicle", "estimator", "prediction", "warning", "inputs", "load_estimation")
+        changes = {key: cfg for key, cfg in zip(names, configs) if key in groups}
         if changes:
             self.pipeline.configure(**changes)
             self._rotation = rotation_matrix(*self.pipeline.inputs.imu_rotation)

@@ -69,7 +69,8 @@ class ParameterHandler:
     Args:
         node: the node to declare on.
         apply: called after accepted changes with the new configurations
-            ``(vehicle, estimator, prediction, warning, inputs)``, the set of changed groups
+            ``(vehicle, estimator, prediction, warning, inputs, load_estimation)``
+            (:func:`roll_predictor.params.pipeline_configs`), the set of changed groups
             and the new flat values.
     """
 
@@ -83,7 +84,7 @@ class ParameterHandler:
                                           else core.DEFAULT_PRESET)
         self._declare(spec for name, spec in self.table.items() if name != "vehicle_preset")
         self.values = {name: _plain(node.get_parameter(name).value) for name in self.table}
-        self.configs = core.configs_from_parameters(self.values)  # ValueError: bad start-up
+        self.configs = core.pipeline_configs(self.values)  # ValueError: bad start-up
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
 
@@ -102,7 +103,7 @@ class ParameterHandler:
                                            reason=f"{p.name} cannot be undeclared")
             candidate[p.name] = _plain(p.value)
         try:
-            core.configs_from_parameters(candidate)
+            core.pipeline_configs(candidate)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -116,7 +117,7 @@ class ParameterHandler:
         groups = core.changed_groups(self.values, new)
         if not groups:
             return
-        self.configs = core.configs_from_parameters(new)
+        self.configs = core.pipeline_configs(new)
         self.values = new
         self._apply(self.configs, groups, new)
 
