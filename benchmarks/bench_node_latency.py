@@ -189,8 +189,10 @@ class Driver:
                 if i % input_every == 0:
                     self.steer_pub.publish(self._float(data=0.01))
                     self.speed_pub.publish(self._float(data=20.0))
-                self._publish_imu()
-                n_sent += 1
+                # The first sample after the pause between runs is a gap (filter.max_gap): the
+                # node re-initialises on it and publishes no estimate, so it is not tracked.
+                self._publish_imu(track=i > 0)
+                n_sent += i > 0
                 i += 1
                 next_ns += period_ns
                 continue
@@ -201,14 +203,15 @@ class Driver:
         lost = len(self.sent)
         return {"rate": rate, "sent": n_sent, "lost": lost, "latencies_ns": self.latencies_ns}
 
-    def _publish_imu(self) -> None:
+    def _publish_imu(self, track: bool = True) -> None:
         msg = self._imu
         wall = time.time_ns()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(wall, 1_000_000_000)
         msg.angular_velocity.z = 0.01
         msg.linear_acceleration.y = 0.2
         msg.linear_acceleration.z = 9.81
-        self.sent[wall] = time.monotonic_ns()
+        if track:
+            self.sent[wall] = time.monotonic_ns()
         self.imu_pub.publish(msg)
 
     def close(self) -> None:

@@ -93,6 +93,8 @@ class StepResult:
     """Everything one filter step produces (SI units, radians, seconds).
 
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
+    ``prediction`` (None while inactive) and ``warning_level`` are filled in by
+    :meth:`RollPipeline.finish`.
     ``roll_moment_arm`` [m] is the online estimate of h_s with its standard deviation
     ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
     configured vehicle's h_s and the standard deviation is NaN (not estimated).
@@ -156,6 +158,7 @@ class RollPipeline:
         self._steer_rate = 0.0
         self._last_imu = math.nan
         self._prediction: tuple[float, Prediction] | None = None
+        self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
         self.resets: Counter = Counter()
         self.inactive_reason = "waiting for inputs"
@@ -269,7 +272,18 @@ class RollPipeline:
                std: Mapping[str, float] | None = None) -> StepResult | None:
         """One filter step on an IMU sample (vectors in the IMU frame, rad/s and m/s²).
 
-        Returns None when the sample is dropped (bad stamp), else the step's result.
+        Returns None when the sample is dropped (bad stamp), else the step's result. The same
+        as :meth:`estimate` followed by :meth:`finish` (the node publishes the estimate in
+        between, so its latency does not include the prediction).
+        """
+        step = self.estimate(t, angular_velocity, linear_acceleration, std)
+        return None if step is None else self.finish(step)
+
+    def estimate(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
+                 std: Mapping[str, float] | None = None) -> StepResult | None:
+        """Run the filter part of :meth:`on_imu`: state, a_y and current LTR; no prediction.
+
+        Must be followed by :meth:`finish` with the returned step before the next sample.
         """
         health = self.health["imu"]
         health.received += 1
@@ -292,8 +306,17 @@ class RollPipeline:
         z = self._channels(angular_velocity, linear_acceleration)
         active = math.isfinite(dt) and self._propagate(t, dt)
         report = self.estimator.update(z, std) if active else None
-        step = self._result(t, active, report)
-        self._learn_load(t, dt, z, std, step)
+        self._pending = (dt, z, std)
+        return self._result(t, active, report)
+
+    def finish(self, step: StepResult) -> StepResult:
+        """Complete a step from :meth:`estimate`: prediction, warning level, load learning."""
+        if step.active:
+            x, p = self.estimator.dynamic_state
+            step.prediction = self._predict(step.t, x, p, self.estimator.model.speed,
+                                            step.steer)
+        step.warning_level = self.warning.update(step.t, step.prediction)
+        self._learn_load(step.t, *self._pending, step)
         return step
 
     # ----------------------------------------------------------------------- load estimation
@@ -373,14 +396,12 @@ class RollPipeline:
         est = self.estimator
         if not active:
             nan4 = np.full(4, math.nan)
-            level = self.warning.update(t, None)
             return StepResult(t, False, nan4, np.full((4, 4), math.nan), math.nan, math.nan,
-                              math.nan, None, level, math.nan, (), (), self._speed.value,
+                              math.nan, None, 0, math.nan, (), (), self._speed.value,
                               self._steer.value)
         x, p = est.dynamic_state
         ay, ay_var = est.lateral_acceleration()
         speed, delta = est.model.speed, est.delta
-        pred = self._predict(t, x, p, speed, delta)
-        level = self.warning.update(t, pred)
-        return StepResult(t, True, x[:4], p[:4, :4], ay, ay_var, pred.ltr_now, pred, level,
-                          report.nis, report.accepted, report.rejected, self._speed.value, delta)
+        ltr, _ = self.predictor.ltr_now(x, p, speed, delta)
+        return StepResult(t, True, x[:4], p[:4, :4], ay, ay_var, ltr, None, 0, report.nis,
+                          report.accepted, report.rejected, self._speed.value, delta)

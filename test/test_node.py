@@ -458,10 +458,10 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     h.imu(0.0, *STRAIGHT)
     assert cv.parse_prediction(h.out["prediction"][-1])["stamp"] == pytest.approx(t)
     # An exception inside the core: caught, counted, ERROR; the node goes on.
-    original = p.on_imu
-    p.on_imu = lambda *a, **k: 1 / 0
+    original = p.estimate
+    p.estimate = lambda *a, **k: 1 / 0
     h.imu(t + 0.01, *STRAIGHT, expect_output=False)
-    p.on_imu = original
+    p.estimate = original
     h.set_clock(t + 0.01)
     d = h.diagnostics()
     assert _level(d["filter"]) == "ERROR" and h.node.errors == Counter(imu=1)

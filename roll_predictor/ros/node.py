@@ -175,11 +175,13 @@ class RollPredictorNode(Node):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
         std = conversions.imu_std(msg, self._rotation)
-        result = self.pipeline.on_imu(t, omega, acc, std)
+        result = self.pipeline.estimate(t, omega, acc, std)
         if result is None:
             self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
                        "stamp); see /diagnostics")
             return
+        self.publish_estimate(result, stamp)  # first, so its latency excludes the prediction
+        self.pipeline.finish(result)
         self.publish_step(result, stamp)
 
     def _on_steering_float(self, msg: Float64) -> None:
@@ -212,16 +214,19 @@ class RollPredictorNode(Node):
                        "stamp)")
 
     # ------------------------------------------------------------------ outputs
-    def publish_step(self, result: StepResult, stamp: Any) -> None:
-        """Publish one filter step: state and a_y when active, prediction and level always.
-
-        With load estimation enabled also ``~/roll_moment_arm`` (every step).
-        """
-        self.stats.add(result)
+    def publish_estimate(self, result: StepResult, stamp: Any) -> None:
+        """Publish the estimate of a step (state and a_y), when active."""
         if result.active:
             self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
             self.accel_pub.publish(
                 conversions.lateral_acceleration_message(result, stamp, self.frame_id))
+
+    def publish_step(self, result: StepResult, stamp: Any) -> None:
+        """Publish the rest of a finished step: prediction and warning level (always).
+
+        With load estimation enabled also ``~/roll_moment_arm`` (every step).
+        """
+        self.stats.add(result)
         self.prediction_pub.publish(conversions.prediction_message(result))
         self.warning_pub.publish(conversions.warning_message(result.warning_level))
         if self.roll_moment_arm_pub is not None:
