@@ -36,10 +36,7 @@ UNLOADED = PRESETS['paper_unloaded']
 
 
 def _linear_steady_state(vehicle, speed, delta):
-    try:
-        from roll_predictor.model import continuous_matrices
-    except ImportError:  # the filter's model module is optional for the plant
-        from roll_predictor.plant.linear import linear_matrices as continuous_matrices
+    from roll_predictor.model import continuous_matrices
     a, b = continuous_matrices(vehicle, speed)
     return -np.linalg.solve(a, b) * delta
 

@@ -12,7 +12,7 @@ speed sensors, and a set of standard scenarios. Plain numpy/math; never imports 
 """
 
 from .dynamics import AUX_FIELDS, Plant, PlantConfig
-from .linear import lift_lateral_acceleration, linear_matrices, steady_state_gains
+from .linear import lift_lateral_acceleration, steady_state_gains
 from .scenarios import (
                         FISHHOOK_AMPLITUDE,
                         FISHHOOK_SPEED,
@@ -36,7 +36,7 @@ __all__ = [
     "AUX_FIELDS", "FISHHOOK_AMPLITUDE", "FISHHOOK_SPEED", "Manoeuvre", "Plant", "PlantConfig",
     "SCENARIOS", "Scenario", "SensorConfig", "SimulationResult", "fiala_force", "fishhook",
     "fishhook_lifts", "get_scenario", "imu_ideal", "lane_change", "lane_change_amplitude",
-    "lift_lateral_acceleration", "linear_matrices", "load_dependent_stiffness",
+    "lift_lateral_acceleration", "load_dependent_stiffness",
     "random_normal_driving", "read_csv", "simulate", "smallest_lift_amplitude",
     "standstill", "steady_state_gains", "summarize", "tyre_force", "write_csv",
 ]
