@@ -93,7 +93,7 @@ class StepResult:
     """Everything one filter step produces (SI units, radians, seconds).
 
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
-    ``prediction`` (None while inactive) and ``warning_level`` are filled in by
+    ``ltr``, ``prediction`` (None while inactive) and ``warning_level`` are filled in by
     :meth:`RollPipeline.finish`.
     ``roll_moment_arm`` [m] is the online estimate of h_s with its standard deviation
     ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
@@ -281,7 +281,7 @@ class RollPipeline:
 
     def estimate(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
                  std: Mapping[str, float] | None = None) -> StepResult | None:
-        """Run the filter part of :meth:`on_imu`: state, a_y and current LTR; no prediction.
+        """Run the filter part of :meth:`on_imu`: state and a_y; no LTR or prediction yet.
 
         Must be followed by :meth:`finish` with the returned step before the next sample.
         """
@@ -313,8 +313,9 @@ class RollPipeline:
         """Complete a step from :meth:`estimate`: prediction, warning level, load learning."""
         if step.active:
             x, p = self.estimator.dynamic_state
-            step.prediction = self._predict(step.t, x, p, self.estimator.model.speed,
-                                            step.steer)
+            speed = self.estimator.model.speed
+            step.ltr = self.predictor.ltr_now(x, p, speed, step.steer)[0]
+            step.prediction = self._predict(step.t, x, p, speed, step.steer)
         step.warning_level = self.warning.update(step.t, step.prediction)
         self._learn_load(step.t, *self._pending, step)
         return step
@@ -399,9 +400,7 @@ class RollPipeline:
             return StepResult(t, False, nan4, np.full((4, 4), math.nan), math.nan, math.nan,
                               math.nan, None, 0, math.nan, (), (), self._speed.value,
                               self._steer.value)
-        x, p = est.dynamic_state
+        x, p = est.state, est.covariance
         ay, ay_var = est.lateral_acceleration()
-        speed, delta = est.model.speed, est.delta
-        ltr, _ = self.predictor.ltr_now(x, p, speed, delta)
-        return StepResult(t, True, x[:4], p[:4, :4], ay, ay_var, ltr, None, 0, report.nis,
-                          report.accepted, report.rejected, self._speed.value, delta)
+        return StepResult(t, True, x, p, ay, ay_var, math.nan, None, 0, report.nis,
+                          report.accepted, report.rejected, self._speed.value, est.delta)

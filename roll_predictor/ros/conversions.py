@@ -68,10 +68,10 @@ def imu_vectors(msg: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def covariance_known(cov: Sequence[float]) -> bool:
     """Whether an Imu 3x3 covariance is given: not ``-1`` first, not all zeros, all finite."""
-    values = np.asarray(cov, dtype=float)
-    if values.size != 9 or values[0] == -1.0 or not np.all(np.isfinite(values)):
+    values = [float(v) for v in cov]  # plain floats: this runs on every IMU message
+    if len(values) != 9 or values[0] == -1.0 or not all(map(math.isfinite, values)):
         return False
-    return bool(np.any(values != 0.0))
+    return any(v != 0.0 for v in values)
 
 
 def imu_std(msg: Any, rotation: np.ndarray) -> dict[str, float]:
