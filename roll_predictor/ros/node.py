@@ -52,13 +52,15 @@ WARNING_TOPIC = "~/warning_level"
 ROLL_MOMENT_ARM_TOPIC = "~/roll_moment_arm"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 
-#: Output QoS: reliable, keep last 100 (one second at 100 Hz, no loss in a burst).
-OUTPUT_QOS = QoSProfile(depth=100)
+#: Output QoS: reliable, keep last 1000 (one second at 1 kHz: a subscriber that stalls for
+#: less than that loses nothing).
+OUTPUT_QOS = QoSProfile(depth=1000)
 
-#: Input QoS: ``qos_profile_sensor_data`` (best effort, volatile, keep last) with a depth of 100
-#: instead of 5, so that a scheduling hiccup of a few ms at 1 kHz does not drop IMU samples.
+#: Input QoS: ``qos_profile_sensor_data`` (best effort, volatile, keep last) with a depth of
+#: 1000 instead of 5, so that a scheduling hiccup at 1 kHz (Python's garbage collector, another
+#: process) does not drop IMU samples.
 SENSOR_QOS = copy.copy(qos_profile_sensor_data)
-SENSOR_QOS.depth = 100
+SENSOR_QOS.depth = 1000
 
 #: Minimum interval [s] between two log lines of the same kind (log throttling only).
 LOG_INTERVAL = 5.0
