@@ -207,10 +207,15 @@ def prediction_values(result: StepResult) -> list[float]:
 
 def prediction_message(result: StepResult) -> Float64MultiArray:
     """``std_msgs/Float64MultiArray`` of :func:`prediction_values`, labelled."""
-    n = len(PREDICTION_FIELDS)
+    return _labelled_message(PREDICTION_LABEL, prediction_values(result))
+
+
+def _labelled_message(label: str, values: list[float]) -> Float64MultiArray:
+    """One-dimensional ``Float64MultiArray`` whose layout label names the fields."""
+    n = len(values)
     msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=PREDICTION_LABEL, size=n, stride=n)]
-    msg.data = prediction_values(result)
+    msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
+    msg.data = values
     return msg
 
 
@@ -232,11 +237,7 @@ def roll_moment_arm_values(result: StepResult) -> list[float]:
 
 def roll_moment_arm_message(result: StepResult) -> Float64MultiArray:
     """``std_msgs/Float64MultiArray`` of :func:`roll_moment_arm_values`, labelled."""
-    n = len(ROLL_MOMENT_ARM_FIELDS)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=ROLL_MOMENT_ARM_LABEL, size=n, stride=n)]
-    msg.data = roll_moment_arm_values(result)
-    return msg
+    return _labelled_message(ROLL_MOMENT_ARM_LABEL, roll_moment_arm_values(result))
 
 
 def parse_roll_moment_arm(msg: Any) -> dict[str, float]:
