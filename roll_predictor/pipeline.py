@@ -314,8 +314,9 @@ class RollPipeline:
         if step.active:
             x, p = self.estimator.dynamic_state
             speed = self.estimator.model.speed
-            step.ltr = self.predictor.ltr_now(x, p, speed, step.steer)[0]
-            step.prediction = self._predict(step.t, x, p, speed, step.steer)
+            now = self.predictor.ltr_now(x, p, speed, step.steer)
+            step.ltr = now[0]
+            step.prediction = self._predict(step.t, x, p, speed, step.steer, now)
         step.warning_level = self.warning.update(step.t, step.prediction)
         self._learn_load(step.t, *self._pending, step)
         return step
@@ -383,13 +384,16 @@ class RollPipeline:
         self.inactive_reason = ""
         return True
 
-    def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float
-                 ) -> Prediction:
-        """Horizon prediction, recomputed at most every ``prediction.period`` of message time."""
+    def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float,
+                 now: tuple[float, float]) -> Prediction:
+        """Horizon prediction, recomputed at most every ``prediction.period`` of message time.
+
+        ``now`` is the current LTR and its standard deviation (``Predictor.ltr_now``).
+        """
         last = self._prediction
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
-            return last[1].aged(t - last[0], *self.predictor.ltr_now(x, p, speed, delta))
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate)
+            return last[1].aged(t - last[0], *now)
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, now)
         self._prediction = (t, pred)
         return pred
 

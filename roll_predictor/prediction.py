@@ -405,8 +405,12 @@ class Predictor:
         return self.horizon_model(speed).ltr.value_and_std(*_dynamic(x, P, True), delta)
 
     def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
-                delta_rate: float = 0.0) -> Prediction:
-        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`)."""
+                delta_rate: float = 0.0, now: tuple[float, float] | None = None
+                ) -> Prediction:
+        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`).
+
+        ``now`` is :meth:`ltr_now` of the same arguments when the caller has it already.
+        """
         model = self.horizon_model(speed)
         x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
         steer, inputs = self._inputs(model, delta, delta_rate)
@@ -417,7 +421,7 @@ class Predictor:
         else:
             risk_mean, risk_std, limit = roll_mean, roll_std, self.config.roll_limit
         peak = int(np.argmax(np.abs(ltr_mean)))
-        now, now_std = self.ltr_now(x, P, speed, delta)
+        now, now_std = now or self.ltr_now(x, P, speed, delta)
         return Prediction(
             ltr_now=now, ltr_now_std=now_std,
             ltr_peak=float(ltr_mean[peak]), t_peak=float(self.t[peak]),

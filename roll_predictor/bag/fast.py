@@ -3,15 +3,14 @@
 Each message is turned into a sample exactly as the node's callbacks do (header stamp, or the
 receive time for an unset stamp and for Float64 inputs, which the node stamps with its sim-time
 clock = the bag time), fed with :func:`roll_predictor.offline.feed`, and each step's outputs
-go through the node's message conversions, so the rows equal the node path's.
+go through the node's output conversions (the values its messages carry, decoded as a reader
+of them does), so the rows equal the node path's.
 """
 
 from __future__ import annotations
 
 import time
 from typing import Any, Callable, Iterator
-
-from builtin_interfaces.msg import Time
 
 from ..offline import feed
 from ..pipeline import RollPipeline, StepResult, rotation_matrix
@@ -79,8 +78,7 @@ def step_row(result: StepResult, configured_arm: float, load_estimation: bool) -
     arm = roll_moment_arm_cells(load, configured_arm)
     if not result.active:
         return make_row(prediction, None, None, arm)
-    state = cv.state_from_message(cv.state_message(result, Time(), ""))
-    return make_row(prediction, state, float(result.ay), arm)
+    return make_row(prediction, cv.StateFields.of(result).decoded(), float(result.ay), arm)
 
 
 def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None

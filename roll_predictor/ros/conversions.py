@@ -9,6 +9,7 @@ y left, z up; roll ``phi > 0`` is right side down, i.e. a positive rotation abou
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Any, Mapping, Sequence
 
 import numpy as np
@@ -148,30 +149,60 @@ def pose_covariance(cov: np.ndarray) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class StateFields:
+    """The values ``~/state`` carries for an estimate (what goes on the wire).
+
+    ``speed = V`` [m/s] (``twist.linear.x``), ``lateral_velocity = V tan(beta)`` [m/s]
+    (``twist.linear.y``), ``roll_rate`` and ``yaw_rate`` [rad/s] (``twist.angular.x/z``),
+    ``quaternion`` (x, y, z, w) of the roll ``phi`` (``pose.pose.orientation``).
+    """
+
+    speed: float
+    lateral_velocity: float
+    roll_rate: float
+    yaw_rate: float
+    quaternion: tuple[float, float, float, float]
+
+    @classmethod
+    def of(cls, result: StepResult) -> StateFields:
+        """Return the fields of an (active) step's estimate."""
+        beta, r, phi_dot, phi = (float(v) for v in result.state)
+        speed = float(result.speed)
+        return cls(speed, speed * math.tan(beta), phi_dot, r, roll_quaternion(phi))
+
+    def decoded(self) -> dict[str, float]:
+        """``beta, r, phi_dot, phi`` and ``speed`` as a reader of ``~/state`` recovers them."""
+        qx, _, _, qw = self.quaternion
+        speed = self.speed
+        return {"beta": math.atan2(self.lateral_velocity, speed) if speed else 0.0,
+                "r": self.yaw_rate, "phi_dot": self.roll_rate,
+                "phi": 2.0 * math.atan2(qx, qw), "speed": speed}
+
+
 def state_message(result: StepResult, stamp: Any, frame_id: str,
                   odom_frame: str = ODOM_FRAME) -> Odometry:
-    """``nav_msgs/Odometry`` of an (active) estimate.
+    """``nav_msgs/Odometry`` of an (active) estimate (:class:`StateFields`).
 
     ``pose.pose.orientation`` is the roll ``phi`` alone (pitch and yaw unknown, position zero
     and unknown); the twist, in ``child_frame_id = frame_id``, is ``linear.x = V``,
     ``linear.y = V tan(beta)``, ``angular.x = phi_dot``, ``angular.z = r``.
     """
-    beta, r, phi_dot, phi = (float(v) for v in result.state)
-    speed = float(result.speed)
+    fields = StateFields.of(result)
     msg = Odometry()
     msg.header.stamp = stamp
     msg.header.frame_id = odom_frame
     msg.child_frame_id = frame_id
     q = msg.pose.pose.orientation
-    q.x, q.y, q.z, q.w = roll_quaternion(phi)
+    q.x, q.y, q.z, q.w = fields.quaternion
     msg.pose.covariance = pose_covariance(result.covariance).ravel()
     tw = msg.twist.twist
-    tw.linear.x = speed
-    tw.linear.y = speed * math.tan(beta)
-    tw.angular.x = phi_dot
-    tw.angular.z = r
+    tw.linear.x = fields.speed
+    tw.linear.y = fields.lateral_velocity
+    tw.angular.x = fields.roll_rate
+    tw.angular.z = fields.yaw_rate
     msg.twist.covariance = twist_covariance(result.state, result.covariance,
-                                            speed).ravel()
+                                            fields.speed).ravel()
     return msg
 
 
@@ -254,6 +285,5 @@ def state_from_message(msg: Odometry) -> Mapping[str, float]:
     """``beta, r, phi_dot, phi`` and ``speed`` back from ``~/state`` (for tests and tools)."""
     q = msg.pose.pose.orientation
     tw = msg.twist.twist
-    speed = tw.linear.x
-    return {"beta": math.atan2(tw.linear.y, speed) if speed else 0.0, "r": tw.angular.z,
-            "phi_dot": tw.angular.x, "phi": 2.0 * math.atan2(q.x, q.w), "speed": speed}
+    return StateFields(tw.linear.x, tw.linear.y, tw.angular.x, tw.angular.z,
+                       (q.x, q.y, q.z, q.w)).decoded()
