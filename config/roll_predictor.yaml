@@ -64,8 +64,8 @@
       roll_moment_psd: 10000.0
       # process noise: PSD of the road-wheel angle error; (0, 1] rad^2 s
       steer_psd: 1.0e-06
-      # random-walk PSD of the lateral accelerometer bias (also absorbs road bank); (0, 1] (m/s^2)^2/s
-      accel_bias_psd: 0.0001
+      # random-walk PSD of the lateral accelerometer bias (slow drift; road bank has its own state); (0, 1] (m/s^2)^2/s
+      accel_bias_psd: 1.0e-05
       # random-walk PSD of the yaw gyro bias; (0, 1] (rad/s)^2/s
       yaw_gyro_bias_psd: 1.0e-08
       # random-walk PSD of the roll gyro bias; (0, 1] (rad/s)^2/s
@@ -76,6 +76,12 @@
       roll_rate_std: 0.003
       # lateral specific-force noise std of one sample (when the message has no covariance); (0, 10] m/s^2
       lateral_accel_std: 0.08
+      # steady-state std of the road-bank rate (Gauss-Markov state); (0, 1] rad/s
+      bank_rate_std: 0.006
+      # correlation time of the road-bank rate (how long a bank transition lasts); (0, 1000] s
+      bank_rate_time_constant: 2.0
+      # time over which an estimated road bank relaxes to a level road without evidence; (0, 1e+06] s
+      bank_time_constant: 300.0
       # below this speed the model is not propagated; [0.5, 50] m/s
       min_speed: 3.0
       # re-entry needs min_speed + speed_hysteresis; [0, 20] m/s

@@ -1,26 +1,36 @@
 """Kalman filter for side slip, yaw rate, roll rate and roll angle (filterpy, no rclpy).
 
-State ``[beta, r, phi_dot, phi, d_F, d_M, b_ay, b_gz (, b_gx)]``: the 3-DOF model state of
-:mod:`roll_predictor.model`; tyre-force disturbances d_F [N] (lateral force) and d_M [N m] (yaw
-moment), first-order Gauss-Markov processes that carry what the linear tyres get wrong (friction
-saturation, load sensitivity) for as long as it persists; and random-walk sensor biases: lateral
-accelerometer bias b_ay [m/s²] (it also absorbs road bank, which acts on the accelerometer
-exactly like a roll offset), yaw-gyro bias b_gz [rad/s], and roll-gyro bias b_gx [rad/s] when the
-roll-rate channel is used.
+State ``[beta, r, phi_dot, phi, d_F, d_M, theta, theta_dot, b_ay, b_gz (, b_gx)]``: the 3-DOF
+model state of :mod:`roll_predictor.model`; tyre-force disturbances d_F [N] (lateral force) and
+d_M [N m] (yaw moment), first-order Gauss-Markov processes that carry what the linear tyres get
+wrong (friction saturation, load sensitivity) for as long as it persists; the road bank theta
+[rad] (> 0 left side up) and its rate [rad/s]; and random-walk sensor biases: lateral
+accelerometer bias b_ay [m/s²], yaw-gyro bias b_gz [rad/s], and roll-gyro bias b_gx [rad/s] when
+the roll-rate channel is used.
 
 The disturbances enter the lateral and yaw equations of motion, ``M x' = K x + F delta +
 [d_F, d_M, 0, 0]``, so through the mass matrix they also drive roll exactly as a real lateral
-force does. Prediction uses the exact ZOH discretisation of the augmented model at the measured
-step and current speed with the steering angle as input; white process noise is unmodelled
-lateral force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steering
-error [rad], the disturbance and the bias drives, all discretised with Van Loan. Updates are
+force does. The bank enters the same way as gravity does on a banked road: a lateral force
+``-m g theta`` on the whole vehicle and a roll moment ``m_s g h_s theta`` on the sprung mass
+(so the body leans towards the low side by ``m_s g h_s theta / (K_phi - m_s g h_s)``), and the
+measurements see it as the IMU does: ``g sin(phi + theta)`` in the specific force and
+``theta_dot`` in the roll rate (:mod:`roll_predictor.measurement`). Its rate is a Gauss-Markov
+process of a few seconds (a bank comes and goes over a road's transition length) and the bank
+itself relaxes to a level road over ``bank_time_constant``, whereas the accelerometer bias only
+drifts slowly (a small random walk): what changes over seconds and shows in the roll gyro is
+bank, what stays for minutes regardless of the road is bias.
+
+Prediction uses the exact ZOH discretisation of the augmented model at the measured step and
+current speed with the steering angle as input; white process noise is unmodelled lateral
+force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steering error
+[rad], the disturbance, bank-rate and bias drives, all discretised with Van Loan. Updates are
 linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
 a body-fixed IMU); prediction is filterpy's ``predict``, the update is filterpy's Joseph form
 written out so that the innovation covariance computed for the gate is reused (one small inverse
 per step). Each channel's normalised innovation is gated on a chi-square threshold. Below
 ``min_speed`` the model is not propagated and the estimate is flagged inactive; it re-enters
-from the straight-ahead state once the speed is back above ``min_speed + speed_hysteresis``,
-keeping the learned biases.
+from the straight-ahead, level-road state once the speed is back above ``min_speed +
+speed_hysteresis``, keeping the learned biases.
 """
 
 from __future__ import annotations
@@ -36,10 +46,11 @@ from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
 from .model import ay_row, continuous_matrices, mass_matrix
-from .vehicle import VehicleParams
+from .vehicle import GRAVITY, VehicleParams
 
-DIST_F, DIST_M, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8
-#: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the biases follow).
+DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 10
+#: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the road bank and the biases
+#: follow).
 N_DYNAMIC = 6
 #: Step resolution [s] of the cached discrete models.
 DT_RESOLUTION = 1e-4
@@ -77,12 +88,15 @@ class FilterNoise:
     yaw_moment_psd: float = field(default=1.0e5, metadata={"max": 1e13})  # (N m)² s
     roll_moment_psd: float = field(default=1.0e4, metadata={"max": 1e13})  # (N m)² s
     steer_psd: float = field(default=1.0e-6, metadata={"max": 1.0})  # rad² s
-    accel_bias_psd: float = field(default=1.0e-4, metadata={"max": 1.0})  # (m/s²)²/s
+    accel_bias_psd: float = field(default=1.0e-5, metadata={"max": 1.0})  # (m/s²)²/s
     yaw_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
     roll_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
     yaw_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
     roll_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
     lateral_accel_std: float = field(default=0.08, metadata={"max": 10.0})  # m/s²
+    bank_rate_std: float = field(default=0.006, metadata={"max": 1.0})  # rad/s
+    bank_rate_time_constant: float = field(default=2.0, metadata={"max": 1000.0})  # s
+    bank_time_constant: float = field(default=300.0, metadata={"max": 1e6})  # s
 
     def __post_init__(self) -> None:
         """Validate: every entry finite and positive."""
@@ -109,6 +123,8 @@ class EstimatorConfig:
         initial_std: initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s],
             phi [rad].
         initial_bias_std: initial standard deviations of b_ay [m/s²], b_gz, b_gx [rad/s].
+        initial_bank_std: initial standard deviations of the bank [rad] and its rate [rad/s]
+            (the filter starts on a nearly level, steady road).
         noise: the noise model.
     """
 
@@ -120,6 +136,7 @@ class EstimatorConfig:
     max_consecutive_rejections: int = 25
     initial_std: tuple[float, float, float, float] = (0.02, 0.05, 0.05, 0.02)
     initial_bias_std: tuple[float, float, float] = (0.5, 0.01, 0.01)
+    initial_bank_std: tuple[float, float] = (0.002, 0.0005)
     noise: FilterNoise = FilterNoise()
 
     def __post_init__(self) -> None:
@@ -133,7 +150,7 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or not low <= value <= high:
                 raise ValueError(f"filter.{name} = {value} is outside [{low}, {high}]")
-        for name in ("initial_std", "initial_bias_std"):
+        for name in ("initial_std", "initial_bias_std", "initial_bank_std"):
             if not all(math.isfinite(v) and v > 0 for v in getattr(self, name)):
                 raise ValueError(f"filter.{name} entries must be finite and > 0")
 
@@ -188,6 +205,18 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
     return a, b, qc
 
 
+def bank_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
+    """Column of ``[beta, r, phi_dot, phi]'`` per radian of road bank at ``speed`` [m/s].
+
+    Gravity on a road banked by ``theta`` (> 0 left side up): lateral force ``-m g theta`` on
+    the whole vehicle and roll moment ``m_s g h_s theta`` on the sprung mass, through the mass
+    matrix (small angles).
+    """
+    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+    moment = vehicle.sprung_mass * vehicle.roll_moment_arm
+    return GRAVITY * (moment * forcing[:, 2] - vehicle.mass * forcing[:, 0])
+
+
 class RollEstimator:
     """Kalman filter on the discretised 3-DOF model with bias states.
 
@@ -199,7 +228,7 @@ class RollEstimator:
                  ) -> None:
         self.vehicle = vehicle
         self.config = config
-        self.n = 9 if config.use_roll_rate else 8
+        self.n = BIAS_GX + 1 if config.use_roll_rate else BIAS_GX
         # IMU stamps jitter by tens of microseconds: steps are binned at 0.1 ms so that a steady
         # rate reuses a handful of cached discrete models (a 100 Hz step is then within 0.5 %).
         self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed,
@@ -217,7 +246,7 @@ class RollEstimator:
 
     # ----------------------------------------------------------------------- model
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Augmented continuous (A, B, Qc) at ``speed``: model block plus random-walk biases."""
+        """Augmented continuous (A, B, Qc) at ``speed``: model block, bank, random-walk biases."""
         n, noise = self.n, self.config.noise
         a6, b6, q6 = dynamic_model(self.vehicle, speed, noise)
         a = np.zeros((n, n))
@@ -226,6 +255,11 @@ class RollEstimator:
         b[:N_DYNAMIC] = b6
         qc = np.zeros((n, n))
         qc[:N_DYNAMIC, :N_DYNAMIC] = q6
+        a[:4, BANK] = bank_forcing(self.vehicle, speed)
+        a[BANK, BANK] = -1.0 / noise.bank_time_constant
+        a[BANK, BANK_RATE] = 1.0
+        a[BANK_RATE, BANK_RATE] = -1.0 / noise.bank_rate_time_constant
+        qc[BANK_RATE, BANK_RATE] = 2.0 * noise.bank_rate_std ** 2 / noise.bank_rate_time_constant
         qc[BIAS_AY, BIAS_AY] = noise.accel_bias_psd
         qc[BIAS_GZ, BIAS_GZ] = noise.yaw_gyro_bias_psd
         if n > BIAS_GX:
@@ -234,14 +268,14 @@ class RollEstimator:
 
     # ----------------------------------------------------------------------- life cycle
     def reset(self, keep_biases: bool = False) -> None:
-        """Straight-ahead state with the initial covariance; optionally keep bias estimates."""
+        """Straight-ahead, level-road state with the initial covariance; optionally keep biases."""
         cfg = self.config
         biases, bias_cov = self.x[_BIASES:].copy(), self.P[_BIASES:, _BIASES:].copy()
         noise = cfg.noise
         self.x = np.zeros(self.n)
         self.P = np.diag(np.square(np.r_[
             cfg.initial_std, noise.disturbance_force_std, noise.disturbance_moment_std,
-            cfg.initial_bias_std[: self.n - _BIASES]]))
+            cfg.initial_bank_std, cfg.initial_bias_std[: self.n - _BIASES]]))
         if keep_biases:
             self.x[_BIASES:], self.P[_BIASES:, _BIASES:] = biases, bias_cov
         self.active = False
@@ -283,7 +317,7 @@ class RollEstimator:
     def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """Predicted channels (biases included) and their Jacobian over the full state."""
         values, h = measurement.channels(names, self.config.mounting, self.x, self.delta,
-                                         self._output_rows())
+                                         self._output_rows(), bank=BANK)
         rows, bias, _ = self._channel_layout(tuple(names))
         h[rows, bias] = 1.0
         return values + self.x[bias], h

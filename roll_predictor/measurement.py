@@ -1,25 +1,30 @@
 """What an IMU's yaw-rate, roll-rate and lateral specific-force channels mean in state terms.
 
-State ``x = [beta, r, phi_dot, phi]`` and steer ``delta`` as in :mod:`roll_predictor.model`.
-Three mountings (``imu.mounting``):
+State ``x = [beta, r, phi_dot, phi, ...]`` and steer ``delta`` as in :mod:`roll_predictor.model`;
+optionally the road bank ``theta`` (> 0 left side up, the road rolled the same way as a
+positive ``phi``) and its rate at ``x[bank]``, ``x[bank + 1]``. Three mountings
+(``imu.mounting``):
 
 ``body``
     Rigid on the sprung mass (cab or frame above the suspension), ``lever_arm`` [m] above the
     roll axis, raw specific force (REP-145: gravity included)::
 
-        gyro_z = r cos(phi),  gyro_x = phi_dot,
-        acc_y  = a_y cos(phi) + g sin(phi) - h phi_ddot   (+ bias; road bank enters the bias)
+        gyro_z = r cos(phi),  gyro_x = phi_dot + theta_dot,
+        acc_y  = a_y cos(phi) + g sin(phi + theta) - h phi_ddot   (+ bias)
 
-    The ``g sin(phi)`` term is what makes roll observable from the accelerometer.
+    The ``g sin(phi + theta)`` term is what makes roll observable from the accelerometer; the
+    body's roll rate relative to the ground is ``phi_dot + theta_dot``.
 ``chassis``
     On the unsprung axle or a chassis part that does not roll: ``gyro_z = r``,
-    ``acc_y = a_y`` (+ bias, bank included); there is no roll-rate channel.
+    ``acc_y = a_y + g sin(theta)`` (+ bias); there is no roll-rate channel.
 ``gravity_compensated``
     On the sprung mass, but the IMU driver already removed gravity:
     ``acc_y = a_y cos(phi) - h phi_ddot``; gyros as ``body``.
 
-Functions return the predicted channel (bias excluded) and its Jacobian with respect to ``x``,
-so the estimator can do an extended (linearised-at-the-prediction) update.
+``a_y`` is the kinematic lateral acceleration ``V (beta' + r)``; on a banked road it is the tyre
+forces' share minus gravity's ``g sin(theta)``, which the model rows carry when the bank is a
+state. Functions return the predicted channel (bias excluded) and its Jacobian with respect to
+``x``, so the estimator can do an extended (linearised-at-the-prediction) update.
 """
 
 from __future__ import annotations
@@ -96,7 +101,7 @@ class OutputRows:
 
 
 def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: float,
-             rows: OutputRows) -> tuple[np.ndarray, np.ndarray]:
+             rows: OutputRows, bank: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Predicted values (biases excluded) and Jacobian (len(names) x n) of IMU channels.
 
     Args:
@@ -106,6 +111,8 @@ def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: 
         x: state ``[beta, r, phi_dot, phi, ...]`` (n entries, as the rows).
         delta: front road-wheel angle [rad].
         rows: output rows of the model at the current speed.
+        bank: index of the road bank [rad] in ``x`` (its rate [rad/s] follows); None for a
+            level road.
     """
     values = np.empty(len(names))
     jac = np.zeros((len(names), len(x)))
@@ -117,8 +124,11 @@ def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: 
                 raise ValueError("a chassis-mounted IMU has no roll-rate channel")
             jac[i, PHI_DOT] = 1.0
             values[i] = x[PHI_DOT]
+            if bank is not None:
+                jac[i, bank + 1] = 1.0
+                values[i] += x[bank + 1]
         elif name == "lateral_accel":
-            values[i] = _lateral_accel(mounting, x, delta, rows, jac[i])
+            values[i] = _lateral_accel(mounting, x, delta, rows, jac[i], bank)
         else:
             raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
     return values, jac
@@ -135,11 +145,14 @@ def _yaw_rate(mounting: ImuMounting, x: np.ndarray, jac: np.ndarray) -> float:
 
 
 def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, rows: OutputRows,
-                   jac: np.ndarray) -> float:
+                   jac: np.ndarray, bank: int | None) -> float:
     ay = float(rows.ay @ x + rows.ay_feed * delta)
+    theta = 0.0 if bank is None else float(x[bank])
     if mounting.kind is Mounting.CHASSIS:
         jac[:] = rows.ay
-        return ay
+        if bank is not None:
+            jac[bank] += GRAVITY * math.cos(theta)
+        return ay + GRAVITY * math.sin(theta)
     phi = float(x[PHI])
     c, s = math.cos(phi), math.sin(phi)
     h = mounting.lever_arm
@@ -148,6 +161,9 @@ def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, rows: Out
     jac[:] = c * rows.ay - h * rows.roll_acc
     jac[PHI] -= ay * s
     if mounting.kind is Mounting.BODY:
-        value += GRAVITY * s
-        jac[PHI] += GRAVITY * c
+        tilt = phi + theta
+        value += GRAVITY * math.sin(tilt)
+        jac[PHI] += GRAVITY * math.cos(tilt)
+        if bank is not None:
+            jac[bank] += GRAVITY * math.cos(tilt)
     return value

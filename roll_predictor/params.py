@@ -208,7 +208,7 @@ FILTER_NOISE_DOCS: dict[str, tuple[str, str]] = {
     "roll_moment_psd": ("(N m)^2 s", "process noise: PSD of unmodelled roll moment"),
     "steer_psd": ("rad^2 s", "process noise: PSD of the road-wheel angle error"),
     "accel_bias_psd": ("(m/s^2)^2/s", "random-walk PSD of the lateral accelerometer bias "
-                       "(also absorbs road bank)"),
+                       "(slow drift; road bank has its own state)"),
     "yaw_gyro_bias_psd": ("(rad/s)^2/s", "random-walk PSD of the yaw gyro bias"),
     "roll_gyro_bias_psd": ("(rad/s)^2/s", "random-walk PSD of the roll gyro bias"),
     "yaw_rate_std": ("rad/s", "yaw-rate noise std of one sample (when the message has no "
@@ -217,6 +217,11 @@ FILTER_NOISE_DOCS: dict[str, tuple[str, str]] = {
                       "covariance)"),
     "lateral_accel_std": ("m/s^2", "lateral specific-force noise std of one sample (when the "
                           "message has no covariance)"),
+    "bank_rate_std": ("rad/s", "steady-state std of the road-bank rate (Gauss-Markov state)"),
+    "bank_rate_time_constant": ("s", "correlation time of the road-bank rate (how long a bank "
+                                "transition lasts)"),
+    "bank_time_constant": ("s", "time over which an estimated road bank relaxes to a level road "
+                           "without evidence"),
 }
 
 #: Ranges EstimatorConfig enforces in ``__post_init__`` (checked against it in the tests).

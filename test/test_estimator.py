@@ -9,7 +9,14 @@ import pytest
 from scipy.stats import chi2
 
 from roll_predictor import measurement
-from roll_predictor.estimator import BIAS_AY, EstimatorConfig, FilterNoise, RollEstimator
+from roll_predictor.estimator import (
+    BANK,
+    BIAS_AY,
+    BIAS_GX,
+    EstimatorConfig,
+    FilterNoise,
+    RollEstimator,
+)
 from roll_predictor.measurement import ImuMounting, Mounting
 from roll_predictor.vehicle import PRESETS
 
@@ -129,12 +136,17 @@ def test_persistent_change_is_followed_after_consecutive_rejections() -> None:
 
 
 def test_constant_accelerometer_offset_goes_to_the_bias_not_the_roll() -> None:
-    """A 3 degree bank (0.51 m/s²) on a straight road is not a roll angle."""
+    """An offset of 0.51 m/s² there from the start, never seen by the roll gyro, is bias.
+
+    No steering holds the truck against a bank either: a real 3 degree bank would lean the
+    loaded truck's body by 0.94 degrees.
+    """
     est = RollEstimator(LOADED)
     offset = 9.81 * math.sin(math.radians(3.0))
     _run_steady(est, 1500, {"yaw_rate": 0.0, "roll_rate": 0.0, "lateral_accel": offset})
-    assert abs(math.degrees(est.x[3])) < 0.15
-    assert est.x[BIAS_AY] > 0.5 * offset
+    assert abs(math.degrees(est.x[3])) < 0.2
+    assert abs(math.degrees(est.x[BANK])) < 0.6
+    assert est.x[BIAS_AY] > 0.7 * offset
 
 
 def test_low_speed_inactive_and_clean_reentry() -> None:
@@ -179,7 +191,7 @@ def test_chassis_mounting_has_no_roll_rate() -> None:
         EstimatorConfig(mounting=ImuMounting(Mounting.CHASSIS))
     est = RollEstimator(LOADED, EstimatorConfig(mounting=ImuMounting(Mounting.CHASSIS),
                                                 use_roll_rate=False))
-    assert est.n == 8
+    assert est.n == BIAS_GX
     est.predict(DT, SPEED, 0.0)
     assert est.update({"yaw_rate": 0.0, "roll_rate": 0.1, "lateral_accel": 0.0}).dof == 2
 
@@ -188,16 +200,16 @@ def test_measurement_jacobian_matches_finite_differences() -> None:
     est = RollEstimator(LOADED)
     est.predict(DT, SPEED, 0.05)
     rows = est._output_rows()
-    x = np.r_[0.01, 0.1, 0.05, 0.08, 500.0, -300.0, np.zeros(est.n - 6)]
-    for kind in Mounting:
+    x = np.r_[0.01, 0.1, 0.05, 0.08, 500.0, -300.0, 0.06, 0.01, np.zeros(est.n - 8)]
+    for kind, bank in ((kind, bank) for kind in Mounting for bank in (None, BANK)):
         mounting = ImuMounting(kind, lever_arm=0.4)
         names = [n for n in CHANNELS if n != "roll_rate" or mounting.has_roll_rate]
-        _, jac = measurement.channels(names, mounting, x, 0.05, rows)
+        _, jac = measurement.channels(names, mounting, x, 0.05, rows, bank)
         for j in range(est.n):
             step = np.zeros(est.n)
             step[j] = 1e-6
-            hi, _ = measurement.channels(names, mounting, x + step, 0.05, rows)
-            lo, _ = measurement.channels(names, mounting, x - step, 0.05, rows)
+            hi, _ = measurement.channels(names, mounting, x + step, 0.05, rows, bank)
+            lo, _ = measurement.channels(names, mounting, x - step, 0.05, rows, bank)
             assert np.allclose((hi - lo) / 2e-6, jac[:, j], rtol=1e-6, atol=1e-6)
 
 

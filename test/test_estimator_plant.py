@@ -40,3 +40,16 @@ def test_filter_never_worse_than_the_alternatives(accuracy, preset, scenario):
 def test_filter_beats_the_best_alternative_by_30_percent_on_the_fishhook(accuracy, preset):
     acc = accuracy[(preset, "fishhook")]
     assert acc["filter_roll"] <= 0.7 * acc["best_alternative"], acc
+
+
+@pytest.mark.parametrize("preset", sorted(PRESETS))
+def test_banked_road_lean_is_estimated(preset):
+    """On a 4 degree bank the body leans to the low side (0.32 / 1.25 degrees).
+
+    Quasi-static roll is exact there up to the accelerometer bias; the filter's bank state
+    must get the lean as well as that, not put the bank into the bias.
+    """
+    acc = roll_accuracy(simulate("banked_straight", PRESETS[preset], seed=1), PRESETS[preset])
+    assert acc["filter_roll"] <= 0.9 * acc["quasi_static"], acc
+    for name in ALTERNATIVES:
+        assert acc["filter_roll"] <= acc[name], (name, acc)
