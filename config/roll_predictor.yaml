@@ -179,10 +179,12 @@
       update_period: 1.0
       # feed back only when a vehicle field changed by more than this fraction; [0, 1]
       min_relative_change: 0.01
-      # a feedback that changes h_s by more than this fraction rebuilds the filter from its state at the last moment without lateral excitation, replaying the samples since with the new vehicle (what the wrong vehicle taught the filter's accelerometer bias and side slip in the meantime is discarded); [0, 10]
+      # a feedback that changes h_s by more than this fraction rebuilds the filter from its checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the samples since with the new vehicle (what the wrong vehicle taught the filter's accelerometer bias and side slip in the meantime is discarded); [0, 10]
       rebuild_change: 0.0
       # longest replay; older checkpoints are dropped (plain swap); [0, 600] s (read-only)
       max_rebuild_time: 30.0
+      # the rebuild checkpoint moves on only while the h_s standard deviation is at most this: before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
+      checkpoint_std: 0.05
       # lower bound of the estimate; [0.01, 5] m (read-only)
       min_roll_moment_arm: 0.3
       # upper bound of the estimate; [0.01, 5] m (read-only)

@@ -82,6 +82,7 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "min_relative_change": (0.0, 1.0, ""),
     "rebuild_change": (0.0, 10.0, ""),
     "max_rebuild_time": (0.0, 600.0, "s"),
+    "checkpoint_std": (0.0, 5.0, "m"),
     "min_roll_moment_arm": (0.01, 5.0, "m"),
     "max_roll_moment_arm": (0.01, 5.0, "m"),
     "initial_std": (1.0e-3, 5.0, "m"),
@@ -112,10 +113,15 @@ class LoadEstimationConfig:
         min_relative_change: feed back only when a vehicle field changed by more than this
             fraction.
         rebuild_change: a feedback that changes h_s by more than this fraction rebuilds the
-            filter from its state at the last moment without lateral excitation, replaying
-            the samples since with the new vehicle (what the wrong vehicle taught the filter's
-            accelerometer bias and side slip in the meantime is discarded).
+            filter from its checkpoint at a moment without lateral excitation (see
+            ``checkpoint_std``), replaying the samples since with the new vehicle (what the
+            wrong vehicle taught the filter's accelerometer bias and side slip in the meantime
+            is discarded).
         max_rebuild_time: longest replay [s]; older checkpoints are dropped (plain swap).
+        checkpoint_std: the rebuild checkpoint moves on only while the h_s standard deviation
+            is at most this [m]: before, the filter's state (above all its accelerometer
+            bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the
+            start of the drive (or the oldest unexcited step within ``max_rebuild_time``).
         min_roll_moment_arm: lower bound of the estimate [m].
         max_roll_moment_arm: upper bound of the estimate [m].
         initial_std: prior standard deviation of h_s [m] around the configured vehicle.
@@ -140,6 +146,7 @@ class LoadEstimationConfig:
     min_relative_change: float = 0.01
     rebuild_change: float = 0.0
     max_rebuild_time: float = 30.0
+    checkpoint_std: float = 0.05
     min_roll_moment_arm: float = 0.3
     max_roll_moment_arm: float = 1.2
     initial_std: float = 0.3
@@ -607,13 +614,18 @@ class EkfLoadEstimator(LoadEstimator):
 
 
 class FilterHistory:
-    """Checkpoint of the main filter at the last unexcited step plus the samples since.
+    """Checkpoint of the main filter at an unexcited step plus the samples since.
 
     :meth:`rebuild` restores the checkpoint into a filter built for a new vehicle and replays
     the recorded steps (predict and update, nothing else), i.e. it gives the estimate a filter
     configured with that vehicle from the checkpoint on would have had. The checkpoint's
     model-dependent states (side slip, yaw and roll, tyre-force disturbances) restart with the
     filter's initial covariance, the sensor biases keep their learned mean and covariance.
+
+    Which steps may become the checkpoint is the caller's choice
+    (:meth:`roll_predictor.pipeline.RollPipeline` takes the last unexcited step once the load
+    estimate is trusted, and before that keeps the first one: the accelerometer bias a filter
+    learns with a wrong vehicle is wrong too, and it is only weakly observable afterwards).
     """
 
     def __init__(self, max_time: float) -> None:

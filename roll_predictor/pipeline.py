@@ -339,13 +339,29 @@ class RollPipeline:
                     load.update(t - self._load_t, z["roll_rate"], z["lateral_accel"],
                                 step.speed, step.ltr)
                 self._load_t = t
-            if not load.excited and abs(step.ay) < load.config.min_lateral_excitation:
+            if self._may_checkpoint(step):
                 self._history.checkpoint(self.estimator)
             self._feed_back(t)
         step.roll_moment_arm = load.roll_moment_arm
         step.roll_moment_arm_std = load.roll_moment_arm_std
         step.load_fraction = load.load_fraction
         step.load_fraction_std = load.load_fraction_std
+
+    def _may_checkpoint(self, step: StepResult) -> bool:
+        """Whether this step's filter state may become the rebuild checkpoint.
+
+        Only without lateral excitation (the model-dependent states are then close to straight
+        ahead whatever the vehicle), and only once the h_s standard deviation is at most
+        ``checkpoint_std`` [m]: until then the accelerometer bias the filter learns depends
+        on a vehicle that may be wrong, so the checkpoint stays where it was, at the start of
+        the drive, or, once that is older than ``max_rebuild_time`` (dropped), the next
+        unexcited step.
+        """
+        load = self.load
+        if load.excited or abs(step.ay) >= load.config.min_lateral_excitation:
+            return False
+        return (self._history.state is None
+                or load.roll_moment_arm_std <= load.config.checkpoint_std)
 
     def _feed_back(self, t: float) -> None:
         """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
