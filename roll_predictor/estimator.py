@@ -36,7 +36,7 @@ from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
 from .model import ay_row, continuous_matrices, mass_matrix
-from .vehicle import VehicleParams
+from .vehicle import GRAVITY, VehicleParams
 
 DIST_F, DIST_M, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8
 #: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the biases follow).
@@ -188,6 +188,29 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
     return a, b, qc
 
 
+def roll_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
+    """Response ``M^-1 e_roll`` of ``[beta', r', phi'', phi']`` to a unit roll moment [1/(N m)]."""
+    return np.linalg.inv(mass_matrix(vehicle, speed))[:4, 2].copy()
+
+
+def roll_moment_noise_psd(vehicle: VehicleParams, moment_std: float, specific_force: float
+                          ) -> float:
+    """White roll-moment PSD [(N m)² s] standing for an uncertain roll moment ``m_s h_s``.
+
+    A roll-moment error ``d_theta`` [kg m] makes the roll equation's moment wrong by
+    ``d_theta (a_y + g phi)`` (``specific_force = a_y + g phi`` [m/s²]); held, it shifts the
+    roll angle by ``d_theta (a_y + g phi) / K'`` with ``K' = K_phi - m_s g h_s``. A white roll
+    moment of PSD ``q`` gives the roll mode (``I_phi phi'' + C_phi phi' + K' phi``) the
+    stationary variance ``q / (2 C_phi K')``; the PSD of the same roll variance as the error of
+    standard deviation ``moment_std`` [kg m] is therefore
+    ``q = 2 C_phi / K' (moment_std (a_y + g phi))²``. (The inertia's share of the load,
+    which the load model also moves, is left out: it acts only on roll acceleration.)
+    """
+    stiffness = vehicle.roll_stiffness - vehicle.sprung_mass * GRAVITY * vehicle.roll_moment_arm
+    moment = moment_std * specific_force
+    return 2.0 * vehicle.roll_damping / stiffness * moment * moment
+
+
 class RollEstimator:
     """Kalman filter on the discretised 3-DOF model with bias states.
 
@@ -212,6 +235,7 @@ class RollEstimator:
         self.delta = 0.0
         self.model = None
         self._rows: tuple | None = None
+        self._forcing: tuple | None = None
         self._layouts: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self.reset()
 
@@ -273,6 +297,27 @@ class RollEstimator:
         self.x, self.P = kf_predict(self.x, self.P, self.model.F, self.model.Q, self.delta,
                                     self.model.G)
         return True
+
+    def add_roll_moment_noise(self, psd: float, dt: float) -> None:
+        """Add white roll-moment noise of PSD ``psd`` [(N m)² s] over the last step ``dt`` [s].
+
+        Process noise beyond the configured ``filter.roll_moment_psd`` (the uncertain roll
+        moment arm of the load estimation, :func:`roll_moment_noise_psd`), through the mass
+        matrix like the configured one, discretised by the trapezoidal rule
+        ``dt/2 (g g' + F g g' F')`` with ``g`` the roll-moment column of ``M^-1``.
+        """
+        if not psd > 0.0 or self.model is None:
+            return
+        if self._forcing is None or self._forcing[0] is not self.model:
+            g = np.zeros(self.n)
+            g[:4] = roll_forcing(self.vehicle, self.model.speed)
+            self._forcing = (self.model, g, self.model.F @ g)
+        _, g, fg = self._forcing
+        self.P += (0.5 * psd * dt) * (np.outer(g, g) + np.outer(fg, fg))
+
+    def specific_force(self) -> float:
+        """Return ``a_y + g phi`` [m/s²] of the estimate (what the roll moment acts on)."""
+        return self.lateral_acceleration()[0] + GRAVITY * float(self.x[3])
 
     def _output_rows(self) -> measurement.OutputRows:
         if self._rows is None or self._rows[0] is not self.model:

@@ -55,7 +55,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from scipy.linalg import expm
@@ -464,6 +464,11 @@ class LoadEstimator:
         return self.theta
 
     @property
+    def roll_moment_std(self) -> float:
+        """Standard deviation of the roll moment ``m_s h_s`` [kg m]."""
+        return math.sqrt(self.variance)
+
+    @property
     def load_fraction(self) -> float:
         """Estimated load fraction (0: empty case, 1: full case)."""
         return self.model.fraction(self.theta)
@@ -655,8 +660,12 @@ class FilterHistory:
         self.state = None
         self.steps.clear()
 
-    def rebuild(self, estimator: Any) -> bool:
-        """Restore the checkpoint into ``estimator`` and replay; returns whether it did."""
+    def rebuild(self, estimator: Any, after_predict: Callable[[float], None] | None = None
+                ) -> bool:
+        """Restore the checkpoint into ``estimator`` and replay; returns whether it did.
+
+        ``after_predict(dt)`` runs after each replayed prediction (extra process noise).
+        """
         if self.state is None:
             return False
         x, p = self.state
@@ -667,6 +676,8 @@ class FilterHistory:
         estimator.active = True
         for dt, speed, delta, z, std in self.steps:
             if estimator.predict(dt, speed, delta):
+                if after_predict is not None:
+                    after_predict(dt)
                 estimator.update(z, std)
         return True
 

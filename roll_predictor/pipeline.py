@@ -24,7 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .estimator import EstimatorConfig, RollEstimator
+from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
 from .load_estimation import (
     FilterHistory,
     LoadEstimationConfig,
@@ -374,7 +374,7 @@ class RollPipeline:
             change = abs(vehicle.roll_moment_arm / self.vehicle.roll_moment_arm - 1.0)
             self.configure(vehicle=vehicle)
             if change > cfg.rebuild_change:
-                self._history.rebuild(self.estimator)
+                self._history.rebuild(self.estimator, self._roll_moment_noise)
 
     def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
@@ -396,8 +396,21 @@ class RollPipeline:
         if not self.estimator.predict(dt, self._speed.value, self._steer.value):
             self.inactive_reason = "speed below minimum"
             return False
+        if self.load is not None:
+            self._roll_moment_noise(dt)
         self.inactive_reason = ""
         return True
+
+    def _roll_moment_noise(self, dt: float) -> None:
+        """Widen the filter for the uncertain roll moment over the last step ``dt`` [s].
+
+        The load estimate's roll-moment standard deviation as white roll-moment noise of the
+        same stationary roll variance (:func:`roll_predictor.estimator.roll_moment_noise_psd`);
+        it acts only in turns (``a_y + g phi`` != 0), so straight driving is unchanged.
+        """
+        est = self.estimator
+        est.add_roll_moment_noise(roll_moment_noise_psd(
+            self.vehicle, self.load.roll_moment_std, est.specific_force()), dt)
 
     def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float
                  ) -> Prediction:
@@ -405,7 +418,8 @@ class RollPipeline:
         last = self._prediction
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
             return last[1].aged(t - last[0], *self.predictor.ltr_now(x, p, speed, delta))
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate)
+        moment_std = 0.0 if self.load is None else self.load.roll_moment_std
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std)
         self._prediction = (t, pred)
         return pred
 

@@ -57,11 +57,12 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 from scipy.special import ndtr
 
-from .discrete import DiscreteModel, DiscreteModelCache
-from .estimator import N_DYNAMIC, FilterNoise, dynamic_model
+from .discrete import DiscreteModel, DiscreteModelCache, van_loan
+from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
+from .model import PHI, ay_row
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
-from .vehicle import VehicleParams
+from .vehicle import GRAVITY, VehicleParams
 
 STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
 LIMITS: tuple[str, ...] = ("ltr", "roll")
@@ -245,6 +246,8 @@ class HorizonModel:
         ltr_along: the LTR output projected on the horizon (what :meth:`Predictor.predict`
             needs, without propagating the full state covariance).
         roll_along: the same for the roll angle.
+        force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
+            acts on (for the uncertainty of the roll moment arm).
     """
 
     step: DiscreteModel
@@ -255,6 +258,7 @@ class HorizonModel:
     cornering: CorneringTable
     ltr_along: "OutputAlong"
     roll_along: "OutputAlong"
+    force_along: "OutputAlong"
 
 
 @dataclass(frozen=True)
@@ -262,39 +266,60 @@ class OutputAlong:
     """A linear output ``y = row . x + feed delta`` projected on the horizon steps.
 
     ``y_k = gains[k] . x0 + inputs[k] . u + feed delta_k`` and
-    ``var(y_k) = gains[k] P0 gains[k]' + noise[k]``.
+    ``var(y_k) = gains[k] P0 gains[k]' + noise[k]``, plus, for extra white roll-moment noise
+    of PSD ``q_j`` over step ``j``, ``sum_{j<k} q_j moment[k-1-j]``.
 
     Attributes:
         gains: (N+1, n) ``row F^k``.
         inputs: (N+1, N) ``row F^(k-1-j) G``.
         noise: (N+1,) ``row Q_k row'``.
         feed: steer feed-through of the output.
+        moment: (N,) ``row F^i Q1 F^i' row'``, ``Q1`` the noise of one step of unit roll-moment
+            PSD [1/(N m)² s]: the output variance ``i + 1`` steps after such a step.
     """
 
     gains: np.ndarray
     inputs: np.ndarray
     noise: np.ndarray
     feed: float
+    moment: np.ndarray
 
     @classmethod
     def project(cls, output: LinearOutput, powers: np.ndarray, responses: np.ndarray,
-                noise: np.ndarray) -> "OutputAlong":
-        """Project ``output`` on stacked ``F^k``, responses and ``Q_k``."""
+                noise: np.ndarray, moment_noise: np.ndarray) -> "OutputAlong":
+        """Project ``output`` on stacked ``F^k``, responses, ``Q_k`` and the unit ``Q1``."""
         row = output.row
-        return cls(row @ powers, np.einsum("i,kij->kj", row, responses),
-                   np.einsum("i,kij,j->k", row, noise, row), output.feed)
+        gains = row @ powers
+        return cls(gains, np.einsum("i,kij->kj", row, responses),
+                   np.einsum("i,kij,j->k", row, noise, row), output.feed,
+                   np.einsum("ki,ij,kj->k", gains[:-1], moment_noise, gains[:-1]))
 
-    def along(self, x0: np.ndarray, p0: np.ndarray, inputs: np.ndarray, steer: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
-        """Mean and standard deviation of the output at every horizon step."""
-        mean = self.gains @ x0 + self.inputs @ inputs + self.feed * steer
+    def mean(self, x0: np.ndarray, inputs: np.ndarray, steer: np.ndarray) -> np.ndarray:
+        """Mean of the output at every horizon step."""
+        return self.gains @ x0 + self.inputs @ inputs + self.feed * steer
+
+    def along(self, x0: np.ndarray, p0: np.ndarray, inputs: np.ndarray, steer: np.ndarray,
+              moment_psd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Mean and standard deviation of the output at every horizon step.
+
+        ``moment_psd`` (N,): extra white roll-moment PSD [(N m)² s] held over each step.
+        """
+        mean = self.mean(x0, inputs, steer)
         var = np.einsum("ki,ij,kj->k", self.gains, p0, self.gains) + self.noise
+        if moment_psd is not None:
+            var[1:] += np.convolve(moment_psd, self.moment)[:len(moment_psd)]
         return mean, np.sqrt(np.maximum(var, 0.0))
 
 
 def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
-                        cornering: CorneringTable) -> HorizonModel:
-    """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model."""
+                        cornering: CorneringTable, forcing: np.ndarray | None = None
+                        ) -> HorizonModel:
+    """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model.
+
+    ``forcing`` (4,): response of the model state to a unit roll moment
+    (:func:`roll_predictor.estimator.roll_forcing`), for the extra roll-moment noise of an
+    uncertain roll moment arm (none: that noise is not available).
+    """
     f, g, q = step.F, step.G, step.Q
     n = f.shape[0]
     powers = np.empty((n_steps + 1, n, n))
@@ -308,9 +333,18 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     for k in range(1, n_steps + 1):
         responses[k, :, :k] = impulse[k - 1::-1].T
     noise = 0.5 * (noise + noise.transpose(0, 2, 1))
+    unit = np.zeros((n, n))
+    if forcing is not None:
+        g = np.zeros(n)
+        g[:4] = forcing
+        unit = van_loan(step.A, np.outer(g, g), step.dt)
+    ay, ay_feed = ay_row(step.A, step.B, step.speed)
+    ay[PHI] += GRAVITY
+    force = LinearOutput(row=ay, feed=ay_feed)
     return HorizonModel(step, powers, responses, noise, ltr, cornering,
-                        OutputAlong.project(ltr, powers, responses, noise),
-                        OutputAlong.project(roll_output(n), powers, responses, noise))
+                        OutputAlong.project(ltr, powers, responses, noise, unit),
+                        OutputAlong.project(roll_output(n), powers, responses, noise, unit),
+                        OutputAlong.project(force, powers, responses, noise, unit))
 
 
 class Predictor:
@@ -355,7 +389,8 @@ class Predictor:
             return model
         model = build_horizon_model(step, self.config.n_steps,
                                     ltr_output(self.vehicle, step.A, step.B, step.speed),
-                                    cornering_table(self.vehicle, step.speed, self.config.mu))
+                                    cornering_table(self.vehicle, step.speed, self.config.mu),
+                                    roll_forcing(self.vehicle, step.speed))
         self._models[step.speed] = model
         if len(self._models) > self.max_entries:
             self._models.popitem(last=False)
@@ -405,13 +440,21 @@ class Predictor:
         return self.horizon_model(speed).ltr.value_and_std(*_dynamic(x, P, True), delta)
 
     def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
-                delta_rate: float = 0.0) -> Prediction:
-        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`)."""
+                delta_rate: float = 0.0, moment_std: float = 0.0) -> Prediction:
+        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`).
+
+        ``moment_std`` [kg m]: standard deviation of the roll moment ``m_s h_s`` (online load
+        estimation); it adds the white roll-moment noise of the filter
+        (:func:`roll_predictor.estimator.roll_moment_noise_psd`) at the predicted
+        ``a_y + g phi`` of every step, so the LTR and roll spread, and with them the
+        exceedance probability, grow with the uncertainty of the load. 0: none.
+        """
         model = self.horizon_model(speed)
         x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
         steer, inputs = self._inputs(model, delta, delta_rate)
-        ltr_mean, ltr_std = model.ltr_along.along(x0, p0, inputs, steer)
-        roll_mean, roll_std = model.roll_along.along(x0, p0, inputs, steer)
+        psd = self._moment_psd(model, x0, inputs, steer, moment_std)
+        ltr_mean, ltr_std = model.ltr_along.along(x0, p0, inputs, steer, psd)
+        roll_mean, roll_std = model.roll_along.along(x0, p0, inputs, steer, psd)
         if self.config.limit == "ltr":
             risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
         else:
@@ -425,6 +468,17 @@ class Predictor:
             exceedance_probability=exceedance_probability(risk_mean, risk_std, limit),
             limit=self.config.limit, t=self.t, ltr_mean=ltr_mean, ltr_std=ltr_std,
             roll_mean=roll_mean, roll_std=roll_std, steer=steer)
+
+
+    def _moment_psd(self, model: HorizonModel, x0: np.ndarray, inputs: np.ndarray,
+                    steer: np.ndarray, moment_std: float) -> np.ndarray | None:
+        """Extra roll-moment PSD [(N m)² s] per step for ``moment_std`` [kg m] (None if 0)."""
+        if not moment_std > 0.0:
+            return None
+        force = model.force_along.mean(x0, inputs, steer)
+        # the mean square of a_y + g phi over each step (its two ends)
+        square = 0.5 * (force[:-1] ** 2 + force[1:] ** 2)
+        return roll_moment_noise_psd(self.vehicle, moment_std, 1.0) * square
 
 
 def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarray, np.ndarray]:

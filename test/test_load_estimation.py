@@ -151,3 +151,74 @@ def test_no_warning_with_load_estimation(name, preset):
     run = _run(name, preset, preset)
     assert run["active"].mean() > 0.9
     assert run["level"].max() == 0
+
+
+# --------------------------------------------------------------------------- uncertainty feed
+
+
+def test_roll_moment_noise_psd_is_the_roll_variance_of_a_moment_error():
+    from roll_predictor.estimator import roll_moment_noise_psd
+    from roll_predictor.vehicle import GRAVITY
+    std, force = 500.0, 2.0  # kg m, m/s²
+    q = roll_moment_noise_psd(LOADED, std, force)
+    stiffness = LOADED.roll_stiffness - LOADED.sprung_mass * GRAVITY * LOADED.roll_moment_arm
+    # stationary roll variance q / (2 C K') = that of the held moment error, (std force / K')²
+    assert q / (2 * LOADED.roll_damping * stiffness) == pytest.approx((std * force
+                                                                       / stiffness) ** 2)
+    assert roll_moment_noise_psd(LOADED, std, 0.0) == 0.0
+
+
+def test_filter_roll_moment_noise_widens_roll_and_only_in_turns():
+    from roll_predictor.estimator import RollEstimator
+    est = RollEstimator(LOADED)
+    est.predict(0.01, 20.0, 0.0)
+    before = est.P.copy()
+    est.add_roll_moment_noise(0.0, 0.01)
+    np.testing.assert_array_equal(est.P, before)
+    est.add_roll_moment_noise(1.0e6, 0.01)
+    assert est.P[2, 2] > before[2, 2] and est.P[3, 3] >= before[3, 3]
+    np.testing.assert_array_equal(est.P[6:, 6:], before[6:, 6:])  # biases untouched
+
+
+def _frozen(initial_std):
+    """Load estimation that never learns (no excitation is enough): h_s holds its prior."""
+    return LoadEstimationConfig(enabled=True, initial_std=initial_std,
+                                min_lateral_excitation=20.0)
+
+
+def test_larger_arm_uncertainty_gives_larger_roll_and_ltr_spread():
+    tight = _run("lane_change_80", "paper_loaded", "paper_loaded", config=_frozen(0.005))
+    wide = _run("lane_change_80", "paper_loaded", "paper_loaded", config=_frozen(0.3))
+    for run in (tight, wide):  # nothing learned, no vehicle swap
+        assert np.all(run["roll_moment_arm"] == LOADED.roll_moment_arm)
+    turn = wide["active"] & (np.abs(wide["ay"]) > 1.0)
+    assert turn.sum() > 100
+    # the LTR's spread is mostly that of a_y and the tyre-force disturbances: a smaller share
+    for name, median in (("phi_std", 1.2), ("ltr_std", 1.05)):
+        ratio = wide[name][turn] / tight[name][turn]
+        assert np.all(ratio > 1.0) and np.median(ratio) > median, (name, np.median(ratio))
+    straight = tight["active"] & (tight["t"] < 1.0)  # before the lane change: far smaller
+    ratio = wide["phi_std"] / tight["phi_std"]
+    assert np.median(ratio[straight]) < 0.5 * (1.0 + np.median(ratio[turn]))
+
+
+def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty():
+    from roll_predictor.prediction import Predictor
+    predictor = Predictor(LOADED)
+    speed, delta = 20.0, 0.06
+    turn = predictor.propagate(np.zeros(6), np.zeros((6, 6)), speed, delta).x[-1]
+    p0 = np.diag([1e-5, 1e-5, 1e-5, 1e-5, 1e4, 1e4])
+    preds = [predictor.predict(turn, p0, speed, delta, moment_std=std)
+             for std in (0.0, 300.0, 1500.0)]
+    default = predictor.predict(turn, p0, speed, delta)
+    np.testing.assert_array_equal(preds[0].ltr_std, default.ltr_std)  # 0: unchanged
+    for low, high in zip(preds, preds[1:]):
+        np.testing.assert_array_equal(low.ltr_mean, high.ltr_mean)  # the means do not move
+        assert low.ltr_std[0] == high.ltr_std[0]  # the current LTR: the filter's covariance
+        assert np.all(high.ltr_std[1:] > low.ltr_std[1:])
+        assert np.all(high.roll_std[1:] > low.roll_std[1:])
+        assert high.exceedance_probability >= low.exceedance_probability
+    assert preds[-1].exceedance_probability > preds[0].exceedance_probability
+    straight = [predictor.predict(np.zeros(6), p0, speed, 0.0, moment_std=std)
+                for std in (0.0, 1500.0)]
+    np.testing.assert_allclose(straight[1].ltr_std, straight[0].ltr_std)  # no turn, no effect

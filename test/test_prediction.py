@@ -225,3 +225,27 @@ def test_config_step_and_horizon_consistency():
     with pytest.raises(ValueError, match="steps"):
         PredictionConfig(horizon=20.0, step=0.005)
     assert PredictionConfig().n_steps == 60
+
+
+def test_roll_moment_uncertainty_equals_the_loop_with_extra_noise():
+    from roll_predictor.discrete import van_loan
+    from roll_predictor.estimator import roll_forcing, roll_moment_noise_psd
+    from roll_predictor.model import ay_row
+    from roll_predictor.vehicle import GRAVITY
+    predictor, std, delta = Predictor(LOADED), 800.0, 0.04
+    pred = predictor.predict(X6, P6, SPEED, delta, moment_std=std)
+    hz = predictor.propagate(X6, P6, SPEED, delta)
+    step = predictor.horizon_model(SPEED).step
+    g = np.r_[roll_forcing(LOADED, step.speed), 0.0, 0.0]
+    unit = van_loan(step.A, np.outer(g, g), step.dt)
+    row, feed = ay_row(step.A, step.B, step.speed)
+    force = hz.x @ row + GRAVITY * hz.x[:, 3] + feed * hz.steer
+    psd = roll_moment_noise_psd(LOADED, std, 1.0) * 0.5 * (force[:-1] ** 2 + force[1:] ** 2)
+    p, ps = P6.copy(), [P6.copy()]
+    for q in psd:
+        p = step.F @ p @ step.F.T + step.Q + q * unit
+        ps.append(p)
+    out = predictor.horizon_model(SPEED).ltr
+    np.testing.assert_allclose(pred.ltr_std, np.sqrt([out.variance(pk) for pk in ps]),
+                               rtol=1e-9)
+    np.testing.assert_allclose(pred.roll_std, np.sqrt([pk[3, 3] for pk in ps]), rtol=1e-9)
