@@ -29,7 +29,9 @@ precomputed, so one prediction is a handful of batched matrix products (no Pytho
 horizon). The LTR (:mod:`roll_predictor.load_transfer`) along the horizon is Gaussian with mean
 ``row . x_k + feed delta(t_k)`` and variance ``row P_k row'``; the process noise is the filter's
 noise model (:class:`roll_predictor.estimator.FilterNoise`), so the spread grows with the
-horizon as the filter's own one-step uncertainty would.
+horizon as the filter's own one-step uncertainty would. With online load estimation the
+uncertain roll moment ``m_s h_s`` adds the filter's extra roll-moment noise at the predicted
+``a_y + g phi`` of every step (``moment_std`` of :meth:`Predictor.predict`).
 
 Friction limit (``friction = 'brush'``): linear tyres keep building lateral force with steer
 while a real truck's tyres saturate (and cannot exceed ``|a_y| = mu g``), which makes the
