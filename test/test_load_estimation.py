@@ -211,6 +211,9 @@ def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty(
     preds = [predictor.predict(turn, p0, speed, delta, moment_std=std)
              for std in (0.0, 300.0, 1500.0)]
     default = predictor.predict(turn, p0, speed, delta)
+    # a turn whose predicted mean LTR stays below the limit: more spread, more probability (a
+    # mean beyond the limit would get less: the crossing is then less certain)
+    assert 0.3 < np.abs(default.ltr_mean).max() < predictor.config.ltr_limit
     np.testing.assert_array_equal(preds[0].ltr_std, default.ltr_std)  # 0: unchanged
     for low, high in zip(preds, preds[1:]):
         np.testing.assert_array_equal(low.ltr_mean, high.ltr_mean)  # the means do not move
