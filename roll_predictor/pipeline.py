@@ -24,7 +24,7 @@ from typing import Mapping
 
 import numpy as np
 
-from .estimator import EstimatorConfig, RollEstimator
+from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
 from .load_estimation import (
     FilterHistory,
     LoadEstimationConfig,
@@ -340,13 +340,29 @@ class RollPipeline:
                     load.update(t - self._load_t, z["roll_rate"], z["lateral_accel"],
                                 step.speed, step.ltr)
                 self._load_t = t
-            if not load.excited and abs(step.ay) < load.config.min_lateral_excitation:
+            if self._may_checkpoint(step):
                 self._history.checkpoint(self.estimator)
             self._feed_back(t)
         step.roll_moment_arm = load.roll_moment_arm
         step.roll_moment_arm_std = load.roll_moment_arm_std
         step.load_fraction = load.load_fraction
         step.load_fraction_std = load.load_fraction_std
+
+    def _may_checkpoint(self, step: StepResult) -> bool:
+        """Whether this step's filter state may become the rebuild checkpoint.
+
+        Only without lateral excitation (the model-dependent states are then close to straight
+        ahead whatever the vehicle), and only once the h_s standard deviation is at most
+        ``checkpoint_std`` [m]: until then the accelerometer bias the filter learns depends
+        on a vehicle that may be wrong, so the checkpoint stays where it was, at the start of
+        the drive, or, once that is older than ``max_rebuild_time`` (dropped), the next
+        unexcited step.
+        """
+        load = self.load
+        if load.excited or abs(step.ay) >= load.config.min_lateral_excitation:
+            return False
+        return (self._history.state is None
+                or load.roll_moment_arm_std <= load.config.checkpoint_std)
 
     def _feed_back(self, t: float) -> None:
         """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
@@ -359,7 +375,7 @@ class RollPipeline:
             change = abs(vehicle.roll_moment_arm / self.vehicle.roll_moment_arm - 1.0)
             self.configure(vehicle=vehicle)
             if change > cfg.rebuild_change:
-                self._history.rebuild(self.estimator)
+                self._history.rebuild(self.estimator, self._roll_moment_noise)
 
     def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
@@ -381,8 +397,21 @@ class RollPipeline:
         if not self.estimator.predict(dt, self._speed.value, self._steer.value):
             self.inactive_reason = "speed below minimum"
             return False
+        if self.load is not None:
+            self._roll_moment_noise(dt)
         self.inactive_reason = ""
         return True
+
+    def _roll_moment_noise(self, dt: float) -> None:
+        """Widen the filter for the uncertain roll moment over the last step ``dt`` [s].
+
+        The load estimate's roll-moment standard deviation as white roll-moment noise of the
+        same stationary roll variance (:func:`roll_predictor.estimator.roll_moment_noise_psd`);
+        it acts only in turns (``a_y + g phi`` != 0), so straight driving is unchanged.
+        """
+        est = self.estimator
+        est.add_roll_moment_noise(roll_moment_noise_psd(
+            self.vehicle, self.load.roll_moment_std, est.specific_force()), dt)
 
     def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float,
                  now: tuple[float, float]) -> Prediction:
@@ -393,7 +422,8 @@ class RollPipeline:
         last = self._prediction
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
             return last[1].aged(t - last[0], *now)
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, now)
+        moment_std = 0.0 if self.load is None else self.load.roll_moment_std
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now)
         self._prediction = (t, pred)
         return pred
 
