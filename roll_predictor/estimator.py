@@ -394,15 +394,17 @@ class RollEstimator:
         if std:
             var = np.square([std.get(n, math.sqrt(v)) for n, v in zip(names, var)])
         pht = self.P @ h.T
-        s = h @ pht + np.diag(var)
-        keep = self._gate(names, y, np.diag(s))
-        if not keep.all():
-            h, y, var = h[keep], y[keep], var[keep]
-            pht, s = pht[:, keep], s[np.ix_(keep, keep)]
+        s = h @ pht
+        s.flat[::len(names) + 1] += var
+        keep = self._gate(names, y.tolist(), s.diagonal().tolist())
         accepted = tuple(n for n, k in zip(names, keep) if k)
         rejected = tuple(n for n, k in zip(names, keep) if not k)
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
+        if rejected:
+            kept = np.flatnonzero(keep)
+            h, y, var = h[kept], y[kept], var[kept]
+            pht, s = pht[:, kept], s[np.ix_(kept, kept)]
         nis = self._joseph_update(h, y, var, pht, s)
         return UpdateReport(accepted, rejected, nis, len(accepted))
 
@@ -421,8 +423,9 @@ class RollEstimator:
         self.P = 0.5 * (p + p.T)
         return float(y @ si @ y)
 
-    def _gate(self, names: list[str], y: np.ndarray, s_diag: np.ndarray) -> np.ndarray:
-        keep = np.ones(len(names), dtype=bool)
+    def _gate(self, names: list[str], y: list[float], s_diag: list[float]) -> list[bool]:
+        """Per channel: kept (innovation within the χ² gate, or rejected too often in a row)."""
+        keep = [True] * len(names)
         threshold = self.config.gate_threshold
         if threshold <= 0:
             return keep
