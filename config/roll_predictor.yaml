@@ -189,6 +189,8 @@
       rebuild_change: 0.0
       # longest replay; older checkpoints are dropped (plain swap); [0, 600] s (read-only)
       max_rebuild_time: 30.0
+      # recorded filter steps a rebuild replays per live filter step (a shadow filter catches up while the live one runs on with the new vehicle and takes over its state when it has; the backlog shrinks by this minus one per step, so a rebuild takes max_rebuild_time / (this - 1) at most, whatever the IMU rate); [2, 100000]
+      rebuild_steps_per_update: 25
       # the rebuild checkpoint moves on only while the h_s standard deviation is at most this: before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
       checkpoint_std: 0.05
       # lower bound of the estimate; [0.01, 5] m (read-only)

@@ -291,6 +291,16 @@ class RollEstimator:
         return a, b, qc
 
     # ----------------------------------------------------------------------- life cycle
+    def twin(self) -> "RollEstimator":
+        """Make a fresh filter of the same vehicle and configuration sharing the discrete models.
+
+        (The cache depends only on the vehicle and the configuration; sharing it spares a
+        shadow filter the matrix exponentials the live one already computed.)
+        """
+        twin = RollEstimator(self.vehicle, self.config)
+        twin._models = self._models
+        return twin
+
     def reset(self, keep_biases: bool = False) -> None:
         """Straight-ahead, level-road state with the initial covariance; optionally keep biases."""
         cfg = self.config

@@ -53,7 +53,7 @@ No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it and swaps 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
+from collections import OrderedDict, deque
 from dataclasses import dataclass, fields, replace
 from typing import Any, Callable
 
@@ -82,6 +82,7 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "min_relative_change": (0.0, 1.0, ""),
     "rebuild_change": (0.0, 10.0, ""),
     "max_rebuild_time": (0.0, 600.0, "s"),
+    "rebuild_steps_per_update": (2, 100000, ""),
     "checkpoint_std": (0.0, 5.0, "m"),
     "min_roll_moment_arm": (0.01, 5.0, "m"),
     "max_roll_moment_arm": (0.01, 5.0, "m"),
@@ -118,6 +119,11 @@ class LoadEstimationConfig:
             wrong vehicle taught the filter's accelerometer bias and side slip in the meantime
             is discarded).
         max_rebuild_time: longest replay [s]; older checkpoints are dropped (plain swap).
+        rebuild_steps_per_update: recorded filter steps a rebuild replays per live filter step
+            (a shadow filter catches up while the live one runs on with the new vehicle and
+            takes over its state when it has; the backlog shrinks by this minus one per
+            step, so a rebuild takes ``max_rebuild_time / (this - 1)`` [s] at most,
+            whatever the IMU rate).
         checkpoint_std: the rebuild checkpoint moves on only while the h_s standard deviation
             is at most this [m]: before, the filter's state (above all its accelerometer
             bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the
@@ -146,6 +152,7 @@ class LoadEstimationConfig:
     min_relative_change: float = 0.01
     rebuild_change: float = 0.0
     max_rebuild_time: float = 30.0
+    rebuild_steps_per_update: int = 25
     checkpoint_std: float = 0.05
     min_roll_moment_arm: float = 0.3
     max_roll_moment_arm: float = 1.2
@@ -170,6 +177,10 @@ class LoadEstimationConfig:
             if not ok:
                 raise ValueError(f"load_estimation.{name} = {value!r} must be a number in "
                                  f"[{low}, {high}] {unit}".rstrip())
+        if (isinstance(self.rebuild_steps_per_update, float)
+                and not self.rebuild_steps_per_update.is_integer()):
+            raise ValueError(f"load_estimation.rebuild_steps_per_update = "
+                             f"{self.rebuild_steps_per_update!r} must be an integer")
         if self.min_roll_moment_arm >= self.max_roll_moment_arm:
             raise ValueError(f"load_estimation.min_roll_moment_arm = "
                              f"{self.min_roll_moment_arm} m must be below "
@@ -618,14 +629,19 @@ class EkfLoadEstimator(LoadEstimator):
         self._covariance = i_kh @ p @ i_kh.T + np.outer(gain, gain) * self._GYRO_STD ** 2
 
 
+#: One recorded filter step: ``(dt [s], speed [m/s], steer [rad], channels, channel stds)``.
+Step = tuple[float, float, float, dict, Any]
+
+
 class FilterHistory:
     """Checkpoint of the main filter at an unexcited step plus the samples since.
 
-    :meth:`rebuild` restores the checkpoint into a filter built for a new vehicle and replays
-    the recorded steps (predict and update, nothing else), i.e. it gives the estimate a filter
-    configured with that vehicle from the checkpoint on would have had. The checkpoint's
-    model-dependent states (side slip, yaw and roll, tyre-force disturbances) restart with the
-    filter's initial covariance, the sensor biases keep their learned mean and covariance.
+    :meth:`restore` puts the checkpoint into a filter built for a new vehicle; replaying the
+    recorded steps on it (:class:`Rebuild`: predict and update, nothing else) gives the
+    estimate a filter configured with that vehicle from the checkpoint on would have had. The
+    checkpoint's model-dependent states (side slip, yaw and roll, tyre-force disturbances)
+    restart with the filter's initial covariance, the sensor biases keep their learned mean and
+    covariance.
 
     Which steps may become the checkpoint is the caller's choice
     (:meth:`roll_predictor.pipeline.RollPipeline` takes the last unexcited step once the load
@@ -636,7 +652,7 @@ class FilterHistory:
     def __init__(self, max_time: float) -> None:
         self.max_time = max_time
         self.state: tuple[np.ndarray, np.ndarray] | None = None
-        self.steps: list[tuple[float, float, float, dict, Any]] = []
+        self.steps: list[Step] = []
         self._span = 0.0
 
     def checkpoint(self, estimator: Any) -> None:
@@ -660,11 +676,10 @@ class FilterHistory:
         self.state = None
         self.steps.clear()
 
-    def rebuild(self, estimator: Any, after_predict: Callable[[float], None] | None = None
-                ) -> bool:
-        """Restore the checkpoint into ``estimator`` and replay; returns whether it did.
+    def restore(self, estimator: Any) -> bool:
+        """Put the checkpoint into ``estimator`` (biases kept, the rest restarted).
 
-        ``after_predict(dt)`` runs after each replayed prediction (extra process noise).
+        Returns False (``estimator`` untouched) when there is no checkpoint.
         """
         if self.state is None:
             return False
@@ -674,12 +689,54 @@ class FilterHistory:
         estimator.x[:] = x
         estimator.P[n:, n:] = p[n:, n:]  # road bank and sensor biases keep what they learned
         estimator.active = True
-        for dt, speed, delta, z, std in self.steps:
-            if estimator.predict(dt, speed, delta):
-                if after_predict is not None:
-                    after_predict(dt)
-                estimator.update(z, std)
         return True
+
+
+class Rebuild:
+    """Incremental rebuild: a shadow filter replays the history a few steps per live step.
+
+    The shadow starts at the checkpoint of a :class:`FilterHistory` (restored with the new
+    vehicle) with a copy of the steps recorded since; every live filter step is appended
+    (:meth:`push`) and :meth:`advance` replays at most ``steps_per_update`` of the queue. When
+    the queue is empty the shadow has processed exactly the live filter's steps and its state
+    replaces the live one. The backlog of ``B`` steps shrinks by ``steps_per_update - 1`` per
+    live step, so the rebuild takes ``B / (steps_per_update - 1)`` live steps: the same time
+    [s] at any IMU rate, and a per-step cost that does not grow with it.
+    """
+
+    def __init__(self, shadow: Any, history: FilterHistory, steps_per_update: int) -> None:
+        if not history.restore(shadow):
+            raise ValueError("Rebuild needs a checkpoint (FilterHistory.state is None)")
+        self.shadow = shadow
+        self.queue: deque[Step] = deque(history.steps)
+        self.steps_per_update = int(steps_per_update)
+        self.replayed = 0  # steps replayed by the last advance()
+
+    def push(self, step: Step) -> None:
+        """Append one live filter step (as :meth:`FilterHistory.record` takes it)."""
+        dt, speed, delta, z, std = step
+        self.queue.append((dt, speed, delta, dict(z), std))
+
+    @property
+    def done(self) -> bool:
+        """Whether the shadow has replayed every step the live filter made."""
+        return not self.queue
+
+    def advance(self, after_predict: Callable[[Any, float], None] | None = None) -> bool:
+        """Replay up to ``steps_per_update`` queued steps; returns :attr:`done`.
+
+        ``after_predict(shadow, dt)`` runs after each replayed prediction (extra process noise).
+        """
+        shadow, queue = self.shadow, self.queue
+        count = min(self.steps_per_update, len(queue))
+        for _ in range(count):
+            dt, speed, delta, z, std = queue.popleft()
+            if shadow.predict(dt, speed, delta):
+                if after_predict is not None:
+                    after_predict(shadow, dt)
+                shadow.update(z, std)
+        self.replayed = count
+        return self.done
 
 
 _CLASSES = {"rls": RlsLoadEstimator, "ekf": EkfLoadEstimator}

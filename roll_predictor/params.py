@@ -391,8 +391,10 @@ def _load_estimation_specs() -> list[ParamSpec]:
                                  **common))
         else:
             low, high, unit = load_module._RANGES[f.name]
-            out.append(ParamSpec(name, "double", float(f.default), text, unit, float(low),
-                                 float(high), **common))
+            kind = "integer" if isinstance(f.default, int) else "double"
+            cast = int if kind == "integer" else float
+            out.append(ParamSpec(name, kind, cast(f.default), text, unit, cast(low),
+                                 cast(high), **common))
     return out
 
 

@@ -29,6 +29,7 @@ from .load_estimation import (
     FilterHistory,
     LoadEstimationConfig,
     LoadEstimator,
+    Rebuild,
     make_estimator,
     relative_change,
 )
@@ -169,6 +170,8 @@ class RollPipeline:
         self._load_t = math.nan  # time of the last sample fed to the load estimator
         self._load_fed_back = math.nan  # time the vehicle was last fed back
         self._history = FilterHistory(load_estimation.max_rebuild_time)
+        self.rebuild: Rebuild | None = None  # the incremental rebuild in progress
+        self.rebuild_replayed = 0  # filter steps the rebuild replayed in the last step
 
     # ----------------------------------------------------------------------- configuration
     def configure(self, vehicle: VehicleParams | None = None,
@@ -184,6 +187,7 @@ class RollPipeline:
         it is ignored while load estimation is disabled.
         """
         if vehicle is not None or estimator is not None:
+            self.rebuild = None  # built for the previous vehicle (_feed_back starts anew)
             old = self.estimator
             self.vehicle = vehicle or self.vehicle
             self.estimator = RollEstimator(self.vehicle, estimator or old.config)
@@ -222,6 +226,7 @@ class RollPipeline:
         self.inactive_reason = f"reset: {reason}"
         if self.load is not None:
             self.load.restart()
+            self.rebuild = None
 
     # ----------------------------------------------------------------------- held inputs
     def _accept_held(self, name: str, held: _Held, t: float, value: float) -> bool:
@@ -329,12 +334,16 @@ class RollPipeline:
         if load is None:
             step.roll_moment_arm = self.vehicle.roll_moment_arm
             return
+        self.rebuild_replayed = 0
         if not step.active:
             load.restart()
             self._history.drop()
+            self.rebuild = None
             self._load_t = math.nan
         else:
-            self._history.record(dt, self._speed.value, self._steer.value, z, std)
+            record = (dt, self._speed.value, self._steer.value, z, std)
+            self._history.record(*record)
+            self._advance_rebuild(record)
             if {"roll_rate", "lateral_accel"} <= set(step.accepted):
                 if math.isfinite(self._load_t):
                     load.update(t - self._load_t, z["roll_rate"], z["lateral_accel"],
@@ -356,9 +365,12 @@ class RollPipeline:
         ``checkpoint_std`` [m]: until then the accelerometer bias the filter learns depends
         on a vehicle that may be wrong, so the checkpoint stays where it was, at the start of
         the drive, or, once that is older than ``max_rebuild_time`` (dropped), the next
-        unexcited step.
+        unexcited step. Never during a rebuild: the live state then still carries what the old
+        vehicle taught it.
         """
         load = self.load
+        if self.rebuild is not None:  # the live state is not rebuilt yet
+            return False
         if load.excited or abs(step.ay) >= load.config.min_lateral_excitation:
             return False
         return (self._history.state is None
@@ -373,9 +385,29 @@ class RollPipeline:
         vehicle = self.load.vehicle()
         if relative_change(self.vehicle, vehicle) > cfg.min_relative_change:
             change = abs(vehicle.roll_moment_arm / self.vehicle.roll_moment_arm - 1.0)
-            self.configure(vehicle=vehicle)
-            if change > cfg.rebuild_change:
-                self._history.rebuild(self.estimator, self._roll_moment_noise)
+            rebuilding = self.rebuild is not None
+            self.configure(vehicle=vehicle)  # cancels a rebuild in progress
+            if (change > cfg.rebuild_change or rebuilding) and self._history.state is not None:
+                self.rebuild = Rebuild(self.estimator.twin(), self._history,
+                                       cfg.rebuild_steps_per_update)
+
+    def _advance_rebuild(self, record: tuple) -> None:
+        """Give the live step to the rebuild in progress and replay a bounded share of it.
+
+        At most ``rebuild_steps_per_update`` recorded steps per live step; once the shadow
+        filter has caught up, its state and covariance replace the live filter's.
+        """
+        rebuild = self.rebuild
+        if rebuild is None:
+            return
+        rebuild.push(record)
+        rebuild.steps_per_update = self.load.config.rebuild_steps_per_update
+        done = rebuild.advance(self._roll_moment_noise)
+        self.rebuild_replayed = rebuild.replayed
+        if done:
+            shadow, live = rebuild.shadow, self.estimator
+            live.x, live.P = shadow.x, shadow.P
+            self.rebuild = None
 
     def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
@@ -398,18 +430,17 @@ class RollPipeline:
             self.inactive_reason = "speed below minimum"
             return False
         if self.load is not None:
-            self._roll_moment_noise(dt)
+            self._roll_moment_noise(self.estimator, dt)
         self.inactive_reason = ""
         return True
 
-    def _roll_moment_noise(self, dt: float) -> None:
-        """Widen the filter for the uncertain roll moment over the last step ``dt`` [s].
+    def _roll_moment_noise(self, est: RollEstimator, dt: float) -> None:
+        """Widen filter ``est`` for the uncertain roll moment over the last step ``dt`` [s].
 
         The load estimate's roll-moment standard deviation as white roll-moment noise of the
         same stationary roll variance (:func:`roll_predictor.estimator.roll_moment_noise_psd`);
         it acts only in turns (``a_y + g phi`` != 0), so straight driving is unchanged.
         """
-        est = self.estimator
         est.add_roll_moment_noise(roll_moment_noise_psd(
             self.vehicle, self.load.roll_moment_std, est.specific_force()), dt)
 

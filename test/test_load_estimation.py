@@ -225,3 +225,93 @@ def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty(
     straight = [predictor.predict(np.zeros(6), p0, speed, 0.0, moment_std=std)
                 for std in (0.0, 1500.0)]
     np.testing.assert_allclose(straight[1].ltr_std, straight[0].ltr_std)  # no turn, no effect
+
+
+# --------------------------------------------------------------------------- incremental rebuild
+
+
+class _CountingFilter:
+    """Stand-in filter that counts the steps replayed on it."""
+
+    def __init__(self):
+        self.x, self.P, self.active, self.steps = np.zeros(10), np.eye(10), False, 0
+
+    def reset(self):
+        self.x, self.P = np.zeros(10), np.eye(10)
+
+    def predict(self, dt, speed, delta):
+        self.steps += 1
+        return True
+
+    def update(self, z, std):
+        pass
+
+
+def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
+    from roll_predictor.load_estimation import FilterHistory, Rebuild
+    history = FilterHistory(30.0)
+    history.checkpoint(_CountingFilter())
+    step = (0.001, 20.0, 0.0, {"roll_rate": 0.0}, None)
+    for _ in range(29_999):
+        history.record(*step)
+    assert history.state is not None and len(history.steps) == 29_999  # a 1 kHz backlog
+    bound = ENABLED.rebuild_steps_per_update
+    rebuild = Rebuild(_CountingFilter(), history, bound)
+    per_step, live_steps = [], 0
+    while not rebuild.done:
+        rebuild.push(step)  # the live filter goes on
+        live_steps += 1
+        before = rebuild.shadow.steps
+        rebuild.advance()
+        per_step.append(rebuild.shadow.steps - before)
+        assert rebuild.replayed == per_step[-1]
+    assert max(per_step) == bound
+    assert rebuild.shadow.steps == 29_999 + live_steps  # everything, exactly once
+    assert live_steps == math.ceil(29_999 / (bound - 1))  # caught up in 1.25 s at 1 kHz
+
+
+def test_incremental_rebuild_ends_in_the_state_of_the_synchronous_replay():
+    from roll_predictor.estimator import RollEstimator
+    from roll_predictor.load_estimation import FilterHistory, Rebuild
+    rng = np.random.default_rng(0)
+    steps = [(0.01, 20.0, 0.02 * math.sin(0.05 * k),
+              {"yaw_rate": float(rng.normal(0, 0.01)), "roll_rate": float(rng.normal(0, 0.01)),
+               "lateral_accel": float(rng.normal(0, 0.3))}, None) for k in range(400)]
+    history = FilterHistory(30.0)
+    live = RollEstimator(UNLOADED)
+    live.predict(0.01, 20.0, 0.0)
+    history.checkpoint(live)
+    for s in steps[:300]:
+        history.record(*s)
+    incremental = Rebuild(RollEstimator(LOADED), history, 7)
+    synchronous = Rebuild(RollEstimator(LOADED), history, 10_000)
+    for s in steps[300:]:
+        incremental.push(s)
+        synchronous.push(s)
+        assert incremental.replayed <= 7
+        incremental.advance()
+    synchronous.advance()
+    assert incremental.done and synchronous.done
+    np.testing.assert_array_equal(incremental.shadow.x, synchronous.shadow.x)
+    np.testing.assert_array_equal(incremental.shadow.P, synchronous.shadow.P)
+
+
+def test_pipeline_rebuilds_in_bounded_steps_while_learning():
+    from roll_predictor.offline import events, feed
+    from roll_predictor.pipeline import RollPipeline
+    bound = 10
+    config = LoadEstimationConfig(enabled=True, rebuild_steps_per_update=bound)
+    pipeline = RollPipeline(UNLOADED, load_estimation=config)
+    replayed, started, finished, was = [], 0, 0, None
+    for t, name, value in events(_sim("normal_driving", "paper_loaded", 1)):
+        if feed(pipeline, t, name, value) is None:
+            continue
+        replayed.append(pipeline.rebuild_replayed)
+        now = pipeline.rebuild
+        started += now is not None and now is not was
+        finished += was is not None and now is None and pipeline.rebuild_replayed > 0
+        was = now
+    replayed = np.array(replayed)
+    assert replayed.max() == bound  # backlogs beyond the bound were spread over steps
+    assert started >= 3 and finished >= 2
+    assert replayed.sum() > 700  # the first backlog alone is 7 s of 100 Hz steps
