@@ -7,8 +7,10 @@ both directions (filter configured with the unloaded preset on the loaded truck 
 reverse): convergence time (after which h_s stays within 10 % of the truth), h_s error at the
 end, roll RMSE over 20-60 s divided by that of the correctly configured filter without load
 estimation, and CPU per step (the estimator alone, and the whole pipeline including vehicle
-swaps and filter rebuilds, relative to the pipeline without load estimation). Then the drift
-and the standard-deviation change of h_s over a long straight.
+swaps and filter rebuilds, relative to the pipeline without load estimation), and the
+longest single pipeline step with load estimation (wall time [ms], the worst case a rebuild
+adds to one IMU callback) with the most filter steps a rebuild replayed in one step. Then the
+drift and the standard-deviation change of h_s over a long straight.
 """
 
 from __future__ import annotations
@@ -20,7 +22,8 @@ import time
 import numpy as np
 
 from roll_predictor.load_estimation import METHODS, LoadEstimationConfig, make_estimator
-from roll_predictor.offline import run_core
+from roll_predictor.offline import events, feed, run_core
+from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
 from roll_predictor.plant.scenarios import (
     KMH,
@@ -69,26 +72,42 @@ def estimator_cost(result, config: LoadEstimationConfig, vehicle) -> float:
     return 1e6 * float(np.median(costs))
 
 
+def step_peak(result, config: LoadEstimationConfig, vehicle) -> tuple[float, int]:
+    """Longest pipeline step [ms] (wall time) and most rebuild steps replayed in one step."""
+    pipeline = RollPipeline(vehicle, load_estimation=config)
+    worst, replayed = 0.0, 0
+    for t, name, value in events(result):
+        t0 = time.perf_counter()
+        feed(pipeline, t, name, value)
+        worst = max(worst, time.perf_counter() - t0)
+        replayed = max(replayed, getattr(pipeline, "rebuild_replayed", 0))
+    return 1e3 * worst, replayed
+
+
 def compare(seeds: int) -> None:
     """Print the method comparison table on normal driving."""
     print(f"normal driving (60 s), seeds 0..{seeds - 1}; conv = time after which h_s stays "
           "within 10 %; ratio = roll RMSE 20-60 s / correctly configured filter")
     print(f"{'method':6s} {'truth':15s} {'conv s (max)':>12s} {'conv s (med)':>12s} "
           f"{'|err| end %':>11s} {'ratio med':>9s} {'ratio max':>9s} {'n<=1.5x':>7s} "
-          f"{'est us':>6s} {'pipe +%':>7s}")
+          f"{'est us':>6s} {'pipe +%':>7s} {'step max ms':>11s} {'replay max':>10s}")
     for method in METHODS:
         config = LoadEstimationConfig(enabled=True, method=method)
         for truth, configured in DIRECTIONS:
             rows = [one_run(config, truth, configured, seed) for seed in range(seeds)]
-            conv, err, ratio, cost, extra = (np.array(c) for c in zip(*rows))
+            conv, err, ratio, cost, extra, peak, replayed = (np.array(c) for c in zip(*rows))
             print(f"{method:6s} {truth:15s} {conv.max():12.1f} {np.median(conv):12.1f} "
                   f"{100 * err.max():11.1f} {np.median(ratio):9.2f} {ratio.max():9.2f} "
                   f"{int(np.sum(ratio <= 1.5)):3d}/{seeds:<3d} {np.median(cost):6.1f} "
-                  f"{100 * np.median(extra):7.0f}")
+                  f"{100 * np.median(extra):7.0f} {peak.max():11.1f} {replayed.max():10d}")
 
 
 def one_run(config: LoadEstimationConfig, truth: str, configured: str, seed: int) -> tuple:
-    """Convergence [s], final relative error, RMSE ratio, estimator cost [us], pipeline extra."""
+    """Convergence, error, RMSE ratio, costs, longest step and most replayed steps of one run.
+
+    Convergence [s], final relative error, RMSE ratio, estimator cost [us], pipeline extra,
+    longest pipeline step [ms] and most rebuild steps replayed in one step.
+    """
     result = simulate("normal_driving", PRESETS[truth], seed=seed)
     t0 = time.perf_counter()
     run = run_core(result, PRESETS[configured], load_estimation_config=config)
@@ -100,7 +119,8 @@ def one_run(config: LoadEstimationConfig, truth: str, configured: str, seed: int
             abs(run["roll_moment_arm"][-1] / h_true - 1.0),
             roll_rmse(run) / roll_rmse(reference),
             estimator_cost(result, config, PRESETS[configured]),
-            (t1 - t0) / (t2 - t1) - 1.0)
+            (t1 - t0) / (t2 - t1) - 1.0,
+            *step_peak(result, config, PRESETS[configured]))
 
 
 def straight_drift(minutes: float) -> None:
