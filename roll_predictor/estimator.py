@@ -45,7 +45,7 @@ from filterpy.kalman import predict as kf_predict
 from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
-from .model import ay_row, continuous_matrices, mass_matrix
+from .model import PHI, continuous_matrices, mass_matrix
 from .vehicle import GRAVITY, VehicleParams
 
 DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 10
@@ -187,7 +187,7 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
         raise ValueError(f"disturbance = {disturbance!r} must be one of {DISTURBANCE_MODES}")
     n = N_DYNAMIC
     a4, b4 = continuous_matrices(vehicle, speed)
-    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+    forcing = force_response(vehicle, speed)
     a = np.zeros((n, n))
     a[:4, :4] = a4
     a[:4, DIST_F:DIST_M + 1] = forcing[:, :2]
@@ -205,6 +205,15 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
     return a, b, qc
 
 
+def force_response(vehicle: VehicleParams, speed: float) -> np.ndarray:
+    """Return ``M^-1`` (4 x 3) at ``speed`` [m/s]: the mass-matrix form's input columns.
+
+    Column j is the response of ``[beta', r', phi'', phi']`` to a unit lateral force [N], yaw
+    moment [N m] or roll moment [N m].
+    """
+    return np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+
+
 def bank_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
     """Column of ``[beta, r, phi_dot, phi]'`` per radian of road bank at ``speed`` [m/s].
 
@@ -212,14 +221,14 @@ def bank_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
     the whole vehicle and roll moment ``m_s g h_s theta`` on the sprung mass, through the mass
     matrix (small angles).
     """
-    forcing = np.linalg.inv(mass_matrix(vehicle, speed))[:4, :3]
+    forcing = force_response(vehicle, speed)
     moment = vehicle.sprung_mass * vehicle.roll_moment_arm
     return GRAVITY * (moment * forcing[:, 2] - vehicle.mass * forcing[:, 0])
 
 
 def roll_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
     """Response ``M^-1 e_roll`` of ``[beta', r', phi'', phi']`` to a unit roll moment [1/(N m)]."""
-    return np.linalg.inv(mass_matrix(vehicle, speed))[:4, 2].copy()
+    return force_response(vehicle, speed)[:, 2].copy()
 
 
 def roll_moment_noise_psd(vehicle: VehicleParams, moment_std: float, specific_force: float
@@ -361,7 +370,7 @@ class RollEstimator:
 
     def specific_force(self) -> float:
         """Return ``a_y + g phi`` [m/s²] of the estimate (what the roll moment acts on)."""
-        return self.lateral_acceleration()[0] + GRAVITY * float(self.x[3])
+        return self._ay(self._output_rows()) + GRAVITY * float(self.x[PHI])
 
     def _output_rows(self) -> measurement.OutputRows:
         if self._rows is None or self._rows[0] is not self.model:
@@ -469,6 +478,9 @@ class RollEstimator:
         """Estimated a_y [m/s²] at the roll axis and its variance, from the current model."""
         if self.model is None:
             return math.nan, math.nan
-        row, feed = ay_row(self.model.A, self.model.B, self.model.speed)
-        value = float(row @ self.x + feed * self.delta)
-        return value, float(row @ self.P @ row)
+        rows = self._output_rows()
+        return self._ay(rows), float(rows.ay @ self.P @ rows.ay)
+
+    def _ay(self, rows: measurement.OutputRows) -> float:
+        """a_y [m/s²] of the current state and steer (``rows`` of the current model)."""
+        return float(rows.ay @ self.x + rows.ay_feed * self.delta)
