@@ -21,29 +21,15 @@ import time
 
 import numpy as np
 
+from roll_predictor.accuracy import rmse_deg
 from roll_predictor.load_estimation import METHODS, LoadEstimationConfig, make_estimator
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
-from roll_predictor.plant.scenarios import (
-    KMH,
-    LinePath,
-    Manoeuvre,
-    PreviewDriver,
-    Scenario,
-    constant,
-)
+from roll_predictor.plant.scenarios import long_straight
 from roll_predictor.vehicle import PRESETS
 
 DIRECTIONS = (("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"))
-
-
-def long_straight(duration: float) -> Scenario:
-    """Straight at 80 km/h for ``duration`` [s], preview driver holding the lane."""
-    def build(vehicle, seed=0, config=None):
-        return Manoeuvre("long_straight", duration, constant(80.0 * KMH),
-                         PreviewDriver(vehicle, LinePath()), constant(0.0))
-    return Scenario("long_straight", f"{duration:.0f} s straight", build)
 
 
 def convergence_time(t: np.ndarray, arm: np.ndarray, truth: float, tol: float = 0.1) -> float:
@@ -55,9 +41,9 @@ def convergence_time(t: np.ndarray, arm: np.ndarray, truth: float, tol: float = 
 
 
 def roll_rmse(run: dict[str, np.ndarray], since: float = 20.0) -> float:
-    """Roll-angle RMSE [rad] from ``since`` [s] on."""
-    m = run["t"] >= since
-    return math.sqrt(np.nanmean((run["phi"][m] - run["truth_roll"][m]) ** 2))
+    """Roll-angle RMSE [deg] from ``since`` [s] on."""
+    late = run["t"] >= since
+    return rmse_deg(run["phi"][late], run["truth_roll"][late])
 
 
 def estimator_cost(result, config: LoadEstimationConfig, vehicle) -> float:

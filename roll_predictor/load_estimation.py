@@ -661,15 +661,18 @@ class FilterHistory:
         self.steps.clear()
         self._span = 0.0
 
-    def record(self, dt: float, speed: float, delta: float, z: dict, std: Any) -> None:
-        """Record one filter step after the checkpoint (dropped once too long)."""
+    def record(self, step: Step) -> None:
+        """Record one filter step after the checkpoint (dropped once too long).
+
+        ``step`` is kept as given: its channel dict must not change afterwards.
+        """
         if self.state is None:
             return
-        self._span += dt
+        self._span += step[0]
         if self._span > self.max_time:
             self.drop()
             return
-        self.steps.append((dt, speed, delta, dict(z), std))
+        self.steps.append(step)
 
     def drop(self) -> None:
         """Forget the checkpoint (after a filter reset or a too long excitation)."""
@@ -714,8 +717,7 @@ class Rebuild:
 
     def push(self, step: Step) -> None:
         """Append one live filter step (as :meth:`FilterHistory.record` takes it)."""
-        dt, speed, delta, z, std = step
-        self.queue.append((dt, speed, delta, dict(z), std))
+        self.queue.append(step)
 
     @property
     def done(self) -> bool:

@@ -341,8 +341,8 @@ class RollPipeline:
             self.rebuild = None
             self._load_t = math.nan
         else:
-            record = (dt, self._speed.value, self._steer.value, z, std)
-            self._history.record(*record)
+            record = (dt, self._speed.value, self._steer.value, dict(z), std)
+            self._history.record(record)
             self._advance_rebuild(record)
             if {"roll_rate", "lateral_accel"} <= set(step.accepted):
                 if math.isfinite(self._load_t):

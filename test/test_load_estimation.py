@@ -8,32 +8,18 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
+from roll_predictor.accuracy import rmse_deg  # noqa: E402
 from roll_predictor.load_estimation import (  # noqa: E402
     LoadEstimationConfig,
     LoadModel,
     make_estimator,
 )
 from roll_predictor.offline import lead_times, run_core  # noqa: E402
-from roll_predictor.plant.scenarios import (  # noqa: E402
-    KMH,
-    LinePath,
-    Manoeuvre,
-    PreviewDriver,
-    Scenario,
-    constant,
-)
+from roll_predictor.plant.scenarios import long_straight  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ENABLED = LoadEstimationConfig(enabled=True)
-
-
-def long_straight(duration: float) -> Scenario:
-    """Straight at 80 km/h for ``duration`` [s], preview driver holding the lane."""
-    def build(vehicle, seed=0, config=None):
-        return Manoeuvre("long_straight", duration, constant(80.0 * KMH),
-                         PreviewDriver(vehicle, LinePath()), constant(0.0))
-    return Scenario("long_straight", f"{duration:.0f} s straight", build)
 
 
 @functools.lru_cache(maxsize=None)
@@ -49,8 +35,8 @@ def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED):
 
 
 def _roll_rmse(run, since):
-    m = run["t"] >= since
-    return math.sqrt(np.nanmean((run["phi"][m] - run["truth_roll"][m]) ** 2))
+    late = run["t"] >= since
+    return rmse_deg(run["phi"][late], run["truth_roll"][late])
 
 
 # --------------------------------------------------------------------------- configuration
@@ -253,7 +239,7 @@ def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
     history.checkpoint(_CountingFilter())
     step = (0.001, 20.0, 0.0, {"roll_rate": 0.0}, None)
     for _ in range(29_999):
-        history.record(*step)
+        history.record(step)
     assert history.state is not None and len(history.steps) == 29_999  # a 1 kHz backlog
     bound = ENABLED.rebuild_steps_per_update
     rebuild = Rebuild(_CountingFilter(), history, bound)
@@ -282,7 +268,7 @@ def test_incremental_rebuild_ends_in_the_state_of_the_synchronous_replay():
     live.predict(0.01, 20.0, 0.0)
     history.checkpoint(live)
     for s in steps[:300]:
-        history.record(*s)
+        history.record(s)
     incremental = Rebuild(RollEstimator(LOADED), history, 7)
     synchronous = Rebuild(RollEstimator(LOADED), history, 10_000)
     for s in steps[300:]:

@@ -372,6 +372,13 @@ def _drive(h, t0, n, dt=0.01, steering=True, speed=20.0, clock=True, every=1):
     return t
 
 
+def _assert_all_ok(d):
+    """Every /diagnostics status of the node is OK."""
+    assert {k: _level(s) for k, s in d.items()} == {
+        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK",
+        "load estimation": "OK"}, {k: s.message for k, s in d.items()}
+
+
 def _level(status):
     return {DiagnosticStatus.OK: "OK", DiagnosticStatus.WARN: "WARN",
             DiagnosticStatus.ERROR: "ERROR", DiagnosticStatus.STALE: "STALE"}[status.level]
@@ -390,10 +397,7 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     t = _drive(h, T0 + 0.05, 100)
     h.set_clock(t)
     d = h.diagnostics()
-    assert {k: _level(s) for k, s in d.items()} == {
-        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK",
-        "load estimation": "OK"}, \
-        {k: s.message for k, s in d.items()}
+    _assert_all_ok(d)
     assert cv.parse_prediction(h.out["prediction"][-1])["active"] == 1.0
     # NaN / inf fields: dropped and counted, no crash.
     t += 0.01
@@ -469,10 +473,7 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     t = _drive(h, t + 0.02, 100)
     h.set_clock(t)
     d = h.diagnostics()
-    assert {k: _level(s) for k, s in d.items()} == {
-        "imu input": "OK", "steering input": "OK", "speed input": "OK", "filter": "OK",
-        "load estimation": "OK"}, \
-        {k: s.message for k, s in d.items()}
+    _assert_all_ok(d)
     state = cv.state_from_message(h.out["state"][-1])
     assert abs(state["phi"]) < 0.01 and abs(state["r"]) < 0.01
     values = {kv.key: kv.value for kv in d["imu input"].values}

@@ -515,6 +515,20 @@ def _banked_straight(vehicle: VehicleParams, seed: int = 0,
                      Trapezoid(bank, 5.0, 10.0, 50.0, 55.0), info={"speed": speed, "bank": bank})
 
 
+def long_straight(duration: float, speed: float = 80.0 * KMH) -> Scenario:
+    """Straight at ``speed`` [m/s] for ``duration`` [s], preview driver holding the lane.
+
+    Without the driver jitter of ``straight``: for soaks of any length (drift checks).
+    """
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        return Manoeuvre("long_straight", duration, constant(speed),
+                         PreviewDriver(vehicle, LinePath()), constant(0.0))
+
+    return Scenario("long_straight", f"{duration:.0f} s straight", build)
+
+
 def standstill(bank: float = 0.0, duration: float = 3.0) -> Scenario:
     """Vehicle at rest on a road banked by ``bank`` [rad] (IMU checks, tilt-table style)."""
 
