@@ -228,7 +228,7 @@ def bank_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
 
 def roll_forcing(vehicle: VehicleParams, speed: float) -> np.ndarray:
     """Response ``M^-1 e_roll`` of ``[beta', r', phi'', phi']`` to a unit roll moment [1/(N m)]."""
-    return force_response(vehicle, speed)[:, 2].copy()
+    return force_response(vehicle, speed)[:, 2]
 
 
 def roll_moment_noise_psd(vehicle: VehicleParams, moment_std: float, specific_force: float
@@ -380,9 +380,13 @@ class RollEstimator:
 
     def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """Predicted channels (biases included) and their Jacobian over the full state."""
+        return self._expected(names, self._channel_layout(tuple(names)))
+
+    def _expected(self, names: Sequence[str], layout: tuple[np.ndarray, np.ndarray, np.ndarray]
+                  ) -> tuple[np.ndarray, np.ndarray]:
         values, h = measurement.channels(names, self.config.mounting, self.x, self.delta,
                                          self._output_rows(), bank=BANK)
-        rows, bias, _ = self._channel_layout(tuple(names))
+        rows, bias, _ = layout
         h[rows, bias] = 1.0
         return values + self.x[bias], h
 
@@ -407,9 +411,10 @@ class RollEstimator:
         if not self.active or self.model is None or not names:
             return UpdateReport((), tuple(names), math.nan, 0)
         std = std or {}
-        expected, h = self.expected(names)
+        layout = self._channel_layout(tuple(names))
+        expected, h = self._expected(names, layout)
         y = np.array([z[name] for name in names], dtype=float) - expected
-        var = self._channel_layout(tuple(names))[2]
+        var = layout[2]
         if std:
             var = np.square([std.get(n, math.sqrt(v)) for n, v in zip(names, var)])
         pht = self.P @ h.T

@@ -62,6 +62,7 @@ from scipy.linalg import expm
 
 from .estimator import N_DYNAMIC
 from .measurement import ImuMounting, Mounting
+from .ranges import check_number
 from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
 
 METHODS: tuple[str, ...] = ("rls", "ekf")
@@ -171,12 +172,7 @@ class LoadEstimationConfig:
                 raise ValueError(f"load_estimation.{name} = {getattr(self, name)!r} must be one "
                                  f"of {sorted(PRESETS)}")
         for name, (low, high, unit) in _RANGES.items():
-            value = getattr(self, name)
-            ok = (not isinstance(value, bool) and isinstance(value, (int, float))
-                  and math.isfinite(value) and low <= value <= high)
-            if not ok:
-                raise ValueError(f"load_estimation.{name} = {value!r} must be a number in "
-                                 f"[{low}, {high}] {unit}".rstrip())
+            check_number("load_estimation", name, getattr(self, name), low, high, unit)
         if (isinstance(self.rebuild_steps_per_update, float)
                 and not self.rebuild_steps_per_update.is_integer()):
             raise ValueError(f"load_estimation.rebuild_steps_per_update = "
@@ -469,11 +465,6 @@ class LoadEstimator:
         """Restart the subclass's signal state (hook)."""
 
     # ----------------------------------------------------------------------- outputs
-    @property
-    def roll_moment(self) -> float:
-        """Estimated roll moment ``m_s h_s`` [kg m]."""
-        return self.theta
-
     @property
     def roll_moment_std(self) -> float:
         """Standard deviation of the roll moment ``m_s h_s`` [kg m]."""

@@ -341,7 +341,7 @@ class RollPipeline:
             self.rebuild = None
             self._load_t = math.nan
         else:
-            record = (dt, self._speed.value, self._steer.value, dict(z), std)
+            record = (dt, self._speed.value, self._steer.value, z, std)  # z: fresh per step
             self._history.record(record)
             self._advance_rebuild(record)
             if {"roll_rate", "lateral_accel"} <= set(step.accepted):

@@ -63,6 +63,7 @@ from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
+from .ranges import check_number
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
 from .vehicle import GRAVITY, VehicleParams
 
@@ -159,12 +160,7 @@ def _validate(name: str, value: object, spec: dict) -> None:
             raise ValueError(f"prediction.{name} = {value!r} must be one of "
                              f"{list(spec['options'])}")
         return
-    low, high, unit = spec["low"], spec["high"], spec["unit"]
-    ok = (not isinstance(value, bool) and isinstance(value, (int, float))
-          and math.isfinite(value) and low <= value <= high)
-    if not ok:
-        raise ValueError(f"prediction.{name} = {value!r} must be a number in "
-                         f"[{low}, {high}] {unit}".rstrip())
+    check_number("prediction", name, value, spec["low"], spec["high"], spec["unit"])
 
 
 @dataclass(frozen=True)
@@ -369,6 +365,7 @@ class Predictor:
                                          speed_resolution=config.speed_resolution,
                                          max_entries=max_entries)
         self._models: OrderedDict[float, HorizonModel] = OrderedDict()
+        self._last: tuple[float, HorizonModel] | None = None  # (speed asked, its model)
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
 
@@ -382,8 +379,17 @@ class Predictor:
     def horizon_model(self, speed: float) -> HorizonModel:
         """Precomputed horizon matrices for ``speed`` [m/s] (cached per speed bin).
 
-        Raises :class:`roll_predictor.discrete.LowSpeedError` below ``min_speed``.
+        Raises :class:`roll_predictor.discrete.LowSpeedError` below ``min_speed``. The model
+        of the last speed asked for is kept aside: a pipeline step asks twice (current LTR and
+        horizon) at the same speed.
         """
+        if self._last is not None and self._last[0] == speed:
+            return self._last[1]
+        model = self._binned_model(speed)
+        self._last = (speed, model)
+        return model
+
+    def _binned_model(self, speed: float) -> HorizonModel:
         step = self._steps.get(speed, self.config.step)
         model = self._models.get(step.speed)
         if model is not None:

@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Protocol
 
+from .ranges import check_number
+
 NONE, CAUTION, CRITICAL = 0, 1, 2
 LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical")
 
@@ -72,12 +74,7 @@ class WarningConfig:
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""
         for f in fields(self):
-            low, high, unit = _RANGES[f.name]
-            value = getattr(self, f.name)
-            if (isinstance(value, bool) or not isinstance(value, (int, float))
-                    or not math.isfinite(value) or not low <= value <= high):
-                raise ValueError(f"warning.{f.name} = {value!r} must be a number in "
-                                 f"[{low}, {high}] {unit}".rstrip())
+            check_number("warning", f.name, getattr(self, f.name), *_RANGES[f.name])
         if self.critical_time > self.caution_time:
             raise ValueError(f"warning.critical_time = {self.critical_time} s must not exceed "
                              f"warning.caution_time = {self.caution_time} s")
