@@ -1,6 +1,7 @@
 """Replay: node path (real node, DDS, sim time) against the fast path, CLI behaviour."""
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -55,6 +56,15 @@ def test_node_path_equals_fast_path(bag, node_rows, tmp_path):
     assert 0.9 < active.mean() < 1.0 and np.all(np.isnan(table[~active, 1]))
     assert np.nanmax(np.abs(table[:, csvout.COLUMNS.index("ltr")])) > 0.3  # a real manoeuvre
     assert _csv(tmp_path, "node.csv", node_rows) == _csv(tmp_path, "fast.csv", fast_rows)
+
+
+def test_rows_table_is_what_the_csv_reads_back(node_rows, tmp_path):
+    rows = node_rows + [node_rows[-1][:8] + (math.inf,) + node_rows[-1][9:]]  # TTR inf: empty
+    back = csvout.read_rows(csvout.write_rows(tmp_path / "t.csv", rows))
+    table = csvout.rows_table(rows)
+    assert list(table) == list(back)
+    for name in back:
+        np.testing.assert_array_equal(table[name], back[name], err_msg=name)
 
 
 def test_csv_roll_moment_arm_columns(node_rows):

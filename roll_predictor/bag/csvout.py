@@ -85,6 +85,17 @@ def write_rows(path: str | Path, rows: Iterable[Sequence[float]]) -> Path:
     return path
 
 
+def rows_table(rows: Sequence[Sequence[float]]) -> dict[str, np.ndarray]:
+    """``{column: float array}`` of ``rows``, as :func:`read_rows` gives them back from the file.
+
+    Non-finite values become NaN (the file writes them as empty cells); every other value
+    round-trips exactly (shortest round-trip floats, integer columns hold integers).
+    """
+    table = np.array(rows, dtype=float).reshape(-1, len(COLUMNS))
+    table[~np.isfinite(table)] = np.nan
+    return {name: table[:, i] for i, name in enumerate(COLUMNS)}
+
+
 def read_rows(path: str | Path) -> dict[str, np.ndarray]:
     """Read a replay CSV into ``{column: float array}`` (empty cells as NaN)."""
     with open(path, newline="", encoding="utf-8") as fh:

@@ -153,7 +153,7 @@ def evaluate_one(job: EvalJob, progress: ProgressCallback | None = None) -> dict
     rows, wall = replay_rows(plan, job.fast, domain_id=job.domain_id, progress=progress)
     out = Path(job.out_dir)
     csv_path = csvout.write_rows(out / f"{job.name}.csv", rows)
-    table = csvout.read_rows(csv_path)
+    table = csvout.rows_table(rows)
     if table["t"].size == 0:
         raise ValueError(f"bag {job.bag}: no filter step (no IMU message was used)")
     summary: dict[str, Any] = {"name": job.name, "bag": job.bag,
