@@ -173,6 +173,11 @@ class RollPipeline:
         self.rebuild: Rebuild | None = None  # the incremental rebuild in progress
         self.rebuild_replayed = 0  # filter steps the rebuild replayed in the last step
 
+    @property
+    def rotation(self) -> np.ndarray:
+        """Rotation from the IMU frame to the vehicle frame of the current ``inputs``."""
+        return self._rotation
+
     # ----------------------------------------------------------------------- configuration
     def configure(self, vehicle: VehicleParams | None = None,
                   estimator: EstimatorConfig | None = None,

@@ -13,7 +13,7 @@ import time
 from typing import Any, Callable, Iterator
 
 from ..offline import feed
-from ..pipeline import RollPipeline, StepResult, rotation_matrix
+from ..pipeline import RollPipeline, StepResult
 from ..ros import conversions as cv
 from . import io
 from .csvout import Row, make_row, roll_moment_arm_cells
@@ -86,8 +86,8 @@ def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
     """Replay ``plan`` through the core; returns the rows and the wall time [s] taken."""
     start = time.perf_counter()
     pipeline = RollPipeline(*plan.configs)
-    rotation = rotation_matrix(*pipeline.inputs.imu_rotation)
     arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
-    rows = [step_row(step, arm, enabled) for t, name, value in samples(plan, rotation, progress)
+    inputs = samples(plan, pipeline.rotation, progress)
+    rows = [step_row(step, arm, enabled) for t, name, value in inputs
             if (step := feed(pipeline, t, name, value)) is not None]
     return rows, time.perf_counter() - start

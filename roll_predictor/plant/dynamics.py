@@ -149,12 +149,6 @@ BankFn = Callable[[float], tuple[float, float]]
 SteerFn = Callable[[float, tuple, float], float]
 
 
-def state_index() -> dict[str, int]:
-    """Positions of the plant state tuple passed to steering functions."""
-    return {"vy": 0, "yaw_rate": 1, "roll_rate": 2, "roll": 3, "tip_rate": 4, "tip_angle": 5,
-            "x": 6, "y": 7, "heading": 8, "distance": 9}
-
-
 class Plant:
     """The nonlinear plant of one vehicle; :meth:`run` integrates one manoeuvre."""
 

@@ -35,7 +35,6 @@ from ..pipeline import INPUTS, StepResult
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)
-LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
 
 #: Mean NIS per degree of freedom above which the filter is reported inconsistent (WARN).
 NIS_WARN = 5.0

@@ -33,7 +33,7 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
-from ..pipeline import INPUTS, RollPipeline, StepResult, rotation_matrix
+from ..pipeline import INPUTS, RollPipeline, StepResult
 from . import conversions
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
@@ -87,7 +87,6 @@ class RollPredictorNode(Node):
         self._params = ParameterHandler(self, self._on_parameters)
         values = self._params.values
         self.pipeline = RollPipeline(*self._params.configs)
-        self._rotation = rotation_matrix(*self.pipeline.inputs.imu_rotation)
         self.frame_id = str(values["frame_id"])
         self.joint_name = str(values["steering.joint_name"])
         self._create_publishers()
@@ -176,7 +175,7 @@ class RollPredictorNode(Node):
         if conversions.is_zero_stamp(stamp):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
-        std = conversions.imu_std(msg, self._rotation)
+        std = conversions.imu_std(msg, self.pipeline.rotation)
         result = self.pipeline.estimate(t, omega, acc, std)
         if result is None:
             self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
@@ -263,7 +262,6 @@ class RollPredictorNode(Node):
         changes = {key: cfg for key, cfg in zip(names, configs) if key in groups}
         if changes:
             self.pipeline.configure(**changes)
-            self._rotation = rotation_matrix(*self.pipeline.inputs.imu_rotation)
         self.frame_id = str(values["frame_id"])
         self.joint_name = str(values["steering.joint_name"])
         period = float(values["diagnostics_period"])
