@@ -20,7 +20,15 @@ from typing import Callable, Sequence
 import yaml
 
 from . import __version__
-from .vehicle import DEFAULT_PRESET, PRESETS, VehicleParams, load_yaml, preset
+from .vehicle import (
+    DEFAULT_FIT,
+    DEFAULT_PRESET,
+    FITTABLE,
+    PRESETS,
+    VehicleParams,
+    load_yaml,
+    preset,
+)
 
 PROG = "roll-predictor"
 
@@ -202,8 +210,6 @@ def _run_evaluate(args: argparse.Namespace) -> int:
 
 
 def _add_identify_arguments(parser: argparse.ArgumentParser) -> None:
-    from .identify import DEFAULT_FIT, FITTABLE
-
     parser.add_argument("inputs", nargs="+", metavar="BAG", type=Path,
                         help="rosbag2 directories (node topics) or plant CSV directories")
     add_vehicle_arguments(parser)

@@ -52,16 +52,16 @@ from scipy.optimize import least_squares
 from . import measurement
 from .measurement import ImuMounting
 from .model import BETA, input_vector, mass_matrix, stiffness_matrix
-from .vehicle import FIELD_NAMES, FIELD_SPECS, GRAVITY, VehicleParams, from_overrides
+from .vehicle import (
+    DEFAULT_FIT,
+    FIELD_NAMES,
+    FIELD_SPECS,
+    FITTABLE,
+    GRAVITY,
+    VehicleParams,
+    from_overrides,
+)
 
-#: Vehicle parameters fitted by default. The roll moment arm is not among them: in ordinary
-#: driving the roll response is nearly quasi-static, which fixes the roll gradient
-#: ``m_s h_s / (K_phi - m_s g h_s)`` well but ``h_s`` and ``K_phi`` only jointly (correlation
-#: about 0.995 on the truth plant); add it to ``fit`` (and fix ``roll_stiffness``) to fit it.
-DEFAULT_FIT: tuple[str, ...] = ("front_cornering_stiffness", "rear_cornering_stiffness",
-                                "roll_stiffness", "roll_damping")
-#: Every parameter :func:`identify` can fit (positive fields of the roll/yaw dynamics).
-FITTABLE: tuple[str, ...] = DEFAULT_FIT + ("roll_moment_arm", "roll_inertia", "yaw_inertia")
 #: IMU field measuring each model channel.
 IMU_FIELD = {"yaw_rate": "gyro_z", "roll_rate": "gyro_x", "lateral_accel": "acc_y"}
 #: A priori standard deviation of one sample per channel (first-pass weights).

@@ -32,6 +32,18 @@ import yaml
 GRAVITY = 9.81
 
 
+#: Vehicle parameters ``roll-predictor identify`` fits by default (kept here so that the command
+#: line's help does not import the fitting code and scipy.optimize). The roll moment arm is not
+#: among them: in ordinary driving the roll response is nearly quasi-static, which fixes the roll
+#: gradient ``m_s h_s / (K_phi - m_s g h_s)`` well but ``h_s`` and ``K_phi`` only jointly
+#: (correlation about 0.995 on the truth plant); add it to ``fit`` (and fix ``roll_stiffness``).
+DEFAULT_FIT: tuple[str, ...] = ("front_cornering_stiffness", "rear_cornering_stiffness",
+                                "roll_stiffness", "roll_damping")
+#: Every parameter :func:`roll_predictor.identify.identify` can fit (positive fields of the
+#: roll/yaw dynamics).
+FITTABLE: tuple[str, ...] = DEFAULT_FIT + ("roll_moment_arm", "roll_inertia", "yaw_inertia")
+
+
 def _spec(unit: str, low: float, high: float, description: str) -> Any:
     """Metadata of one parameter: unit, closed allowed range and a one-line description."""
     return field(metadata={"unit": unit, "min": low, "max": high, "description": description})
