@@ -22,6 +22,7 @@ from roll_predictor.offline import AHEAD, first_time, lead_times, run_core
 from roll_predictor.plant import fishhook, random_normal_driving, simulate, smallest_lift_amplitude
 from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
+from roll_predictor.warning import runs
 
 LIMIT = 0.9
 FRICTION = ("none", "brush")
@@ -48,12 +49,6 @@ def timing(repeats: int = 5000) -> None:
           f"new speed bin: median {1e3 * np.median(miss):.2f} ms")
 
 
-def episodes(t: np.ndarray, on: np.ndarray) -> int:
-    """Count the rising edges of ``on`` (warning episodes)."""
-    on = np.asarray(on, dtype=bool)
-    return int(np.count_nonzero(on[1:] & ~on[:-1]) + (1 if on.size and on[0] else 0))
-
-
 def reactive(run: dict[str, np.ndarray]) -> np.ndarray:
     """Reactive baseline: warning whenever the current estimated |LTR| >= the limit."""
     return np.nan_to_num(np.abs(run["ltr"])) >= LIMIT
@@ -71,9 +66,9 @@ def soak(minutes: float, seed: int = 7) -> None:
         for friction in FRICTION:
             run = run_core(result, vehicle, prediction_config=PredictionConfig(friction=friction))
             hours = (run["t"][-1] - run["t"][0]) / 3600.0
-            caution = episodes(run["t"], run["level"] >= 1)
-            critical = episodes(run["t"], run["level"] >= 2)
-            base = episodes(run["t"], reactive(run))
+            caution = len(runs(run["level"] >= 1))
+            critical = len(runs(run["level"] >= 2))
+            base = len(runs(reactive(run)))
             print(f"  soak {name} friction={friction}: {hours * 60:.1f} min, truth max |LTR| "
                   f"{np.max(np.abs(run['truth_ltr'])):.2f}, est max |LTR| "
                   f"{np.nanmax(np.abs(run['ltr'])):.2f}; warnings/h caution "

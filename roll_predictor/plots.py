@@ -29,6 +29,7 @@ from matplotlib.figure import Figure  # noqa: E402
 from .manoeuvres import SineSteer, lane_change, sine_lane_change_steer  # noqa: E402
 from .model import BETA, PHI, R, coupling_terms  # noqa: E402
 from .vehicle import GRAVITY, VehicleParams  # noqa: E402
+from .warning import runs  # noqa: E402
 
 #: Resolution of the written PNGs [dots per inch].
 DPI = 100
@@ -220,9 +221,7 @@ _WARNING_SHADES = ((1, "gold", "caution"), (2, "red", "critical"))
 def _shade_warnings(axes: Sequence, t: np.ndarray, level: np.ndarray) -> None:
     """Shade the time spans at each warning level (caution yellow, critical red)."""
     for value, colour, label in _WARNING_SHADES:
-        on = np.concatenate([[False], level == value, [False]]).astype(int)
-        starts, ends = np.flatnonzero(np.diff(on) == 1), np.flatnonzero(np.diff(on) == -1) - 1
-        for k, (i, j) in enumerate(zip(starts, ends)):
+        for k, (i, j) in enumerate(runs(level == value)):
             for ax in axes:
                 ax.axvspan(t[i], t[min(j + 1, t.size - 1)], color=colour, alpha=0.2, lw=0,
                            label=f"warning: {label}" if k == 0 and ax is axes[0] else None)

@@ -20,6 +20,8 @@ import math
 from dataclasses import dataclass, fields
 from typing import Protocol
 
+import numpy as np
+
 from .ranges import check_number
 
 NONE, CAUTION, CRITICAL = 0, 1, 2
@@ -147,3 +149,13 @@ class WarningLogic:
                           if now - since < self.config.hold_time
                           or since == now), default=NONE)
         return self.level
+
+
+def runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges ``[start, end]`` (both included) of the maximal runs where ``mask`` holds.
+
+    With ``mask = level >= CAUTION`` these are the warning episodes of a recorded run.
+    """
+    on = np.concatenate([[False], np.asarray(mask, dtype=bool), [False]]).astype(int)
+    edges = np.diff(on)
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))

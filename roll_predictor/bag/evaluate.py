@@ -26,6 +26,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..offline import lead_times
+from ..warning import runs
 from . import csvout, io
 from .fast import ProgressCallback, run_fast
 from .plan import ReplayPlan, make_plan
@@ -79,9 +80,7 @@ def _errors(estimate: np.ndarray, truth: np.ndarray) -> tuple[float, float]:
 
 def episodes(level: np.ndarray, min_level: int) -> list[tuple[int, int]]:
     """Index ranges ``[start, end]`` of maximal runs with ``level >= min_level``."""
-    on = np.concatenate([[False], level >= min_level, [False]]).astype(int)
-    edges = np.diff(on)
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1) - 1))
+    return runs(level >= min_level)
 
 
 def false_warnings(t: np.ndarray, level: np.ndarray, truth_ltr: np.ndarray, min_level: int,
