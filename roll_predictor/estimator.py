@@ -107,6 +107,15 @@ class FilterNoise:
         return float(getattr(self, f"{channel}_std"))
 
 
+#: Ranges :class:`EstimatorConfig` enforces: field -> (low, high, unit).
+ESTIMATOR_RANGES: dict[str, tuple[float, float, str]] = {
+    "min_speed": (0.5, 50.0, "m/s"),
+    "speed_hysteresis": (0.0, 20.0, "m/s"),
+    "gate_threshold": (0.0, 1e6, ""),
+    "max_consecutive_rejections": (1, 100000, ""),
+}
+
+
 @dataclass(frozen=True)
 class EstimatorConfig:
     """Configuration of :class:`RollEstimator`.
@@ -144,9 +153,7 @@ class EstimatorConfig:
         if self.use_roll_rate and not self.mounting.has_roll_rate:
             raise ValueError("filter.use_roll_rate = true needs a mounting with a roll-rate "
                              "channel (imu.mounting 'body' or 'gravity_compensated')")
-        checks = {"min_speed": (0.5, 50.0), "speed_hysteresis": (0.0, 20.0),
-                  "gate_threshold": (0.0, 1e6), "max_consecutive_rejections": (1, 100000)}
-        for name, (low, high) in checks.items():
+        for name, (low, high, _) in ESTIMATOR_RANGES.items():
             value = getattr(self, name)
             if not math.isfinite(value) or not low <= value <= high:
                 raise ValueError(f"filter.{name} = {value} is outside [{low}, {high}]")

@@ -51,6 +51,10 @@ class Mounting(str, Enum):
     GRAVITY_COMPENSATED = "gravity_compensated"
 
 
+#: Allowed IMU height above the roll axis [m] (``imu.lever_arm``).
+LEVER_ARM_RANGE: tuple[float, float] = (-3.0, 3.0)
+
+
 @dataclass(frozen=True)
 class ImuMounting:
     """IMU mounting model.
@@ -70,8 +74,10 @@ class ImuMounting:
         except ValueError:
             raise ValueError(f"imu.mounting = {self.kind!r} must be one of "
                              f"{[m.value for m in Mounting]}") from None
-        if not math.isfinite(self.lever_arm) or not -3.0 <= self.lever_arm <= 3.0:
-            raise ValueError(f"imu.lever_arm = {self.lever_arm} m is outside [-3, 3] m")
+        low, high = LEVER_ARM_RANGE
+        if not math.isfinite(self.lever_arm) or not low <= self.lever_arm <= high:
+            raise ValueError(f"imu.lever_arm = {self.lever_arm} m is outside "
+                             f"[{low:g}, {high:g}] m")
 
     @property
     def has_roll_rate(self) -> bool:

@@ -39,10 +39,10 @@ import yaml
 
 from . import load_estimation as load_module
 from . import warning as warning_module
-from .estimator import EstimatorConfig, FilterNoise
+from .estimator import ESTIMATOR_RANGES, EstimatorConfig, FilterNoise
 from .load_estimation import LoadEstimationConfig, make_estimator
-from .measurement import ImuMounting, Mounting
-from .pipeline import InputConfig
+from .measurement import LEVER_ARM_RANGE, ImuMounting, Mounting
+from .pipeline import INPUT_RANGES, InputConfig
 from .prediction import PredictionConfig
 from .vehicle import DEFAULT_PRESET, FIELD_NAMES, FIELD_SPECS, PRESETS, VehicleParams
 from .vehicle import from_overrides as vehicle_from_overrides
@@ -224,23 +224,13 @@ FILTER_NOISE_DOCS: dict[str, tuple[str, str]] = {
                            "without evidence"),
 }
 
-#: Ranges EstimatorConfig enforces in ``__post_init__`` (checked against it in the tests).
-ESTIMATOR_RANGES: dict[str, tuple[float, float, str]] = {
-    "min_speed": (0.5, 50.0, "m/s"),
-    "speed_hysteresis": (0.0, 20.0, "m/s"),
-    "gate_threshold": (0.0, 1e6, ""),
-    "max_consecutive_rejections": (1, 100000, ""),
-}
-
 #: InputConfig fields exposed as parameters: field -> (parameter name, unit, low, high).
 INPUT_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
-    "steering_ratio": ("steering.ratio", "", 0.05, 100.0),
-    "steering_offset": ("steering.offset", "", -10.0, 10.0),
-    "input_timeout": ("input_timeout", "s", 0.001, 60.0),
-    "max_gap": ("max_gap", "s", 0.001, 60.0),
-}
-
-LEVER_ARM_RANGE = (-3.0, 3.0)
+    field: (name, unit, *INPUT_RANGES[field])
+    for field, (name, unit) in {"steering_ratio": ("steering.ratio", ""),
+                                "steering_offset": ("steering.offset", ""),
+                                "input_timeout": ("input_timeout", "s"),
+                                "max_gap": ("max_gap", "s")}.items()}
 
 
 def _vehicle_specs(preset_name: str) -> list[ParamSpec]:

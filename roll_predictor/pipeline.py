@@ -51,6 +51,13 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ])
 
 
+#: Ranges :class:`InputConfig` enforces: field -> (low, high) [SI units of the field].
+INPUT_RANGES: dict[str, tuple[float, float]] = {
+    "steering_ratio": (0.05, 100.0), "steering_offset": (-10.0, 10.0),
+    "input_timeout": (0.001, 60.0), "max_gap": (0.001, 60.0),
+    "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0)}
+
+
 @dataclass(frozen=True)
 class InputConfig:
     """How raw inputs are turned into model inputs, and the time rules (seconds).
@@ -77,10 +84,7 @@ class InputConfig:
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the parameter."""
-        ranges = {"steering_ratio": (0.05, 100.0), "steering_offset": (-10.0, 10.0),
-                  "input_timeout": (0.001, 60.0), "max_gap": (0.001, 60.0),
-                  "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0)}
-        for name, (low, high) in ranges.items():
+        for name, (low, high) in INPUT_RANGES.items():
             value = getattr(self, name)
             if not math.isfinite(value) or not low <= value <= high:
                 raise ValueError(f"{name} = {value} is outside [{low}, {high}]")
