@@ -52,9 +52,11 @@ correlated, as they are here (smooth, low-noise trajectories); the union (Boole)
 
 from __future__ import annotations
 
+import contextlib
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
+from typing import Sequence
 
 import numpy as np
 from scipy.special import ndtr
@@ -241,9 +243,8 @@ class HorizonModel:
         noise: (N+1, n, n) ``Q_k``.
         ltr: LTR output at this speed.
         cornering: steady turn on brush tyres (the friction limit) at this speed.
-        ltr_along: the LTR output projected on the horizon (what :meth:`Predictor.predict`
-            needs, without propagating the full state covariance).
-        roll_along: the same for the roll angle.
+        along: the LTR and the roll angle, in this order, projected on the horizon (what
+            :meth:`Predictor.predict` needs, without propagating the full state covariance).
         force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
             acts on (for the uncertainty of the roll moment arm).
     """
@@ -254,26 +255,26 @@ class HorizonModel:
     noise: np.ndarray
     ltr: LinearOutput
     cornering: CorneringTable
-    ltr_along: "OutputAlong"
-    roll_along: "OutputAlong"
+    along: "OutputAlong"
     force_along: "OutputAlong"
 
 
 @dataclass(frozen=True)
 class OutputAlong:
-    """A linear output ``y = row . x + feed delta`` projected on the horizon steps.
+    """``m`` linear outputs ``y = row . x + feed delta`` projected on the horizon steps.
 
-    ``y_k = gains[k] . x0 + inputs[k] . u + feed delta_k`` and
+    For each output, ``y_k = gains[k] . x0 + inputs[k] . u + feed delta_k`` and
     ``var(y_k) = gains[k] P0 gains[k]' + noise[k]``, plus, for extra white roll-moment noise
-    of PSD ``q_j`` over step ``j``, ``sum_{j<k} q_j moment[k-1-j]``.
+    of PSD ``q_j`` over step ``j``, ``sum_{j<k} q_j moment[k-1-j]``. Stacked, so that one
+    prediction projects all its outputs in one product.
 
     Attributes:
-        gains: (N+1, n) ``row F^k``.
-        inputs: (N+1, N) ``row F^(k-1-j) G``.
-        noise: (N+1,) ``row Q_k row'``.
-        feed: steer feed-through of the output.
-        moment: (N,) ``row F^i Q1 F^i' row'``, ``Q1`` the noise of one step of unit roll-moment
-            PSD [1/(N m)² s]: the output variance ``i + 1`` steps after such a step.
+        gains: (m, N+1, n) ``row F^k``.
+        inputs: (m, N+1, N) ``row F^(k-1-j) G``.
+        noise: (m, N+1) ``row Q_k row'``.
+        feed: (m, 1) steer feed-through of the outputs.
+        moment: (m, N) ``row F^i Q1 F^i' row'``, ``Q1`` the noise of one step of unit
+            roll-moment PSD [1/(N m)² s]: the output variance ``i + 1`` steps after such a step.
     """
 
     gains: np.ndarray
@@ -283,29 +284,32 @@ class OutputAlong:
     moment: np.ndarray
 
     @classmethod
-    def project(cls, output: LinearOutput, powers: np.ndarray, responses: np.ndarray,
-                noise: np.ndarray, moment_noise: np.ndarray) -> "OutputAlong":
-        """Project ``output`` on stacked ``F^k``, responses, ``Q_k`` and the unit ``Q1``."""
-        row = output.row
-        gains = row @ powers
-        return cls(gains, np.einsum("i,kij->kj", row, responses),
-                   np.einsum("i,kij,j->k", row, noise, row), output.feed,
-                   np.einsum("ki,ij,kj->k", gains[:-1], moment_noise, gains[:-1]))
+    def project(cls, outputs: Sequence[LinearOutput], powers: np.ndarray,
+                responses: np.ndarray, noise: np.ndarray, moment_noise: np.ndarray
+                ) -> "OutputAlong":
+        """Project ``outputs`` on stacked ``F^k``, responses, ``Q_k`` and the unit ``Q1``."""
+        rows = np.array([output.row for output in outputs])
+        gains = np.einsum("mi,kij->mkj", rows, powers)
+        return cls(gains, np.einsum("mi,kij->mkj", rows, responses),
+                   np.einsum("mi,kij,mj->mk", rows, noise, rows),
+                   np.array([[output.feed] for output in outputs]),
+                   np.einsum("mki,ij,mkj->mk", gains[:, :-1], moment_noise, gains[:, :-1]))
 
     def mean(self, x0: np.ndarray, inputs: np.ndarray, steer: np.ndarray) -> np.ndarray:
-        """Mean of the output at every horizon step."""
+        """(m, N+1) means of the outputs at every horizon step."""
         return self.gains @ x0 + self.inputs @ inputs + self.feed * steer
 
     def along(self, x0: np.ndarray, p0: np.ndarray, inputs: np.ndarray, steer: np.ndarray,
               moment_psd: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Mean and standard deviation of the output at every horizon step.
+        """(m, N+1) means and standard deviations of the outputs at every horizon step.
 
         ``moment_psd`` (N,): extra white roll-moment PSD [(N m)² s] held over each step.
         """
         mean = self.mean(x0, inputs, steer)
-        var = np.einsum("ki,ij,kj->k", self.gains, p0, self.gains) + self.noise
+        var = ((self.gains @ p0) * self.gains).sum(axis=2) + self.noise
         if moment_psd is not None:
-            var[1:] += np.convolve(moment_psd, self.moment)[:len(moment_psd)]
+            for row, moment in zip(var, self.moment):
+                row[1:] += np.convolve(moment_psd, moment)[:len(moment_psd)]
         return mean, np.sqrt(np.maximum(var, 0.0))
 
 
@@ -340,9 +344,8 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     ay[PHI] += GRAVITY
     force = LinearOutput(row=ay, feed=ay_feed)
     return HorizonModel(step, powers, responses, noise, ltr, cornering,
-                        OutputAlong.project(ltr, powers, responses, noise, unit),
-                        OutputAlong.project(roll_output(n), powers, responses, noise, unit),
-                        OutputAlong.project(force, powers, responses, noise, unit))
+                        OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
+                        OutputAlong.project((force,), powers, responses, noise, unit))
 
 
 class Predictor:
@@ -463,8 +466,8 @@ class Predictor:
         x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
         steer, inputs = self._inputs(model, delta, delta_rate)
         psd = self._moment_psd(model, x0, inputs, steer, moment_std)
-        ltr_mean, ltr_std = model.ltr_along.along(x0, p0, inputs, steer, psd)
-        roll_mean, roll_std = model.roll_along.along(x0, p0, inputs, steer, psd)
+        (ltr_mean, roll_mean), (ltr_std, roll_std) = model.along.along(x0, p0, inputs, steer,
+                                                                        psd)
         if self.config.limit == "ltr":
             risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
         else:
@@ -485,7 +488,7 @@ class Predictor:
         """Extra roll-moment PSD [(N m)² s] per step for ``moment_std`` [kg m] (None if 0)."""
         if not moment_std > 0.0:
             return None
-        force = model.force_along.mean(x0, inputs, steer)
+        force = model.force_along.mean(x0, inputs, steer)[0]
         # the mean square of a_y + g phi over each step (its two ends)
         square = 0.5 * (force[:-1] ** 2 + force[1:] ** 2)
         return roll_moment_noise_psd(self.vehicle, moment_std, 1.0) * square
@@ -495,6 +498,8 @@ def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarr
     """Leading ``[beta, r, phi_dot, phi, d_F, d_M]`` block, zero-padded, disturbances optional."""
     x = np.asarray(x, dtype=float)
     P = np.asarray(P, dtype=float)
+    if disturbances and len(x) == N_DYNAMIC:
+        return x, P  # already that block (read, never written)
     m = min(len(x), N_DYNAMIC if disturbances else 4)
     x0 = np.zeros(N_DYNAMIC)
     p0 = np.zeros((N_DYNAMIC, N_DYNAMIC))
@@ -522,8 +527,9 @@ def exceedance_probability(mean: np.ndarray, std: np.ndarray, limit: float) -> f
     """
     mean = np.asarray(mean, dtype=float)
     std = np.asarray(std, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        upper = ndtr((mean - limit) / std)
-        lower = ndtr((-limit - mean) / std)
-    prob = np.where(std > 0.0, upper + lower, (np.abs(mean) >= limit).astype(float))
-    return float(np.clip(np.max(prob), 0.0, 1.0))
+    spread = std.min() > 0.0  # the usual case: no zero divisions, no mask
+    with contextlib.nullcontext() if spread else np.errstate(divide="ignore", invalid="ignore"):
+        prob = ndtr((mean - limit) / std) + ndtr((-limit - mean) / std)
+    if not spread:
+        prob = np.where(std > 0.0, prob, (np.abs(mean) >= limit).astype(float))
+    return min(max(float(prob.max()), 0.0), 1.0)
