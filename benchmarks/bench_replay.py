@@ -1,6 +1,7 @@
 """Benchmark of the bag replay: real-time factors of the node path and the fast path.
 
     python benchmarks/bench_replay.py [--minutes 10] [--folder-bags 4] [--keep DIR]
+    python benchmarks/bench_replay.py --floor BAG
 
 Generates a ``--minutes`` long 100 Hz bag of random normal driving (loaded truck) and times
 ``roll-predictor replay`` on it as a fresh process (start-up, imports and discovery included),
@@ -8,6 +9,13 @@ through the node and with ``--fast``; then ``roll-predictor evaluate`` on a fold
 ``--folder-bags`` bags of a quarter of that length each, in parallel processes, both paths.
 Real-time factor = seconds of bag / seconds of wall time. Targets: node path >= 10x,
 fast path >= 200x.
+
+It then prints the floor of the stack the product runs on for the long bag, what no fast path
+built on it can go below on one core: a fresh interpreter importing numpy, filterpy and
+rosbags; reading the input messages' raw bytes; and one bare ``filterpy.kalman.predict`` +
+``update`` per IMU sample at the shipped filter's size (its own discrete model, measurement
+Jacobian and noise). What that leaves of the 200x budget per IMU sample is set against the
+shipped core's own horizon prediction and filter step.
 """
 
 from __future__ import annotations
@@ -15,14 +23,21 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+from filterpy.kalman import predict, update
+
+from roll_predictor.bag import io
 from roll_predictor.bag.io import bag_info, write_simulation
+from roll_predictor.estimator import RollEstimator
 from roll_predictor.plant import random_normal_driving, simulate
+from roll_predictor.prediction import Predictor
 from roll_predictor.vehicle import PRESETS
 
 CLI = [sys.executable, "-m", "roll_predictor"]
@@ -49,12 +64,100 @@ def report(label: str, bag_seconds: float, wall: float) -> None:
           f"{bag_seconds / wall:6.1f}x real time")
 
 
+def fresh_imports() -> float:
+    """Median wall time [s] of a fresh interpreter importing numpy, filterpy and rosbags."""
+    code = "import numpy, filterpy.kalman, rosbags.highlevel"
+    walls = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", code], check=True)
+        walls.append(time.perf_counter() - start)
+    return statistics.median(walls)
+
+
+def raw_read(bag: Path) -> tuple[float, int, int]:
+    """Wall time [s] to read the raw bytes of the input messages; (time, messages, IMU)."""
+    topics = [io.IMU_TOPIC, io.STEERING_TOPIC, io.SPEED_TOPIC]
+    start = time.perf_counter()
+    kinds = [topic for topic, _, _, _ in io.read_messages(bag, topics)]
+    return time.perf_counter() - start, len(kinds), kinds.count(io.IMU_TOPIC)
+
+
+def bare_filter(steps: int) -> tuple[float, int]:
+    """Wall time [s] of ``steps`` bare filterpy predict + update at the shipped filter's size."""
+    est = RollEstimator(PRESETS["paper_loaded"])
+    est.predict(0.01, 22.0, 0.0)
+    est.predict(0.01, 22.0, 0.0)  # active, with the model of 22 m/s and 100 Hz
+    model, names = est.model, ("yaw_rate", "roll_rate", "lateral_accel")
+    _, h = est.expected(names)
+    r = np.diag(np.square([est.config.noise.measurement_std(n) for n in names]))
+    x, p, z = est.x.copy(), est.P.copy(), np.zeros(len(names))
+    start = time.perf_counter()
+    for _ in range(steps):
+        x, p = predict(x, p, model.F, model.Q, B=model.G, u=0.0)
+        x, p = update(x, p, z, r, h)
+    return time.perf_counter() - start, est.n
+
+
+def core_costs() -> tuple[float, float]:
+    """Median cost [s] of one shipped horizon prediction and of one shipped filter step."""
+    vehicle = PRESETS["paper_loaded"]
+    predictor, est = Predictor(vehicle), RollEstimator(vehicle)
+    est.predict(0.01, 22.0, 0.02)
+    z = {"yaw_rate": 0.1, "roll_rate": 0.0, "lateral_accel": 2.0}
+    x, p = est.dynamic_state
+
+    def median(call) -> float:
+        walls = []
+        for _ in range(2000):
+            start = time.perf_counter()
+            call()
+            walls.append(time.perf_counter() - start)
+        return statistics.median(walls)
+
+    def filter_step() -> None:
+        est.predict(0.01, 22.0, 0.02)
+        est.update(z)
+
+    return median(lambda: predictor.predict(x, p, 22.0, 0.02)), median(filter_step)
+
+
+def stack_floor(bag: Path, duration: float) -> None:
+    """Print the floor of the stack for ``bag`` against the 200x budget."""
+    budget = duration / 200.0
+    imports = fresh_imports()
+    read, messages, imu = raw_read(bag)
+    kalman, n = bare_filter(imu)
+    floor = imports + read + kalman
+    horizon, step = core_costs()
+    horizons = duration / Predictor(PRESETS["paper_loaded"]).config.period
+    left = (budget - floor) / imu
+    print(f"floor of the stack (one core); 200x is {budget:.2f} s of wall for this bag:")
+    rows = (("fresh interpreter importing numpy, filterpy, rosbags", imports),
+            (f"raw bytes of the {messages} input messages", read),
+            (f"bare filterpy predict+update per IMU sample ({imu} x "
+             f"{1e6 * kalman / imu:.1f} us, {n} states, 3 channels)", kalman))
+    for label, seconds in rows:
+        print(f"  {label:<86} {seconds:5.2f} s")
+    print(f"  floor: {floor:.2f} s = {duration / floor:.0f}x real time, before any decoding, "
+          "input rule, horizon, warning or CSV row")
+    print(f"  left per IMU sample at 200x: {1e6 * left:.1f} us; the shipped horizon "
+          f"prediction alone takes {1e6 * horizon:.1f} us x {horizons:.0f} = "
+          f"{1e6 * horizon * horizons / imu:.1f} us per sample; the shipped filter step "
+          f"{1e6 * step:.1f} us")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0)
     parser.add_argument("--folder-bags", type=int, default=4)
     parser.add_argument("--keep", type=Path, help="keep the bags and outputs in this directory")
+    parser.add_argument("--floor", type=Path, metavar="BAG",
+                        help="only print the floor of the stack for this existing bag")
     args = parser.parse_args()
+    if args.floor:
+        stack_floor(args.floor, bag_info(args.floor).duration)
+        return 0
     root = args.keep or Path(tempfile.mkdtemp(prefix="bench_replay_"))
     root.mkdir(parents=True, exist_ok=True)
     try:
@@ -68,6 +171,7 @@ def main() -> int:
         report("replay, node path", duration, timed(["replay", str(long_bag), "--csv", csv]))
         report("replay --fast", duration,
                timed(["replay", str(long_bag), "--csv", csv, "--fast"]))
+        stack_floor(long_bag, duration)
 
         folder = root / "folder"
         shutil.rmtree(folder, ignore_errors=True)
