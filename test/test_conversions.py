@@ -56,6 +56,16 @@ def test_imu_vectors_and_covariance_rules():
     assert "lateral_accel" not in cv.imu_std(msg, eye)
 
 
+def test_covariance_known_rules():
+    diag = [1e-4, 0.0, 0.0, 0.0, 1e-4, 0.0, 0.0, 0.0, 1e-4]
+    for cov in (diag, np.array(diag), tuple(diag), [0.0] * 8 + [5e-324], [-0.0] * 8 + [-1e-9],
+                [-2.0] + [0.0] * 8):
+        assert cv.covariance_known(cov), cov
+    for cov in ([0.0] * 9, [-0.0] * 9, np.zeros(9), [-1.0] + diag[1:], diag[:8], diag + [0.0],
+                [math.nan] + diag[1:], diag[:8] + [math.inf], diag[:8] + [-math.inf]):
+        assert not cv.covariance_known(cov), cov
+
+
 def test_imu_covariance_is_rotated_into_the_vehicle_frame():
     msg = Imu()
     msg.linear_acceleration_covariance = np.diag([0.01, 0.04, 0.09]).ravel().tolist()

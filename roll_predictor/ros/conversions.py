@@ -69,10 +69,10 @@ def imu_vectors(msg: Any) -> tuple[np.ndarray, np.ndarray]:
 
 def covariance_known(cov: Sequence[float]) -> bool:
     """Whether an Imu 3x3 covariance is given: not ``-1`` first, not all zeros, all finite."""
-    values = [float(v) for v in cov]  # plain floats: this runs on every IMU message
+    values = list(map(float, cov))  # plain floats: this runs on every IMU message
     if len(values) != 9 or values[0] == -1.0 or not all(map(math.isfinite, values)):
         return False
-    return any(v != 0.0 for v in values)
+    return any(values)  # a finite float is false only for +-0.0
 
 
 def imu_std(msg: Any, rotation: np.ndarray) -> dict[str, float]:
