@@ -4,7 +4,8 @@ Each message is turned into a sample exactly as the node's callbacks do (header 
 receive time for an unset stamp and for Float64 inputs, which the node stamps with its sim-time
 clock = the bag time), fed with :func:`roll_predictor.offline.feed`, and each step's outputs
 go through the node's output conversions (the values its messages carry, decoded as a reader
-of them does), so the rows equal the node path's.
+of them does), so the rows equal the node path's. Imu and Float64 inputs are decoded from their
+CDR bytes by :mod:`.cdr` (the same values as rosbags gives, several times faster).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from typing import Any, Callable, Iterator
 from ..offline import feed
 from ..pipeline import RollPipeline, StepResult
 from ..ros import conversions as cv
-from . import io
+from . import cdr, io
 from .csvout import Row, make_row, roll_moment_arm_cells
 from .plan import ReplayPlan
 
@@ -54,7 +55,8 @@ def samples(plan: ReplayPlan, rotation: Any, progress: ProgressCallback | None =
             ) -> Iterator[tuple[float, str, Any]]:
     """Yield ``(t, input, value)`` of the plan's input messages in bag order."""
     joint, total = str(plan.flat["steering.joint_name"]), plan.message_count
-    messages = io.read_messages(plan.bag, plan.sources, deserialize=True)
+    messages = io.read_messages(plan.bag, plan.sources, deserialize=True,
+                                decoders=cdr.DECODERS)
     for i, (topic, msgtype, recv_ns, msg) in enumerate(messages):
         if progress is not None and i % PROGRESS_EVERY == 0:
             progress(i, total)

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
 from rosbags.highlevel import AnyReader
@@ -233,20 +233,41 @@ def bag_info(path: str | Path) -> BagInfo:
         return BagInfo(Path(path), topics, counts, reader.start_time, reader.end_time)
 
 
+def _standard_type(reader: AnyReader, msgtype: str) -> bool:
+    """Whether ``reader`` holds CDR messages of ``msgtype`` as ROS 2 Jazzy defines it."""
+    if not reader.is2:
+        return False
+    try:
+        return reader.typestore.hash_rihs01(msgtype) == typestore().hash_rihs01(msgtype)
+    except KeyError:  # a type (or a field's type) the bag or the store does not define
+        return False
+
+
 def read_messages(path: str | Path, topics: Iterable[str] | None = None,
-                  deserialize: bool = False) -> Iterator[tuple[str, str, int, Any]]:
+                  deserialize: bool = False,
+                  decoders: Mapping[str, Callable[[bytes], Any]] | None = None
+                  ) -> Iterator[tuple[str, str, int, Any]]:
     """Yield ``(topic, msgtype, timestamp [ns], message)`` in bag order.
 
     ``message`` is the raw CDR bytes, or a rosbags message object with ``deserialize``.
-    Only ``topics`` (all when None) are read.
+    Only ``topics`` (all when None) are read. ``decoders`` (``{msgtype: decode}``, e.g.
+    :data:`.cdr.DECODERS`) take the place of both for the types they name, in rosbag2 bags
+    whose definition of the type is ROS 2 Jazzy's: ``decode(raw)`` is the message, or None for
+    a buffer it does not handle, which is then yielded as without ``decoders``.
     """
     with _reader(path) as reader:
         wanted = None if topics is None else set(topics)
         conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
         if not conns:  # rosbags reads every connection when given none
             return
+        decoders = decoders or {}
+        decode = {c.id: decoders[c.msgtype] for c in conns
+                  if c.msgtype in decoders and _standard_type(reader, c.msgtype)}
         for conn, timestamp, raw in reader.messages(connections=conns):
-            msg = reader.deserialize(raw, conn.msgtype) if deserialize else raw
+            fn = decode.get(conn.id)
+            msg = None if fn is None else fn(raw)
+            if msg is None:
+                msg = reader.deserialize(raw, conn.msgtype) if deserialize else raw
             yield conn.topic, conn.msgtype, timestamp, msg
 
 
