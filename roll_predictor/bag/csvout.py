@@ -68,9 +68,22 @@ def roll_moment_arm_cells(message: Mapping[str, float] | None, configured: float
 
 
 def _text(name: str, value: float) -> str:
+    """One cell: the reference the fast formatting of :func:`write_rows` reproduces."""
     if not math.isfinite(value):
         return ""
     return str(int(value)) if name in _INTEGER else repr(float(value))
+
+
+#: A full row of :data:`COLUMNS` as ``_LINE % floats``: ``%d`` is ``str(int(v))``, ``%r`` the
+#: shortest round-trip repr; no cell needs csv quoting (digits, ``.``, ``e``, ``+``, ``-``).
+_LINE = ",".join("%d" if name in _INTEGER else "%r" for name in COLUMNS) + "\n"
+#: Lines formatted per write (bounds the memory of the text buffer).
+_CHUNK = 4096
+
+
+def _blank_non_finite(text: str) -> str:
+    """Empty the cells ``%r`` wrote for -inf, inf and NaN (no finite repr holds these)."""
+    return text.replace("-inf", "").replace("inf", "").replace("nan", "")
 
 
 def write_rows(path: str | Path, rows: Iterable[Sequence[float]]) -> Path:
@@ -80,8 +93,20 @@ def write_rows(path: str | Path, rows: Iterable[Sequence[float]]) -> Path:
     with open(path, "w", newline="", encoding="utf-8") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(COLUMNS)
+        lines: list[str] = []
         for row in rows:
-            writer.writerow([_text(n, v) for n, v in zip(COLUMNS, row)])
+            try:
+                lines.append(_LINE % tuple(map(float, row)))
+            except (TypeError, ValueError, OverflowError):
+                # a non-finite integer cell, or not a row of len(COLUMNS) numbers: cell by cell
+                fh.write(_blank_non_finite("".join(lines)))
+                lines.clear()
+                writer.writerow([_text(n, v) for n, v in zip(COLUMNS, row)])
+                continue
+            if len(lines) == _CHUNK:
+                fh.write(_blank_non_finite("".join(lines)))
+                lines.clear()
+        fh.write(_blank_non_finite("".join(lines)))
     return path
 
 
