@@ -6,6 +6,7 @@
   the node parameters of a replay.
 * :mod:`.csvout`: the replay CSV (one row per filter step), shared by both replay paths.
 * :mod:`.fast`: the bag fed straight to :class:`roll_predictor.pipeline.RollPipeline`.
+* :mod:`.cdr`: the fast path's Imu and Float64 decoded from their CDR bytes (rosbags for the rest).
 * :mod:`.replay`: the real ``roll_predictor`` node in-process under sim time (rclpy).
 * :mod:`.evaluate`: metrics against the truth, summaries, parallel evaluation of many bags.
 * :mod:`.progress`: the progress bar (or plain lines) on stderr.
