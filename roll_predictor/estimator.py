@@ -428,11 +428,8 @@ class RollEstimator:
         s = h @ pht
         s.flat[::len(names) + 1] += var
         keep = self._gate(names, y.tolist(), s.diagonal().tolist())
-        if all(keep):  # the usual case
-            accepted, rejected = tuple(names), ()
-        else:
-            accepted = tuple(n for n, k in zip(names, keep) if k)
-            rejected = tuple(n for n, k in zip(names, keep) if not k)
+        accepted = tuple(n for n, k in zip(names, keep) if k)
+        rejected = tuple(n for n, k in zip(names, keep) if not k)
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
         if rejected:
