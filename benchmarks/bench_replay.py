@@ -14,8 +14,8 @@ It then prints the floor of the stack the product runs on for the long bag, what
 built on it can go below on one core: a fresh interpreter importing numpy, filterpy and
 rosbags; reading the input messages' raw bytes; and one bare ``filterpy.kalman.predict`` +
 ``update`` per IMU sample at the shipped filter's size (its own discrete model, measurement
-Jacobian and noise). What that leaves of the 200x budget per IMU sample is set against the
-shipped core's own horizon prediction and filter step.
+Jacobian and noise), and what that leaves of the 200x budget per IMU sample, for comparison
+with the shipped filter step (``bench_estimator.py``) and horizon (``bench_prediction.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +37,6 @@ from roll_predictor.bag import io
 from roll_predictor.bag.io import bag_info, write_simulation
 from roll_predictor.estimator import RollEstimator
 from roll_predictor.plant import random_normal_driving, simulate
-from roll_predictor.prediction import Predictor
 from roll_predictor.vehicle import PRESETS
 
 CLI = [sys.executable, "-m", "roll_predictor"]
@@ -99,29 +98,6 @@ def bare_filter(steps: int) -> tuple[float, int]:
     return time.perf_counter() - start, est.n
 
 
-def core_costs() -> tuple[float, float]:
-    """Median cost [s] of one shipped horizon prediction and of one shipped filter step."""
-    vehicle = PRESETS["paper_loaded"]
-    predictor, est = Predictor(vehicle), RollEstimator(vehicle)
-    est.predict(0.01, 22.0, 0.02)
-    z = {"yaw_rate": 0.1, "roll_rate": 0.0, "lateral_accel": 2.0}
-    x, p = est.dynamic_state
-
-    def median(call) -> float:
-        walls = []
-        for _ in range(2000):
-            start = time.perf_counter()
-            call()
-            walls.append(time.perf_counter() - start)
-        return statistics.median(walls)
-
-    def filter_step() -> None:
-        est.predict(0.01, 22.0, 0.02)
-        est.update(z)
-
-    return median(lambda: predictor.predict(x, p, 22.0, 0.02)), median(filter_step)
-
-
 def stack_floor(bag: Path, duration: float) -> None:
     """Print the floor of the stack for ``bag`` against the 200x budget."""
     budget = duration / 200.0
@@ -129,8 +105,6 @@ def stack_floor(bag: Path, duration: float) -> None:
     read, messages, imu = raw_read(bag)
     kalman, n = bare_filter(imu)
     floor = imports + read + kalman
-    horizon, step = core_costs()
-    horizons = duration / Predictor(PRESETS["paper_loaded"]).config.period
     left = (budget - floor) / imu
     print(f"floor of the stack (one core); 200x is {budget:.2f} s of wall for this bag:")
     rows = (("fresh interpreter importing numpy, filterpy, rosbags", imports),
@@ -141,10 +115,9 @@ def stack_floor(bag: Path, duration: float) -> None:
         print(f"  {label:<86} {seconds:5.2f} s")
     print(f"  floor: {floor:.2f} s = {duration / floor:.0f}x real time, before any decoding, "
           "input rule, horizon, warning or CSV row")
-    print(f"  left per IMU sample at 200x: {1e6 * left:.1f} us; the shipped horizon "
-          f"prediction alone takes {1e6 * horizon:.1f} us x {horizons:.0f} = "
-          f"{1e6 * horizon * horizons / imu:.1f} us per sample; the shipped filter step "
-          f"{1e6 * step:.1f} us")
+    print(f"  left per IMU sample at 200x: {1e6 * left:.1f} us, against the shipped core's "
+          "filter step (bench_estimator.py) and its horizon prediction every "
+          "prediction.period (bench_prediction.py)")
 
 
 def main() -> int:
