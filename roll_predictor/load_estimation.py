@@ -66,6 +66,9 @@ from .ranges import check_number
 from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
 
 METHODS: tuple[str, ...] = ("rls", "ekf")
+#: What is learned (``load_estimation.model``): the configured truck's roll parameters
+#: (:mod:`roll_predictor.roll_adaptation`) or the load fraction between two presets (here).
+MODELS: tuple[str, ...] = ("configured", "presets")
 
 _RANGES: dict[str, tuple[float, float, str]] = {
     "forgetting_time": (1.0, 1.0e5, "s"),
@@ -88,6 +91,10 @@ _RANGES: dict[str, tuple[float, float, str]] = {
     "min_roll_moment_arm": (0.01, 5.0, "m"),
     "max_roll_moment_arm": (0.01, 5.0, "m"),
     "initial_std": (1.0e-3, 5.0, "m"),
+    "arm_prior_std": (0.01, 2.0, ""),
+    "stiffness_prior_std": (0.01, 2.0, ""),
+    "damping_prior_std": (0.01, 2.0, ""),
+    "roll_noise_std": (1.0e-6, 0.1, "rad"),
 }
 
 
@@ -97,7 +104,10 @@ class LoadEstimationConfig:
 
     Attributes:
         enabled: learn the load online (off: the configured vehicle is used as is).
-        method: ``'rls'`` or ``'ekf'`` (see the module docstring).
+        model: ``'configured'``: adapt the configured vehicle's roll moment arm, roll stiffness
+            and roll damping (:mod:`roll_predictor.roll_adaptation`); ``'presets'``: the load
+            fraction between ``empty_preset`` and ``full_preset`` (with ``method``).
+        method: ``'rls'`` or ``'ekf'`` (model ``presets`` only; see the module docstring).
         empty_preset: vehicle preset of load fraction 0 (the load model).
         full_preset: vehicle preset of load fraction 1.
         forgetting_time: RLS forgetting time constant [s] of excited driving.
@@ -114,7 +124,8 @@ class LoadEstimationConfig:
         update_period: period [s] (message time) of feeding the vehicle back to the filter.
         min_relative_change: feed back only when a vehicle field changed by more than this
             fraction.
-        rebuild_change: a feedback that changes h_s by more than this fraction rebuilds the
+        rebuild_change: a feedback that changes the roll gradient
+            ``m_s h_s / (K_phi - m_s g h_s)`` by more than this fraction rebuilds the
             filter from its checkpoint at a moment without lateral excitation (see
             ``checkpoint_std``), replaying the samples since with the new vehicle (what the
             wrong vehicle taught the filter's accelerometer bias and side slip in the meantime
@@ -131,10 +142,17 @@ class LoadEstimationConfig:
             start of the drive (or the oldest unexcited step within ``max_rebuild_time``).
         min_roll_moment_arm: lower bound of the estimate [m].
         max_roll_moment_arm: upper bound of the estimate [m].
-        initial_std: prior standard deviation of h_s [m] around the configured vehicle.
+        initial_std: prior standard deviation of h_s [m] around the configured vehicle
+            (model ``presets``).
+        arm_prior_std: relative prior standard deviation of h_s (model ``configured``).
+        stiffness_prior_std: relative prior standard deviation of K_phi (model ``configured``).
+        damping_prior_std: relative prior standard deviation of C_phi (model ``configured``).
+        roll_noise_std: floor of the regression's band-passed roll error [rad] per sample
+            (model ``configured``; the running RMS of the residuals is used above it).
     """
 
     enabled: bool = False
+    model: str = "configured"
     method: str = "rls"
     empty_preset: str = "paper_unloaded"
     full_preset: str = "paper_loaded"
@@ -147,7 +165,7 @@ class LoadEstimationConfig:
     excitation_window: float = 2.0
     min_lateral_excitation: float = 0.25
     min_roll_rate_excitation: float = 0.0005
-    min_speed: float = 5.0
+    min_speed: float = 1.0
     max_ltr: float = 0.6
     update_period: float = 1.0
     min_relative_change: float = 0.01
@@ -158,12 +176,19 @@ class LoadEstimationConfig:
     min_roll_moment_arm: float = 0.3
     max_roll_moment_arm: float = 1.2
     initial_std: float = 0.3
+    arm_prior_std: float = 0.3
+    stiffness_prior_std: float = 0.5
+    damping_prior_std: float = 0.7
+    roll_noise_std: float = 2.0e-4
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names ``load_estimation.<field>`` and range."""
         if not isinstance(self.enabled, bool):
             raise ValueError(f"load_estimation.enabled must be true or false, "
                              f"got {self.enabled!r}")
+        if self.model not in MODELS:
+            raise ValueError(f"load_estimation.model = {self.model!r} must be one of "
+                             f"{list(MODELS)}")
         if self.method not in METHODS:
             raise ValueError(f"load_estimation.method = {self.method!r} must be one of "
                              f"{list(METHODS)}")
@@ -393,6 +418,18 @@ class RollRegression:
         return self.i[0] + (self.i[1] - self.lever_arm) * theta
 
 
+def excitation_gate(config: LoadEstimationConfig, rms: np.ndarray, speed: float,
+                    ltr: float) -> bool:
+    """Whether a step may teach the learner (RMS of band-passed roll rate, lateral force).
+
+    ``rms`` = ``[roll rate [rad/s], lateral specific force [m/s²]]`` (:class:`Excitation`),
+    ``speed`` [m/s], the filter's ``ltr``.
+    """
+    return bool(rms[1] >= config.min_lateral_excitation
+                and rms[0] >= config.min_roll_rate_excitation
+                and speed >= config.min_speed and abs(ltr) <= config.max_ltr)
+
+
 # --------------------------------------------------------------------------- estimators
 
 
@@ -443,10 +480,7 @@ class LoadEstimator:
         bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
                             initial=np.array([roll_rate, lateral_accel, 0.0]))
         rms = self.excitation.step(dt, bp[2, :2])
-        cfg = self.config
-        self.excited = bool(rms[1] >= cfg.min_lateral_excitation
-                            and rms[0] >= cfg.min_roll_rate_excitation
-                            and speed >= cfg.min_speed and abs(ltr) <= cfg.max_ltr)
+        self.excited = excitation_gate(self.config, rms, speed, ltr)
         learned = self._learn(dt, bp, roll_rate, lateral_accel, self.excited)
         self.theta = float(np.clip(self.theta, *self.bounds))
         self.updates += int(learned)
@@ -469,6 +503,11 @@ class LoadEstimator:
     def roll_moment_std(self) -> float:
         """Standard deviation of the roll moment ``m_s h_s`` [kg m]."""
         return math.sqrt(self.variance)
+
+    @property
+    def settled(self) -> bool:
+        """Whether h_s is known to ``checkpoint_std`` [m] (the rebuild checkpoint may move)."""
+        return self.roll_moment_arm_std <= self.config.checkpoint_std
 
     @property
     def load_fraction(self) -> float:

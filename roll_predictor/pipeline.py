@@ -25,15 +25,9 @@ from typing import Mapping
 import numpy as np
 
 from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
-from .load_estimation import (
-    FilterHistory,
-    LoadEstimationConfig,
-    LoadEstimator,
-    Rebuild,
-    make_estimator,
-    relative_change,
-)
+from .load_estimation import FilterHistory, LoadEstimationConfig, Rebuild, relative_change
 from .prediction import Prediction, PredictionConfig, Predictor
+from .roll_adaptation import Learner, make_learner, roll_gradient
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
@@ -168,9 +162,7 @@ class RollPipeline:
         self.resets: Counter = Counter()
         self.inactive_reason = "waiting for inputs"
         # --- load estimation (roll_predictor.load_estimation): None when disabled ---
-        self.load: LoadEstimator | None = (
-            make_estimator(load_estimation, vehicle, estimator.mounting)
-            if load_estimation.enabled else None)
+        self.load: Learner | None = make_learner(load_estimation, vehicle, estimator.mounting)
         self._load_t = math.nan  # time of the last sample fed to the load estimator
         self._load_fed_back = math.nan  # time the vehicle was last fed back
         self._history = FilterHistory(load_estimation.max_rebuild_time)
@@ -370,8 +362,8 @@ class RollPipeline:
         """Whether this step's filter state may become the rebuild checkpoint.
 
         Only without lateral excitation (the model-dependent states are then close to straight
-        ahead whatever the vehicle), and only once the h_s standard deviation is at most
-        ``checkpoint_std`` [m]: until then the accelerometer bias the filter learns depends
+        ahead whatever the vehicle), and only once the learner is ``settled`` (its h_s or roll-gradient
+        uncertainty within ``checkpoint_std``): until then the accelerometer bias the filter learns depends
         on a vehicle that may be wrong, so the checkpoint stays where it was, at the start of
         the drive, or, once that is older than ``max_rebuild_time`` (dropped), the next
         unexcited step. Never during a rebuild: the live state then still carries what the old
@@ -382,8 +374,7 @@ class RollPipeline:
             return False
         if load.excited or abs(step.ay) >= load.config.min_lateral_excitation:
             return False
-        return (self._history.state is None
-                or load.roll_moment_arm_std <= load.config.checkpoint_std)
+        return self._history.state is None or load.settled
 
     def _feed_back(self, t: float) -> None:
         """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
@@ -393,7 +384,7 @@ class RollPipeline:
         self._load_fed_back = t
         vehicle = self.load.vehicle()
         if relative_change(self.vehicle, vehicle) > cfg.min_relative_change:
-            change = abs(vehicle.roll_moment_arm / self.vehicle.roll_moment_arm - 1.0)
+            change = abs(roll_gradient(vehicle) / roll_gradient(self.vehicle) - 1.0)
             rebuilding = self.rebuild is not None
             self.configure(vehicle=vehicle)  # cancels a rebuild in progress
             if (change > cfg.rebuild_change or rebuilding) and self._history.state is not None:

@@ -1,0 +1,290 @@
+"""Online adaptation of the configured truck's roll parameters (``load_estimation.model: configured``).
+
+What the data determine. The roll equation with what an IMU on the sprung mass measures
+(MODEL.md; ``acc_y = a_y + g phi - h_imu phi''`` + bias, ``gyro_x = phi'`` + bias) is::
+
+    theta acc_y = K_phi phi + C_phi phi' + (I_phi - theta h_imu) phi''      (theta = m_s h_s)
+
+It is homogeneous: roll rate and lateral specific force alone fix only the ratios
+
+    G = theta / K_phi        (roll per lateral specific force [rad/(m/s²)]; the roll gradient
+                              per lateral acceleration is m_s h_s / (K_phi - m_s g h_s) = G / (1 - g G))
+    c = C_phi / K_phi        [s]
+    i = (I_phi - theta h_imu) / K_phi   [s²]  (1 / roll-mode frequency²)
+
+no tyre model and no speed enter. The learner adapts the *configured* vehicle through three
+log-multipliers ``p = [u, v, w]``: ``h_s = h0 e^u``, ``K_phi = K0 e^v``, ``C_phi = C0 e^w``, with
+the sprung body's own inertia kept (``I_phi = I0 - m_s h0² + m_s h_s²``, a higher CG raises the
+inertia about the roll axis). ``G`` moves with ``u - v``, ``c`` with ``w - v``, and ``i`` mostly
+with ``v``: the roll-mode frequency tells roll stiffness from CG height where the driving excites
+it; where it does not, the Gaussian priors (``arm_prior_std``, ``stiffness_prior_std``,
+``damping_prior_std``, relative) split a roll-gradient correction between them, and their
+uncertainty stays. An effective roll gradient of a cab on its own suspension plus the frame, as
+a cab-mounted IMU sees it, is absorbed the same way (mostly as a softer roll stiffness).
+
+Estimation: both sides are band-passed as in :mod:`roll_predictor.load_estimation` (same
+:class:`~roll_predictor.load_estimation.BandPass`, which removes biases and a constant bank), and
+an extended Kalman filter on ``[u, v, w, n_g, n_a]`` (``n_*``: the start-up transients of the
+band-pass, as in the RLS there) uses, every ``sample_period``, the regression
+
+    phi_bp = G(p) (a_bp + g_c phi_bp) - c(p) phi'_bp - i(p) phi''_bp + n_g s_g + n_a s_a
+
+(``g_c = g`` for a gravity-compensated IMU, else 0). Its noise is the running mean square of the
+residuals (floor ``roll_noise_std``), so the learner's confidence follows how well the one-mode
+roll model fits this truck. Learning happens only under the same gate as the load estimation
+(lateral and roll-rate excitation, speed, ``|LTR|``); exponential forgetting
+(``forgetting_time``) of ``p`` acts only while excited and never beyond the prior. So the
+estimate neither drifts nor changes its uncertainty on a straight.
+
+No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it through the interface it
+shares with :class:`~roll_predictor.load_estimation.LoadEstimator`: ``update``, ``restart``,
+``excited``, ``updates``, ``settled``, ``vehicle()``, ``roll_moment_std`` and the reported
+``roll_moment_arm``/``load_fraction`` (NaN: there is no load model here).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .load_estimation import (
+    BandPass,
+    Excitation,
+    LoadEstimationConfig,
+    LoadEstimator,
+    excitation_gate,
+    make_estimator,
+)
+from .measurement import ImuMounting, Mounting
+from .vehicle import GRAVITY, VehicleParams
+
+#: Largest factor [-] by which the learner moves h_s, K_phi or C_phi from the configured value
+#: (a factor 4 in each allows roll gradients ~10x the configured one, far beyond the presets' 4x).
+MAX_FACTOR = 4.0
+#: Smallest K_phi / (m_s g h_s) the learner allows (a statically stable body with margin).
+MIN_STABILITY = 1.2
+
+
+def roll_gradient(vehicle: VehicleParams) -> float:
+    """Steady-state roll gradient ``m_s h_s / (K_phi - m_s g h_s)`` [rad/(m/s²)]."""
+    moment = vehicle.sprung_mass * vehicle.roll_moment_arm
+    return moment / (vehicle.roll_stiffness - moment * GRAVITY)
+
+
+class RollAdaptation:
+    """EKF on the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
+
+    Call :meth:`update` once per accepted filter step with the raw roll rate and lateral
+    specific force (vehicle frame).
+    """
+
+    #: Prior standard deviations of the start-up gyro [rad/s] and accelerometer [m/s²] steps.
+    _STEP_STD = (0.01, 0.3)
+    #: Gauss-Newton iterations of the posterior per learned sample (warm-started).
+    _ITERATIONS = 3
+
+    def __init__(self, config: LoadEstimationConfig, vehicle: VehicleParams,
+                 mounting: ImuMounting = ImuMounting()) -> None:
+        if not mounting.has_roll_rate:
+            raise ValueError("load_estimation.enabled = true needs a roll-rate gyro (imu."
+                             "mounting 'body' or 'gravity_compensated'), not 'chassis'")
+        self.config = config
+        self.base = vehicle
+        self.lever_arm = mounting.lever_arm
+        self.gravity_in_x = GRAVITY if mounting.kind is Mounting.GRAVITY_COMPENSATED else 0.0
+        self._own_inertia = (vehicle.roll_inertia
+                             - vehicle.sprung_mass * vehicle.roll_moment_arm ** 2)
+        self._prior_info = 1.0 / np.square([config.arm_prior_std, config.stiffness_prior_std,
+                                            config.damping_prior_std])
+        # n_a is G times the accelerometer step, and G = theta / K_phi < 1 / g (stability)
+        self._nuisance_info = 1.0 / np.square([self._STEP_STD[0], self._STEP_STD[1] / GRAVITY])
+        self.p = np.zeros(3)
+        self.P = np.diag(1.0 / self._prior_info)
+        arm = vehicle.roll_moment_arm
+        bound = math.log(MAX_FACTOR)
+        self._lower = np.array([max(-bound, math.log(config.min_roll_moment_arm / arm)),
+                                -bound, -bound])
+        self._upper = np.array([min(bound, math.log(config.max_roll_moment_arm / arm)),
+                                bound, bound])
+        # sufficient statistics of the regression phi_bp = [G, c, i, n_g, n_a] . row
+        self._xx = np.zeros((5, 5))
+        self._xy = np.zeros(5)
+        self._yy = 0.0
+        self._count = 0.0
+        self.band = BandPass(config.band_low, config.band_high, 3)
+        self.excitation = Excitation(config.excitation_window, 2)
+        self.excited = False
+        self.updates = 0
+        self._since_sample = 0.0
+        self.residual_std = math.nan
+
+    # ----------------------------------------------------------------------- parameters
+    def _values(self, p: np.ndarray) -> tuple[float, float, float, float]:
+        """``(h_s [m], K_phi [N m/rad], C_phi [N m s/rad], I_phi [kg m²])`` at ``p``."""
+        v = self.base
+        h = v.roll_moment_arm * math.exp(p[0])
+        return (h, v.roll_stiffness * math.exp(p[1]), v.roll_damping * math.exp(p[2]),
+                self._own_inertia + v.sprung_mass * h * h)
+
+    def ratios(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q = [G, c, i]`` at ``p`` and its Jacobian ``dq/dp`` (3 x 3)."""
+        h, k, c, inertia = self._values(p)
+        ms = self.base.sprung_mass
+        q = np.array([ms * h / k, c / k, (inertia - ms * h * self.lever_arm) / k])
+        jac = np.array([[q[0], -q[0], 0.0],
+                        [0.0, -q[1], q[1]],
+                        [(2.0 * ms * h * h - ms * h * self.lever_arm) / k, -q[2], 0.0]])
+        return q, jac
+
+    def vehicle(self) -> VehicleParams:
+        """Return the configured vehicle with the learned h_s, K_phi, C_phi (and I_phi)."""
+        h, k, c, i = self._values(self.p)
+        return self.base.with_values(roll_moment_arm=h, roll_stiffness=k, roll_damping=c,
+                                     roll_inertia=i)
+
+    # ----------------------------------------------------------------------- per step
+    def restart(self) -> None:
+        """Signal break (filter reset or gap): restart the signal filters, keep the estimate.
+
+        The start-up transients of the old band-pass run are marginalised out of the data.
+        """
+        self.band.restart()
+        self.excitation.reset()
+        self.excited = False
+        self._xx[:3, :3], self._xy[:3] = self._marginal()
+        self._xx[3:, :] = self._xx[:, 3:] = 0.0
+        self._xy[3:] = 0.0
+
+    def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
+               ltr: float = 0.0) -> bool:
+        """Feed one step; return whether the parameters were learned.
+
+        ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
+        raw), speed [m/s] and the filter's LTR.
+        """
+        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
+                            initial=np.array([roll_rate, lateral_accel, 0.0]))
+        rms = self.excitation.step(dt, bp[2, :2])
+        self.excited = excitation_gate(self.config, rms, speed, ltr)
+        self._since_sample += dt
+        if self._since_sample + 1e-9 < self.config.sample_period:
+            return False
+        self._since_sample = 0.0
+        if not self.excited:
+            return False
+        self._accumulate(bp)
+        self._solve()
+        self.updates += 1
+        return True
+
+    def _accumulate(self, bp: np.ndarray) -> None:
+        """Add one regression sample (``bp`` rows/columns as ``BandPass.step``), forgetting."""
+        phi, rate, acc = (float(x) for x in bp[1:, 0])
+        row = np.array([float(bp[2, 1]) + self.gravity_in_x * phi, -rate, -acc,
+                        float(bp[1, 2]), float(bp[2, 2])])  # last two: start-up step responses
+        keep = math.exp(-self.config.sample_period / self.config.forgetting_time)
+        self._xx = keep * self._xx + np.outer(row, row)
+        self._xy = keep * self._xy + phi * row
+        self._yy = keep * self._yy + phi * phi
+        self._count = keep * self._count + 1.0
+
+    def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Normal equations of ``[G, c, i]`` with the start-up nuisances marginalised out."""
+        xx, xy = self._xx, self._xy
+        nn = xx[3:, 3:] + np.diag(self._nuisance_info * self._noise_var())
+        solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
+        return xx[:3, :3] - xx[:3, 3:] @ solve[:, :3], xy[:3] - xx[:3, 3:] @ solve[:, 3]
+
+    def _noise_var(self) -> float:
+        """Variance [rad²] of one regression sample's error (floor ``roll_noise_std``)."""
+        floor = self.config.roll_noise_std ** 2
+        return floor if not math.isfinite(self.residual_std) else max(floor,
+                                                                       self.residual_std ** 2)
+
+    def _solve(self) -> None:
+        """Posterior mode and covariance of ``p``: Gauss-Newton on prior plus data.
+
+        ``-log posterior = 1/2 p' S0^-1 p + 1/2 (q(p)' A q(p) - 2 b' q(p)) / s²`` with the
+        marginal normal equations ``A q = b`` and ``s²`` the residual variance, divided by
+        the samples per independent one (band-limited data: ``2 band_high sample_period``).
+        """
+        a, b = self._marginal()
+        independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
+        p = self.p.copy()
+        for _ in range(self._ITERATIONS):
+            q, jac = self.ratios(p)
+            resid = self._yy - 2.0 * float(self._xy[:3] @ q) + float(q @ self._xx[:3, :3] @ q)
+            self.residual_std = math.sqrt(max(resid, 0.0) / max(self._count, 1.0))
+            scale = independent / self._noise_var()
+            info = np.diag(self._prior_info) + scale * jac.T @ a @ jac
+            grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
+            p = np.clip(p - np.linalg.solve(info, grad), self._lower, self._upper)
+            h, k, _, _ = self._values(p)
+            floor = MIN_STABILITY * self.base.sprung_mass * GRAVITY * h
+            if k < floor:
+                p[1] = math.log(floor / self.base.roll_stiffness)
+        self.p = p
+        self.P = np.linalg.inv(info)
+
+    # ----------------------------------------------------------------------- outputs
+    @property
+    def log_gradient_std(self) -> float:
+        """Standard deviation of ``ln`` of the roll gradient per lateral acceleration."""
+        h, k, _, _ = self._values(self.p)
+        moment = self.base.sprung_mass * h
+        stiff = k - moment * GRAVITY
+        jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
+        return math.sqrt(max(float(jac @ self.P @ jac), 0.0))
+
+    @property
+    def roll_moment_std(self) -> float:
+        """Roll-moment standard deviation [kg m] with the same roll error as the gradient's.
+
+        ``m_s h_s`` times the relative standard deviation of the roll gradient: what the filter
+        and the prediction take as the uncertain roll moment
+        (:func:`roll_predictor.estimator.roll_moment_noise_psd`).
+        """
+        return self.base.sprung_mass * self._values(self.p)[0] * self.log_gradient_std
+
+    @property
+    def settled(self) -> bool:
+        """Whether the roll gradient is known to ``checkpoint_std`` / h_s (relative)."""
+        return self.log_gradient_std <= self.config.checkpoint_std / self.base.roll_moment_arm
+
+    @property
+    def roll_moment_arm(self) -> float:
+        """Learned h_s [m]."""
+        return self._values(self.p)[0]
+
+    @property
+    def roll_moment_arm_std(self) -> float:
+        """Standard deviation of h_s [m] (linearised)."""
+        return self.roll_moment_arm * math.sqrt(self.P[0, 0])
+
+    @property
+    def roll_stiffness(self) -> float:
+        """Learned K_phi [N m/rad]."""
+        return self._values(self.p)[1]
+
+    @property
+    def roll_gradient(self) -> float:
+        """Learned roll gradient per lateral acceleration [rad/(m/s²)]."""
+        return roll_gradient(self.vehicle())
+
+    #: No load model here: the load fraction is not defined.
+    load_fraction = math.nan
+    load_fraction_std = math.nan
+
+
+Learner = LoadEstimator | RollAdaptation
+
+
+def make_learner(config: LoadEstimationConfig, vehicle: VehicleParams,
+                 mounting: ImuMounting = ImuMounting()) -> Learner | None:
+    """The configured learner (``load_estimation.model``), or None when disabled."""
+    if not config.enabled:
+        return None
+    if config.model == "configured":
+        return RollAdaptation(config, vehicle, mounting)
+    return make_estimator(config, vehicle, mounting)
