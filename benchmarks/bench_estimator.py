@@ -1,11 +1,19 @@
 """Estimator accuracy against the alternatives on the truth plant, and per-step cost.
 
 Prints, per preset and scenario (mean over seeds), the filter's roll and side-slip RMSE and the
-roll RMSE of kinematic roll, quasi-static roll and the open-loop model, with the ratio of the
-filter to the best alternative; then the median and p99 cost of one filter step (predict +
-update) and of one full pipeline step (filter + horizon prediction + warning logic).
+roll RMSE of kinematic roll, calibrated kinematic roll (offset from the first standstill or the
+filter's bias state), quasi-static roll and the open-loop model, with the ratio of the filter
+to the best alternative; then the median and p99 cost of one filter step (predict + update) and
+of one full pipeline step (filter + horizon prediction + warning logic).
+
+``--family`` prints the mismatch family instead (:mod:`roll_predictor.plant.mismatch`: filter
+configured with the preset, plant off-nominal, cab-mounted IMU, low-speed turns): per case the
+roll RMSE of the filter, of the correctly configured filter and of the calibrated kinematic
+estimate, the ratios the acceptance asks for, the active share of the moving time and the
+largest step of the published roll.
 
     .venv/bin/python benchmarks/bench_estimator.py [--seeds 3]
+    .venv/bin/python benchmarks/bench_estimator.py --family [--groups parameter,cab,low_speed]
 """
 
 from __future__ import annotations
@@ -16,11 +24,12 @@ import time
 
 import numpy as np
 
-from roll_predictor.accuracy import ALTERNATIVES, roll_accuracy
+from roll_predictor.accuracy import ALTERNATIVES, case_accuracy, roll_accuracy
 from roll_predictor.estimator import RollEstimator
 from roll_predictor.offline import events, feed
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
+from roll_predictor.plant.mismatch import family
 from roll_predictor.vehicle import PRESETS
 
 SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "fishhook",
@@ -41,6 +50,30 @@ def accuracy_table(seeds: int) -> None:
             print(f"{name:15s} {scenario:16s} {mean['filter_roll']:6.3f} "
                   f"{mean['filter_beta']:6.3f} {alts} "
                   f"{mean['filter_roll'] / mean['best_alternative']:11.2f}", flush=True)
+
+
+def family_table(seeds: int, groups: tuple[str, ...], label: str = "", **configs) -> None:
+    """Print the mismatch family (RMSE in degrees, mean over ``seeds``).
+
+    ``configs`` go to :func:`run_core` (e.g. ``load_estimation_config``); ``label`` heads the
+    table. Columns: the filter against the roll of the IMU's body (frame plus cab), against
+    the frame alone, the correctly configured filter, the calibrated kinematic estimate,
+    filter / correct, filter / calibrated kinematic, active share of the moving time, largest
+    step of the published roll [deg].
+    """
+    print(f"\nmismatch family{': ' + label if label else ''}; seeds 0..{seeds - 1}; RMSE from "
+          "30 s on (parameter and cab cases on normal driving), whole run (low speed)")
+    print(f"{'preset':15s} {'case':30s} {'filter':>6s} {'frame':>6s} {'correct':>7s} "
+          f"{'cal.kin':>7s} {'/corr':>6s} {'/kin':>6s} {'active':>6s} {'step':>5s}")
+    for name, vehicle in PRESETS.items():
+        for case in family(vehicle, groups):
+            rows = [case_accuracy(case, vehicle, seed=s, **configs) for s in range(seeds)]
+            m = {k: statistics.fmean(r[k] for r in rows) for k in rows[0]}
+            print(f"{name:15s} {case.name:30s} {m['filter']:6.3f} {m['filter_frame']:6.3f} "
+                  f"{m['correct']:7.3f} {m['calibrated_kinematic']:7.3f} "
+                  f"{m['filter'] / m['correct']:6.2f} "
+                  f"{m['filter'] / m['calibrated_kinematic']:6.2f} {m['active_moving']:6.3f} "
+                  f"{max(r['max_step'] for r in rows):5.2f}", flush=True)
 
 
 def _quantiles(samples: list[float]) -> str:
@@ -78,7 +111,14 @@ def main() -> None:
     """Run the benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
+    parser.add_argument("--family", action="store_true",
+                        help="print the mismatch family instead of the standard table")
+    parser.add_argument("--groups", default="parameter,cab,low_speed",
+                        help="family groups (comma-separated: parameter, cab, low_speed)")
     args = parser.parse_args()
+    if args.family:
+        family_table(args.seeds, tuple(args.groups.split(",")))
+        return
     accuracy_table(args.seeds)
     step_costs()
 

@@ -10,7 +10,8 @@ estimation, and CPU per step (the estimator alone, and the whole pipeline includ
 swaps and filter rebuilds, relative to the pipeline without load estimation), and the
 longest single pipeline step with load estimation (wall time [ms], the worst case a rebuild
 adds to one IMU callback) with the most filter steps a rebuild replayed in one step. Then the
-drift and the standard-deviation change of h_s over a long straight.
+drift and the standard-deviation change of h_s over a long straight. ``--family`` prints the
+mismatch family of ``bench_estimator.py`` with each method's load estimation enabled.
 """
 
 from __future__ import annotations
@@ -129,7 +130,17 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=4)
     parser.add_argument("--straight-minutes", type=float, default=10.0)
+    parser.add_argument("--family", action="store_true",
+                        help="print the mismatch family with load estimation instead")
+    parser.add_argument("--groups", default="parameter,cab,low_speed")
     args = parser.parse_args()
+    if args.family:
+        from bench_estimator import family_table
+        for method in METHODS:
+            family_table(args.seeds, tuple(args.groups.split(",")), f"load estimation {method}",
+                         load_estimation_config=LoadEstimationConfig(enabled=True,
+                                                                     method=method))
+        return
     compare(args.seeds)
     straight_drift(args.straight_minutes)
 

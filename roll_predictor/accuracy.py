@@ -17,7 +17,12 @@ from . import baselines
 from .offline import run_core
 from .vehicle import VehicleParams
 
-ALTERNATIVES: tuple[str, ...] = ("kinematic", "quasi_static", "open_loop")
+ALTERNATIVES: tuple[str, ...] = ("kinematic", "calibrated_kinematic", "quasi_static",
+                                  "open_loop")
+#: True speed [m/s] above which the truck counts as moving (the estimate should be active).
+MOVING_SPEED = 0.2
+#: Seconds after each start of the estimate before :func:`case_accuracy` checks its steps.
+SETTLE_AFTER_START = 1.0
 
 
 def rmse_deg(estimate: np.ndarray, truth: np.ndarray) -> float:
@@ -37,17 +42,77 @@ def roll_accuracy(result: Any, vehicle: VehicleParams, **configs: Any) -> dict[s
     roll = np.interp(run["t"], truth["t"], truth["roll"])
     beta = np.interp(run["t"], truth["t"], truth["beta"])
     active = run["active"]
-    imu_t = np.asarray(result.imu["t"], dtype=float)
-    at = np.searchsorted(imu_t, run["t"][active])
-    alternatives = {
-        "kinematic": baselines.kinematic_roll(result),
-        "quasi_static": baselines.quasi_static_roll(result, vehicle),
-        "open_loop": baselines.open_loop_roll(result, vehicle),
-    }
+    at = np.searchsorted(np.asarray(result.imu["t"], dtype=float), run["t"][active])
     out = {"filter_roll": rmse_deg(run["phi"][active], roll[active]),
            "filter_beta": rmse_deg(run["beta"][active], beta[active]),
            "active_fraction": float(active.mean())}
-    for name, series in alternatives.items():
+    for name, series in alternatives(result, vehicle, run).items():
         out[name] = rmse_deg(series[at], roll[active])
     out["best_alternative"] = min(out[name] for name in ALTERNATIVES)
     return out
+
+
+def alternatives(result: Any, vehicle: VehicleParams, run: dict[str, np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+    """Roll [rad] of each of :data:`ALTERNATIVES` at the IMU stamps of ``result``.
+
+    ``run`` (:func:`run_core` output over ``result``) gives the filter's accelerometer-bias
+    state for the calibrated kinematic estimate when the run has no standstill.
+    """
+    imu_t = np.asarray(result.imu["t"], dtype=float)
+    bias = np.full(imu_t.shape, math.nan)
+    bias[np.searchsorted(imu_t, run["t"])] = run["accel_bias"]
+    return {
+        "kinematic": baselines.kinematic_roll(result),
+        "calibrated_kinematic": baselines.calibrated_kinematic_roll(result, bias),
+        "quasi_static": baselines.quasi_static_roll(result, vehicle),
+        "open_loop": baselines.open_loop_roll(result, vehicle),
+    }
+
+
+def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
+                  **configs: Any) -> dict[str, float]:
+    """Roll RMSE [deg] of one mismatch case (:class:`roll_predictor.plant.mismatch.MismatchCase`).
+
+    The filter is configured with ``configured`` (and ``configs`` for :func:`run_core`); the
+    reference is the same filter configured with the plant's own vehicle (``correct``, load
+    estimation off: nothing to learn). Errors count from ``case.since`` on, on the steps where
+    the truck moves (true speed > :data:`MOVING_SPEED`) and the estimate is active, against
+    the roll of the body the IMU is on (frame roll plus, with a cab, the cab's roll; also
+    ``filter_frame``: the filter against the frame roll alone). ``active_moving`` is the
+    share of moving steps with an active estimate (whole run), ``max_step`` [deg] the largest
+    change of the published roll between consecutive active steps (from
+    :data:`SETTLE_AFTER_START` s after each start of the estimate: its first updates move it
+    from the level-road start).
+    """
+    from .plant import simulate
+    result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
+    run = run_core(result, configured, **configs)
+    correct = run_core(result, case.plant,
+                       **{k: v for k, v in configs.items() if k != "load_estimation_config"})
+    truth = result.truth
+    frame = np.interp(run["t"], truth["t"], truth["roll"])
+    body = frame + np.interp(run["t"], truth["t"], truth["cab_roll"])
+    moving = np.interp(run["t"], truth["t"], truth["speed"]) > MOVING_SPEED
+    counted = moving & run["active"] & (run["t"] >= case.since)
+    at = np.searchsorted(np.asarray(result.imu["t"], dtype=float), run["t"][counted])
+    out = {"filter": rmse_deg(run["phi"][counted], body[counted]),
+           "filter_frame": rmse_deg(run["phi"][counted], frame[counted]),
+           "correct": rmse_deg(correct["phi"][counted], body[counted]),
+           "active_moving": float(run["active"][moving].mean()) if moving.any() else math.nan,
+           "max_step": _max_step(run)}
+    for name, series in alternatives(result, configured, run).items():
+        out[name] = rmse_deg(series[at], body[counted])
+    return out
+
+
+def _max_step(run: dict[str, np.ndarray]) -> float:
+    """Largest |change| [deg] of the roll estimate between consecutive settled active steps."""
+    t, active = run["t"], run["active"]
+    starts = t[np.flatnonzero(active & ~np.r_[False, active[:-1]])]
+    last_start = starts[np.clip(np.searchsorted(starts, t, side="right") - 1, 0, None)] \
+        if starts.size else np.full(t.shape, np.inf)
+    settled = active & (t - last_start >= SETTLE_AFTER_START)
+    both = settled[1:] & settled[:-1]
+    steps = np.abs(np.diff(run["phi"]))[both]
+    return math.degrees(float(steps.max())) if steps.size else 0.0

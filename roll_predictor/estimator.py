@@ -482,6 +482,11 @@ class RollEstimator:
         return self.P[:4, :4].copy()
 
     @property
+    def accel_bias(self) -> float:
+        """The lateral accelerometer bias state b_ay [m/s²]."""
+        return float(self.x[BIAS_AY])
+
+    @property
     def dynamic_state(self) -> tuple[np.ndarray, np.ndarray]:
         """``[beta, r, phi_dot, phi, d_F, d_M]`` and its 6x6 covariance (copies)."""
         return self.x[:N_DYNAMIC].copy(), self.P[:N_DYNAMIC, :N_DYNAMIC].copy()

@@ -104,7 +104,8 @@ class StepResult:
     ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
     configured vehicle's h_s and the standard deviation is NaN (not estimated).
     ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case) are NaN
-    when load estimation is disabled.
+    when load estimation is disabled. ``accel_bias`` [m/s²] is the filter's lateral
+    accelerometer bias state (NaN while inactive).
     """
 
     t: float
@@ -125,6 +126,7 @@ class StepResult:
     roll_moment_arm_std: float = math.nan
     load_fraction: float = math.nan
     load_fraction_std: float = math.nan
+    accel_bias: float = math.nan
 
 
 @dataclass
@@ -477,4 +479,5 @@ class RollPipeline:
         x, p = est.state, est.covariance
         ay, ay_var = est.lateral_acceleration()
         return StepResult(t, True, x, p, ay, ay_var, math.nan, None, 0, report.nis,
-                          report.accepted, report.rejected, self._speed.value, est.delta)
+                          report.accepted, report.rejected, self._speed.value, est.delta,
+                          accel_bias=est.accel_bias)

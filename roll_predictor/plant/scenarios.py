@@ -150,6 +150,29 @@ class PiecewiseLinear:
         return pts[-1][1]
 
 
+class CosineSegments:
+    """Profile through the points ``(t_i, v_i)`` with cosine blends between them.
+
+    Value and rate are continuous, the rate is zero at every point; held outside the points.
+    """
+
+    def __init__(self, points: list[tuple[float, float]]) -> None:
+        """``points``: increasing times [s] with values."""
+        self.points = [(float(a), float(b)) for a, b in points]
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """Value and rate at ``t`` [s]."""
+        pts = self.points
+        if t <= pts[0][0]:
+            return pts[0][1], 0.0
+        for (ta, va), (tb, vb) in zip(pts, pts[1:]):
+            if t < tb:
+                s = math.pi * (t - ta) / (tb - ta)
+                return (va + (vb - va) * 0.5 * (1.0 - math.cos(s)),
+                        (vb - va) * 0.5 * math.pi * math.sin(s) / (tb - ta))
+        return pts[-1][1], 0.0
+
+
 # ----------------------------------------------------------------------------- drivers
 
 
@@ -527,6 +550,51 @@ def long_straight(duration: float, speed: float = 80.0 * KMH) -> Scenario:
                          PreviewDriver(vehicle, LinePath()), constant(0.0))
 
     return Scenario("long_straight", f"{duration:.0f} s straight", build)
+
+
+#: Low-speed turns: standstill [s], speed ramps [s], straights between turns [s], steer ramps [s].
+LOW_SPEED_TIMES = {"rest": 4.0, "ramp": 4.0, "straight": 3.0, "steer_ramp": 1.5}
+
+
+def low_speed_turns(speed: float, radius: float, turns: int = 3, turn_angle: float = math.pi / 2,
+                    name: Optional[str] = None) -> Scenario:
+    """Yard or junction driving: ``turns`` left turns of ``radius`` [m] at ``speed`` [m/s].
+
+    From rest (``LOW_SPEED_TIMES['rest']`` s, e.g. for an accelerometer offset), a smooth
+    start to ``speed``, then per turn a straight and a ``turn_angle`` [rad] arc, and a smooth
+    stop back to rest. The road-wheel angle is open loop: the vehicle's linear steady-state
+    curvature gain at ``speed`` for ``1 / radius`` (at these speeds close to the kinematic
+    ``atan(L / R)``), ramped in and out over ``LOW_SPEED_TIMES['steer_ramp']`` s; the
+    kinematic side slip at the CG is about ``atan(l_r / R)``.
+    """
+    if not 0.5 <= speed <= 15.0 or not 3.0 <= radius <= 500.0 or turns < 1:
+        raise ValueError(f"low_speed_turns needs speed in [0.5, 15] m/s (got {speed}), radius "
+                         f"in [3, 500] m (got {radius}) and turns >= 1 (got {turns})")
+    label = name or f"low_speed_{speed:g}_{radius:g}"
+    times = LOW_SPEED_TIMES
+    ramp = times["steer_ramp"]
+    hold = max(turn_angle * radius / speed - ramp, 0.0)
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        delta = 1.0 / (radius * CurvatureGain(vehicle)(speed))
+        t = times["rest"] + times["ramp"]
+        points = [(0.0, 0.0)]
+        for _ in range(turns):
+            t += times["straight"]
+            points += [(t, 0.0), (t + ramp, delta), (t + ramp + hold, delta),
+                       (t + 2 * ramp + hold, 0.0)]
+            t += 2 * ramp + hold
+        t += times["straight"]
+        speed_fn = CosineSegments([(times["rest"], 0.0), (times["rest"] + times["ramp"], speed),
+                                   (t, speed), (t + times["ramp"], 0.0)])
+        return Manoeuvre(label, t + times["ramp"] + times["rest"], speed_fn,
+                         PiecewiseLinear(points), constant(0.0),
+                         info={"speed": speed, "radius": radius, "turns": turns,
+                               "turn_angle": turn_angle, "steer": delta})
+
+    return Scenario(label, f"{turns} left turns of {math.degrees(turn_angle):.0f} deg on a "
+                           f"{radius:g} m radius at {speed:g} m/s, from rest to rest", build)
 
 
 def standstill(bank: float = 0.0, duration: float = 3.0) -> Scenario:

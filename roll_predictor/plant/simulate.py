@@ -15,7 +15,9 @@ four groups of equally long arrays (each group has its own time base ``t`` [s]):
     per axle; fz_fl, fz_fr, fz_rl, fz_rr [N] wheel normal loads; wheel_lift [bool] (any wheel
     unloaded); tip_angle [rad] (rotation about the outer wheels' contact line, > 0 about the
     right wheels). Extra columns: vy [m/s], ax [m/s²], yaw_accel [rad/s²], tip_rate [rad/s],
-    distance [m], lift_fl, lift_fr, lift_rl, lift_rr [bool].
+    distance [m], lift_fl, lift_fr, lift_rl, lift_rr [bool]; cab_roll [rad] (the cab's roll
+    relative to the frame with a cab-mounted IMU, :mod:`.cab`; 0 without). The roll the IMU's
+    body has relative to the road is ``roll + cab_roll``.
 ``imu``
     t [s]; gyro_x, gyro_y, gyro_z [rad/s]; acc_x, acc_y, acc_z [m/s²] (specific force, body
     axes, REP-145: gravity included). See :mod:`.sensors`.
@@ -44,6 +46,7 @@ from typing import Any, Optional
 import numpy as np
 
 from ..vehicle import VehicleParams
+from .cab import CabConfig, cab_imu
 from .dynamics import AUX_FIELDS, Plant, PlantConfig
 from .scenarios import Scenario, get_scenario
 from .sensors import (
@@ -59,7 +62,7 @@ TRUTH_COLUMNS: tuple[str, ...] = (
     "t", "beta", "yaw_rate", "roll_rate", "roll", "roll_accel", "ay", "speed", "steer", "bank",
     "x", "y", "heading", "ltr", "ltr_front", "ltr_rear", "fz_fl", "fz_fr", "fz_rl", "fz_rr",
     "wheel_lift", "tip_angle", "vy", "ax", "yaw_accel", "tip_rate", "distance",
-    "lift_fl", "lift_fr", "lift_rl", "lift_rr",
+    "lift_fl", "lift_fr", "lift_rl", "lift_rr", "cab_roll",
 )
 IMU_COLUMNS: tuple[str, ...] = ("t",) + IMU_CHANNELS
 STEERING_COLUMNS: tuple[str, ...] = ("t", "angle")
@@ -89,6 +92,7 @@ class SimulationResult:
     sensors: SensorConfig = field(default_factory=SensorConfig)
     config: PlantConfig = field(default_factory=PlantConfig)
     info: dict[str, Any] = field(default_factory=dict)
+    cab: Optional[CabConfig] = None
 
 
 def _ticks(rate: float, offset: float, dt: float, name: str) -> tuple[int, int]:
@@ -133,13 +137,29 @@ def truth_from_aux(aux: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     return truth
 
 
+def _ideal_imu(aux: dict[str, np.ndarray], vehicle: VehicleParams, sensors: SensorConfig,
+               cab: Optional[CabConfig]) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Error-free IMU channels (frame- or cab-mounted) and the cab's relative roll [rad]."""
+    def at(height: float) -> dict[str, np.ndarray]:
+        return imu_ideal(aux, vehicle.track_width, vehicle.roll_center_height, height,
+                         sensors.imu_longitudinal_offset)
+
+    if cab is None:
+        return at(sensors.imu_height_above_roll_axis), np.zeros(aux["t"].shape)
+    return cab_imu(at(cab.mount_height_above_roll_axis), at(cab.imu_height_above_roll_axis),
+                   aux["t"], aux["roll_accel"] + aux["tip_accel"], cab)
+
+
 def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
              sensors: SensorConfig = SensorConfig(),
-             config: PlantConfig = PlantConfig()) -> SimulationResult:
+             config: PlantConfig = PlantConfig(),
+             cab: Optional[CabConfig] = None) -> SimulationResult:
     """Simulate ``scenario`` (a :class:`Scenario` or a name in ``SCENARIOS``) on ``vehicle``.
 
     ``seed`` fixes the scenario's random driving and the sensor errors. Sensor rates must have
-    periods that are whole multiples of ``config.dt``.
+    periods that are whole multiples of ``config.dt``. With ``cab`` the IMU sits on a cab on
+    its own roll suspension (:mod:`.cab`) and ``sensors.imu_height_above_roll_axis`` is not
+    used (the cab gives the IMU's height).
     """
     sc = get_scenario(scenario)
     dt = config.dt
@@ -153,8 +173,7 @@ def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
     aux = _arrays(records["imu"])
     truth = truth_from_aux(aux)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)]
-    ideal = imu_ideal(aux, vehicle.track_width, vehicle.roll_center_height,
-                      sensors.imu_height_above_roll_axis, sensors.imu_longitudinal_offset)
+    ideal, truth["cab_roll"] = _ideal_imu(aux, vehicle, sensors, cab)
     measured, bias = corrupt_imu(ideal, sensors, streams[0])
     steer_aux, speed_aux = _arrays(records["steering"]), _arrays(records["speed"])
     info = {k: v for k, v in man.info.items() if k != "ramp"}
@@ -171,7 +190,7 @@ def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
         biases={"t": aux["t"].copy(), **bias},
         steering_offset=sensors.steering_offset if sensors.noise else 0.0,
         rolled_over=rolled, rollover_time=t_end if rolled else None, seed=int(seed),
-        sensors=sensors, config=config, info=info)
+        sensors=sensors, config=config, info=info, cab=cab)
 
 
 def summarize(result: SimulationResult) -> dict[str, Any]:
@@ -200,6 +219,7 @@ def write_csv(result: SimulationResult, directory: str | Path) -> dict[str, Path
             "rolled_over": result.rolled_over, "rollover_time": result.rollover_time,
             "steering_offset": result.steering_offset, "vehicle": result.vehicle.to_dict(),
             "sensors": asdict(result.sensors), "plant": asdict(result.config),
+            "cab": None if result.cab is None else asdict(result.cab),
             "info": _jsonable(result.info)}
     paths["meta"] = out / "meta.json"
     paths["meta"].write_text(json.dumps(meta, indent=2), encoding="utf-8")
