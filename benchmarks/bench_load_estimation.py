@@ -10,8 +10,19 @@ estimation, and CPU per step (the estimator alone, and the whole pipeline includ
 swaps and filter rebuilds, relative to the pipeline without load estimation), and the
 longest single pipeline step with load estimation (wall time [ms], the worst case a rebuild
 adds to one IMU callback) with the most filter steps a rebuild replayed in one step. Then the
-drift and the standard-deviation change of h_s over a long straight. ``--family`` prints the
-mismatch family of ``bench_estimator.py`` with each method's load estimation enabled.
+drift and the standard-deviation change of h_s over a long straight (these with the
+``presets`` model and its ``method``; the default model is ``configured``).
+
+``--family`` prints the mismatch family (:mod:`roll_predictor.plant.mismatch`: configured with
+the preset, the plant off-nominal, a cab-mounted IMU, low-speed turns) with load estimation off
+and on (``--models``, default the default ``configured``), per case the roll RMSE of each, of
+the correctly configured filter and of the calibrated kinematic estimate, the ratios the
+acceptance asks for (on / correct <= 1.5, on <= calibrated kinematic, cab cases <= 0.3 deg,
+on / off), what was learned (roll gradient per m/s² of a_y [deg/(m/s²)], h_s, K_phi), and a
+summary of every criterion.
+
+    PYTHONPATH=. python benchmarks/bench_load_estimation.py --family [--seeds 1] \
+        [--groups parameter,cab,low_speed] [--presets paper_loaded,paper_unloaded]
 """
 
 from __future__ import annotations
@@ -22,12 +33,14 @@ import time
 
 import numpy as np
 
-from roll_predictor.accuracy import rmse_deg
-from roll_predictor.load_estimation import METHODS, LoadEstimationConfig, make_estimator
+from roll_predictor.accuracy import case_accuracy, rmse_deg
+from roll_predictor.load_estimation import MODELS, METHODS, LoadEstimationConfig, make_estimator
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
+from roll_predictor.plant.mismatch import DRIVING, SETTLE, MismatchCase, family
 from roll_predictor.plant.scenarios import long_straight
+from roll_predictor.roll_adaptation import roll_gradient
 from roll_predictor.vehicle import PRESETS
 
 DIRECTIONS = (("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"))
@@ -79,7 +92,7 @@ def compare(seeds: int) -> None:
           f"{'|err| end %':>11s} {'ratio med':>9s} {'ratio max':>9s} {'n<=1.5x':>7s} "
           f"{'est us':>6s} {'pipe +%':>7s} {'step max ms':>11s} {'replay max':>10s}")
     for method in METHODS:
-        config = LoadEstimationConfig(enabled=True, method=method)
+        config = LoadEstimationConfig(enabled=True, model="presets", method=method)
         for truth, configured in DIRECTIONS:
             rows = [one_run(config, truth, configured, seed) for seed in range(seeds)]
             conv, err, ratio, cost, extra, peak, replayed = (np.array(c) for c in zip(*rows))
@@ -114,8 +127,9 @@ def straight_drift(minutes: float) -> None:
     """Print drift and standard-deviation change of h_s over a long straight."""
     result = simulate(long_straight(60.0 * minutes), PRESETS["paper_loaded"], seed=0)
     print(f"\n{minutes:.0f} min straight at 80 km/h (loaded truck)")
-    for method in METHODS:
-        config = LoadEstimationConfig(enabled=True, method=method)
+    for method in ("configured",) + METHODS:
+        config = (LoadEstimationConfig(enabled=True) if method == "configured" else
+                  LoadEstimationConfig(enabled=True, model="presets", method=method))
         for configured in ("paper_unloaded", "paper_loaded"):
             run = run_core(result, PRESETS[configured], load_estimation_config=config)
             a = run["active"]
@@ -123,6 +137,87 @@ def straight_drift(minutes: float) -> None:
             print(f"{method:6s} configured {configured:15s} drift {np.ptp(arm) * 1e3:.3f} mm, "
                   f"std {std[0] * 1e3:.1f} -> {std[-1] * 1e3:.1f} mm, max warning level "
                   f"{run['level'].max()}")
+
+
+#: Acceptance of the mismatch family: on / correct, cab cases' absolute RMSE [deg], and the
+#: correctly configured cases' allowed degradation (on / off).
+MAX_RATIO, MAX_CAB, MAX_NOMINAL = 1.5, 0.3, 1.10
+
+
+def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[str, ...],
+                learned: bool) -> list[dict]:
+    """Per case of the family (and the nominal case itself): RMSE off / on and what was learned.
+
+    One simulation and one correctly configured run per case, shared by all configurations;
+    ``learned``: one more run per model for the learned vehicle at the end (else nan).
+    """
+    vehicle = PRESETS[preset]
+    cases = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE),
+             *family(vehicle, groups)]
+    rows = []
+    for case in cases:
+        result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
+        correct = run_core(result, case.plant)
+        row = {"preset": preset, "case": case, "off": case_accuracy(
+            case, vehicle, seed, result=result, correct=correct)}
+        for model in models:
+            config = LoadEstimationConfig(enabled=True, model=model)
+            row[model] = case_accuracy(case, vehicle, seed, result=result, correct=correct,
+                                       load_estimation_config=config)
+            row[model].update(gradient=math.nan, h_s=math.nan, K_phi=math.nan)
+            if learned:
+                pipeline = RollPipeline(vehicle, load_estimation=config)
+                for t, name, value in events(result):
+                    feed(pipeline, t, name, value)
+                end = pipeline.load.vehicle()
+                row[model].update(gradient=math.degrees(roll_gradient(end)),
+                                  h_s=end.roll_moment_arm, K_phi=end.roll_stiffness)
+        rows.append(row)
+    return rows
+
+
+def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
+                 models: tuple[str, ...], learned: bool) -> None:
+    """Print the family table and the acceptance summary."""
+    print(f"mismatch family, seed {seed}; roll RMSE [deg] from 30 s on (parameter, cab and "
+          "nominal cases, normal driving), whole run (low speed); against the IMU body's roll")
+    print(f"{'preset':15s} {'case':28s} {'model':10s} {'off':>6s} {'on':>6s} {'correct':>7s} "
+          f"{'cal.kin':>7s} {'on/corr':>7s} {'on/kin':>6s} {'on/off':>6s} {'grad':>5s} "
+          f"{'true':>5s} {'h_s':>5s} {'K_phi':>7s}")
+    failures: list[str] = []
+    for preset in presets:
+        for row in family_rows(preset, groups, seed, models, learned):
+            case, off = row["case"], row["off"]
+            true = math.degrees(roll_gradient(case.plant))
+            for model in models:
+                on = row[model]
+                ratio, kin = on["filter"] / on["correct"], on["filter"] / on["calibrated_kinematic"]
+                print(f"{preset:15s} {case.name:28s} {model:10s} {off['filter']:6.3f} "
+                      f"{on['filter']:6.3f} {on['correct']:7.3f} "
+                      f"{on['calibrated_kinematic']:7.3f} {ratio:7.2f} {kin:6.2f} "
+                      f"{on['filter'] / off['filter']:6.2f} {on['gradient']:5.2f} {true:5.2f} "
+                      f"{on['h_s']:5.3f} {on['K_phi']:7.0f}", flush=True)
+                failures += _failures(f"{preset} {case.name} {model}", case.group, on, off)
+    print(f"\nacceptance: on/correct <= {MAX_RATIO}, on <= calibrated kinematic, cab cases <= "
+          f"{MAX_CAB} deg, nominal on/off <= {MAX_NOMINAL}: "
+          + ("all met" if not failures else f"{len(failures)} not met"))
+    for line in failures:
+        print("  not met: " + line)
+
+
+def _failures(label: str, group: str, on: dict, off: dict) -> list[str]:
+    out = []
+    if group == "nominal":
+        if on["filter"] > MAX_NOMINAL * off["filter"]:
+            out.append(f"{label}: on/off {on['filter'] / off['filter']:.2f}")
+        return out
+    if on["filter"] > MAX_RATIO * on["correct"]:
+        out.append(f"{label}: on/correct {on['filter'] / on['correct']:.2f}")
+    if on["filter"] > on["calibrated_kinematic"]:
+        out.append(f"{label}: on/kin {on['filter'] / on['calibrated_kinematic']:.2f}")
+    if group == "cab" and on["filter"] > MAX_CAB:
+        out.append(f"{label}: {on['filter']:.3f} deg > {MAX_CAB}")
+    return out
 
 
 def main() -> None:
@@ -133,13 +228,15 @@ def main() -> None:
     parser.add_argument("--family", action="store_true",
                         help="print the mismatch family with load estimation instead")
     parser.add_argument("--groups", default="parameter,cab,low_speed")
+    parser.add_argument("--presets", default=",".join(PRESETS))
+    parser.add_argument("--models", default="configured", help=f"among {MODELS}")
+    parser.add_argument("--seed", type=int, default=0, help="seed of --family")
+    parser.add_argument("--learned", action="store_true",
+                        help="--family: also the learned roll gradient, h_s, K_phi (slower)")
     args = parser.parse_args()
     if args.family:
-        from bench_estimator import family_table
-        for method in METHODS:
-            family_table(args.seeds, tuple(args.groups.split(",")), f"load estimation {method}",
-                         load_estimation_config=LoadEstimationConfig(enabled=True,
-                                                                     method=method))
+        print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),
+                     tuple(args.models.split(",")), args.learned)
         return
     compare(args.seeds)
     straight_drift(args.straight_minutes)

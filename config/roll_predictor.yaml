@@ -153,7 +153,9 @@
     load_estimation:
       # learn the load online (off: the configured vehicle is used as is) (read-only)
       enabled: false
-      # estimator of the roll moment: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)
+      # what is learned: configured (the configured vehicle's h_s, roll stiffness and roll damping) or presets (the load fraction between empty_preset and full_preset); see docs/load_estimation.md; configured | presets (read-only)
+      model: configured
+      # estimator of the roll moment with model presets: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)
       method: rls
       # vehicle preset of load fraction 0 (the load model); paper_unloaded | paper_loaded (read-only)
       empty_preset: paper_unloaded
@@ -178,14 +180,14 @@
       # minimum RMS of the band-passed roll rate; [0, 1] rad/s
       min_roll_rate_excitation: 0.0005
       # no learning below this speed; [0, 100] m/s
-      min_speed: 5.0
+      min_speed: 1.0
       # no learning while the filter's |LTR| exceeds this; [0.05, 2]
       max_ltr: 0.6
       # period (message time) of feeding the vehicle back to the filter; [0.01, 3600] s
       update_period: 1.0
       # feed back only when a vehicle field changed by more than this fraction; [0, 1]
       min_relative_change: 0.01
-      # a feedback that changes h_s by more than this fraction rebuilds the filter from its checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the samples since with the new vehicle (what the wrong vehicle taught the filter's accelerometer bias and side slip in the meantime is discarded); [0, 10]
+      # a feedback that changes the roll gradient m_s h_s / (K_phi - m_s g h_s) by more than this fraction rebuilds the filter from its checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the samples since with the new vehicle (what the wrong vehicle taught the filter's accelerometer bias and side slip in the meantime is discarded); [0, 10]
       rebuild_change: 0.0
       # longest replay; older checkpoints are dropped (plain swap); [0, 600] s (read-only)
       max_rebuild_time: 30.0
@@ -197,8 +199,16 @@
       min_roll_moment_arm: 0.3
       # upper bound of the estimate; [0.01, 5] m (read-only)
       max_roll_moment_arm: 1.2
-      # prior standard deviation of h_s around the configured vehicle; [0.001, 5] m (read-only)
+      # prior standard deviation of h_s around the configured vehicle (model presets); [0.001, 5] m (read-only)
       initial_std: 0.3
+      # relative prior standard deviation of h_s (model configured); [0.01, 2] (read-only)
+      arm_prior_std: 0.3
+      # relative prior standard deviation of K_phi (model configured); [0.01, 2] (read-only)
+      stiffness_prior_std: 0.5
+      # relative prior standard deviation of C_phi (model configured); [0.01, 2] (read-only)
+      damping_prior_std: 0.7
+      # floor of the regression's band-passed roll error per sample (model configured; the running RMS of the residuals is used above it); [1e-06, 0.1] rad
+      roll_noise_std: 0.0002
     # period of the /diagnostics report (ROS time); [0.05, 60] s
     diagnostics_period: 1.0
     # vehicle frame of the outputs (child_frame_id of ~/state, frame_id of ~/lateral_acceleration)

@@ -71,6 +71,7 @@ def alternatives(result: Any, vehicle: VehicleParams, run: dict[str, np.ndarray]
 
 
 def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
+                  result: Any = None, correct: dict[str, np.ndarray] | None = None,
                   **configs: Any) -> dict[str, float]:
     """Roll RMSE [deg] of one mismatch case (:class:`roll_predictor.plant.mismatch.MismatchCase`).
 
@@ -83,13 +84,17 @@ def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
     share of moving steps with an active estimate (whole run), ``max_step`` [deg] the largest
     change of the published roll between consecutive active steps (from
     :data:`SETTLE_AFTER_START` s after each start of the estimate: its first updates move it
-    from the level-road start).
+    from the level-road start). ``result`` (the case's simulation for ``seed``) and
+    ``correct`` (the correctly configured run over it) may be given to compare several
+    configurations on one simulation.
     """
-    from .plant import simulate
-    result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
+    if result is None:
+        from .plant import simulate
+        result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
     run = run_core(result, configured, **configs)
-    correct = run_core(result, case.plant,
-                       **{k: v for k, v in configs.items() if k != "load_estimation_config"})
+    if correct is None:
+        correct = run_core(result, case.plant, **{k: v for k, v in configs.items()
+                                                  if k != "load_estimation_config"})
     truth = result.truth
     frame = np.interp(run["t"], truth["t"], truth["roll"])
     body = frame + np.interp(run["t"], truth["t"], truth["cab_roll"])

@@ -40,10 +40,11 @@ import yaml
 from . import load_estimation as load_module
 from . import warning as warning_module
 from .estimator import ESTIMATOR_RANGES, EstimatorConfig, FilterNoise
-from .load_estimation import LoadEstimationConfig, make_estimator
+from .load_estimation import LoadEstimationConfig
 from .measurement import LEVER_ARM_RANGE, ImuMounting, Mounting
 from .pipeline import INPUT_RANGES, InputConfig
 from .prediction import PredictionConfig
+from .roll_adaptation import make_learner
 from .vehicle import DEFAULT_PRESET, FIELD_NAMES, FIELD_SPECS, PRESETS, VehicleParams
 from .vehicle import from_overrides as vehicle_from_overrides
 from .vehicle import preset as vehicle_preset
@@ -358,17 +359,21 @@ def _input_specs() -> list[ParamSpec]:
 #: estimator builds once (band-pass, excitation filter, bounds, prior, replay window). The
 #: others are read from the configuration at every step, so the node applies them at run time.
 LOAD_ESTIMATION_READ_ONLY: frozenset[str] = frozenset({
-    "enabled", "method", "empty_preset", "full_preset", "band_low", "band_high",
+    "enabled", "model", "method", "empty_preset", "full_preset", "band_low", "band_high",
     "excitation_window", "max_rebuild_time", "min_roll_moment_arm", "max_roll_moment_arm",
-    "initial_std"})
+    "initial_std", "arm_prior_std", "stiffness_prior_std", "damping_prior_std"})
 
 
 def _load_estimation_specs() -> list[ParamSpec]:
     docs = attribute_docs(LoadEstimationConfig)
-    docs["method"] = ("estimator of the roll moment: rls (recursive least squares with "
-                      "forgetting) or ekf (output-error extended Kalman filter); see "
-                      "docs/load_estimation.md")
-    choices = {"method": load_module.METHODS, "empty_preset": tuple(PRESETS),
+    docs["method"] = ("estimator of the roll moment with model presets: rls (recursive least "
+                      "squares with forgetting) or ekf (output-error extended Kalman filter); "
+                      "see docs/load_estimation.md")
+    docs["model"] = ("what is learned: configured (the configured vehicle's h_s, roll "
+                     "stiffness and roll damping) or presets (the load fraction between "
+                     "empty_preset and full_preset); see docs/load_estimation.md")
+    choices = {"method": load_module.METHODS, "model": load_module.MODELS,
+               "empty_preset": tuple(PRESETS),
                "full_preset": tuple(PRESETS)}
     out = []
     for f in fields(LoadEstimationConfig):
@@ -492,7 +497,7 @@ def pipeline_configs(flat: Mapping[str, Any]) -> tuple[VehicleParams, EstimatorC
     inputs = InputConfig(imu_rotation=tuple(p["imu.rotation"]),
                          **{k: p[name] for k, (name, *_) in INPUT_PARAMETERS.items()})
     if load.enabled:
-        make_estimator(load, vehicle, mounting)  # bounds valid on the load model
+        make_learner(load, vehicle, mounting)  # bounds valid on the load model
     return vehicle, estimator, prediction, warning, inputs, load
 
 

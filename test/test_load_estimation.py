@@ -19,7 +19,9 @@ from roll_predictor.plant.scenarios import long_straight  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
-ENABLED = LoadEstimationConfig(enabled=True)
+ENABLED = LoadEstimationConfig(enabled=True)  # the default model: the configured truck adapted
+#: The load model between the two presets (what the tests of the load fraction need).
+PRESET_MODEL = LoadEstimationConfig(enabled=True, model="presets")
 
 
 @functools.lru_cache(maxsize=None)
@@ -47,6 +49,7 @@ def _roll_rmse(run, since):
     ({"min_roll_moment_arm": 1.0, "max_roll_moment_arm": 0.9}, "min_roll_moment_arm"),
     ({"band_low": 2.0, "band_high": 1.0}, "band_low"), ({"full_preset": "bus"}, "full_preset"),
     ({"update_period": float("nan")}, "update_period"), ({"enabled": "yes"}, "enabled"),
+    ({"model": "table"}, "model"), ({"stiffness_prior_std": 0.0}, "stiffness_prior_std"),
 ])
 def test_config_rejects_bad_values_naming_the_parameter(change, field):
     with pytest.raises(ValueError, match=f"load_estimation.{field}"):
@@ -100,7 +103,7 @@ def test_disabled_changes_nothing_and_reports_the_configured_arm():
     ("paper_loaded", "paper_unloaded", 1), ("paper_unloaded", "paper_loaded", 3),
 ], ids=["loaded-truck-unloaded-config-seed1", "unloaded-truck-loaded-config-seed3"])
 def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, configured, seed):
-    run = _run("normal_driving", truth, configured, seed=seed)
+    run = _run("normal_driving", truth, configured, seed=seed, config=PRESET_MODEL)
     reference = _run("normal_driving", truth, truth, enabled=False, seed=seed)
     h_true = PRESETS[truth].roll_moment_arm
     late = run["t"] >= 20.0
@@ -168,7 +171,7 @@ def test_filter_roll_moment_noise_widens_roll_and_only_in_turns():
 
 def _frozen(initial_std):
     """Load estimation that never learns (no excitation is enough): h_s holds its prior."""
-    return LoadEstimationConfig(enabled=True, initial_std=initial_std,
+    return LoadEstimationConfig(enabled=True, model="presets", initial_std=initial_std,
                                 min_lateral_excitation=20.0)
 
 
@@ -286,7 +289,7 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
     from roll_predictor.offline import events, feed
     from roll_predictor.pipeline import RollPipeline
     bound = 10
-    config = LoadEstimationConfig(enabled=True, rebuild_steps_per_update=bound)
+    config = LoadEstimationConfig(enabled=True, model="presets", rebuild_steps_per_update=bound)
     pipeline = RollPipeline(UNLOADED, load_estimation=config)
     replayed, started, finished, was = [], 0, 0, None
     for t, name, value in events(_sim("normal_driving", "paper_loaded", 1)):

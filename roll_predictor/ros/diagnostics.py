@@ -18,8 +18,10 @@ STALE     input: never received or older than ``input_timeout``; filter: no IMU 
 ========  ==================================================================================
 
 A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled, the
-method, whether the latest step was excited (learning), the number of learning updates, and the
-current h_s ± std [m] and load fraction ± std (the configured vehicle's h_s when disabled).
+model and method, whether the latest step was excited (learning), the number of learning
+updates, the learned roll gradient [deg/(m/s²)], roll stiffness and damping, the current h_s ±
+std [m] and load fraction ± std (NaN with model ``configured``; the configured vehicle's h_s
+when disabled).
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from typing import Any, Mapping
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from ..pipeline import INPUTS, StepResult
+from ..roll_adaptation import roll_gradient
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)
@@ -189,12 +192,19 @@ class DiagnosticsReporter:
             values = {"enabled": False, "roll_moment_arm [m]": pipeline.vehicle.roll_moment_arm}
             return status(name, OK, "disabled: configured vehicle", values, self.hardware_id)
         h, h_std = load.roll_moment_arm, load.roll_moment_arm_std
-        values = {"enabled": True, "method": load.config.method, "excited": load.excited,
-                  "updates": load.updates, "roll_moment_arm [m]": h,
+        learned = load.vehicle()
+        gradient = math.degrees(roll_gradient(learned))
+        values = {"enabled": True, "model": load.config.model, "method": load.config.method,
+                  "excited": load.excited, "updates": load.updates,
+                  "roll gradient [deg/(m/s^2)]": gradient,
+                  "roll_stiffness [N m/rad]": learned.roll_stiffness,
+                  "roll_damping [N m s/rad]": learned.roll_damping,
+                  "roll_moment_arm [m]": h,
                   "roll_moment_arm std [m]": h_std, "load_fraction": load.load_fraction,
                   "load_fraction std": load.load_fraction_std}
         state = "learning" if load.excited else "holding (not excited)"
-        message = f"{state}; h_s {h:.3f} ± {h_std:.3f} m, {load.updates} update(s)"
+        message = (f"{state}; roll gradient {gradient:.2f} deg/(m/s^2), h_s {h:.3f} ± "
+                   f"{h_std:.3f} m, {load.updates} update(s)")
         return status(name, OK, message, values, self.hardware_id)
 
     @staticmethod

@@ -1,0 +1,107 @@
+"""Adapting the configured truck's roll parameters online (load_estimation.model: configured)."""
+
+import functools
+import math
+
+import numpy as np
+import pytest
+
+from roll_predictor.accuracy import rmse_deg
+from roll_predictor.load_estimation import LoadEstimationConfig
+from roll_predictor.measurement import ImuMounting
+from roll_predictor.offline import run_core
+from roll_predictor.plant import simulate
+from roll_predictor.plant.mismatch import CAB_CASES, off_nominal
+from roll_predictor.plant.scenarios import long_straight
+from roll_predictor.roll_adaptation import RollAdaptation, make_learner, roll_gradient
+from roll_predictor.vehicle import PRESETS
+
+LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
+ON = LoadEstimationConfig(enabled=True)
+SOFT = off_nominal(LOADED, "roll_stiffness", 0.6)  # roll gradient 2.1x the configured one
+
+
+@functools.lru_cache(maxsize=None)
+def _sim(scenario, plant, cab=None):
+    return simulate(scenario, plant, seed=0, cab=cab)
+
+
+def _learn(result, configured, config=ON):
+    """Feed the IMU of ``result`` to a learner; return it and its gradient history [rad/(m/s²)]."""
+    learner = RollAdaptation(config, configured)
+    imu = result.imu
+    speed = np.interp(imu["t"], result.speed_sensor["t"], result.speed_sensor["speed"])
+    history = np.full(imu["t"].size, math.nan)
+    for i in range(1, imu["t"].size):
+        learner.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
+                       speed[i])
+        history[i] = roll_gradient(learner.vehicle())
+    return learner, history
+
+
+def test_default_is_the_configured_model_and_disabled_is_no_learner():
+    assert LoadEstimationConfig().model == "configured"
+    assert make_learner(LoadEstimationConfig(), LOADED) is None
+    assert isinstance(make_learner(ON, LOADED), RollAdaptation)
+    with pytest.raises(ValueError, match="roll-rate"):
+        make_learner(ON, LOADED, ImuMounting("chassis"))
+
+
+def test_learns_a_roll_gradient_twice_the_configured_one_within_15_s():
+    result = _sim("normal_driving", SOFT)
+    learner, history = _learn(result, LOADED)
+    truth = roll_gradient(SOFT)
+    late = result.imu["t"] >= 15.0
+    assert np.all(np.abs(history[late] / truth - 1.0) < 0.05), history[late].min() / truth
+    assert learner.log_gradient_std < 0.05  # and knows it
+    assert learner.settled
+    # the roll-mode frequency sends most of the correction into the stiffness, where it is
+    assert abs(learner.roll_stiffness / SOFT.roll_stiffness - 1.0) < 0.2
+    assert abs(learner.roll_moment_arm / LOADED.roll_moment_arm - 1.0) < 0.2
+
+
+def test_absorbs_a_cab_and_frame_gradient_outside_the_presets():
+    name, cab = CAB_CASES[-1]  # the softest cab: 1.15 deg/(m/s²) on top of the frame's 1.82
+    result = _sim("normal_driving", LOADED, cab)
+    truth = result.truth
+    body = truth["roll"] + truth["cab_roll"]
+    turning = np.abs(truth["ay"]) > 0.5
+    effective = float(np.polyfit(truth["ay"][turning], body[turning], 1)[0])
+    assert math.degrees(effective) > 1.15 * math.degrees(roll_gradient(LOADED)), name
+    learner, history = _learn(result, LOADED)
+    assert history[-1] == pytest.approx(effective, rel=0.15)
+
+
+def test_nothing_changes_without_excitation():
+    result = _sim(long_straight(60.0), LOADED)
+    learner, history = _learn(result, UNLOADED)
+    assert learner.updates == 0
+    np.testing.assert_array_equal(learner.p, np.zeros(3))
+    np.testing.assert_array_equal(learner.P, np.diag(1.0 / learner._prior_info))
+    assert np.all(history[1:] == roll_gradient(UNLOADED))
+
+
+def test_restart_keeps_what_was_learned():
+    learner, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+    before, std = roll_gradient(learner.vehicle()), learner.log_gradient_std
+    learner.restart()
+    assert roll_gradient(learner.vehicle()) == pytest.approx(before, rel=1e-6)
+    assert learner.log_gradient_std == pytest.approx(std, rel=1e-6)
+
+
+def test_uncertainty_feed_is_wide_before_and_narrow_after_learning():
+    fresh = RollAdaptation(ON, LOADED)
+    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+    moment = LOADED.sprung_mass * LOADED.roll_moment_arm
+    assert fresh.roll_moment_std > 0.5 * moment  # the priors: the gradient is a guess
+    assert learned.roll_moment_std < 0.05 * moment
+
+
+def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
+    result = _sim("normal_driving", SOFT)
+    late = lambda run: run["t"] >= 30.0  # noqa: E731
+    runs = {name: run_core(result, vehicle, load_estimation_config=config) for name, vehicle,
+            config in (("off", LOADED, None), ("on", LOADED, ON), ("correct", SOFT, None))}
+    rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
+    assert rmse["on"] <= 1.5 * rmse["correct"], rmse
+    assert rmse["on"] < 0.5 * rmse["off"], rmse
