@@ -146,14 +146,14 @@ MAX_RATIO, MAX_CAB, MAX_NOMINAL = 1.5, 0.3, 1.10
 
 def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[str, ...],
                 learned: bool) -> list[dict]:
-    """Per case of the family (and the nominal case itself): RMSE off / on and what was learned.
+    """Per case of the family (and, with the parameter group, the nominal case): RMSE off / on.
 
     One simulation and one correctly configured run per case, shared by all configurations;
     ``learned``: one more run per model for the learned vehicle at the end (else nan).
     """
     vehicle = PRESETS[preset]
-    cases = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE),
-             *family(vehicle, groups)]
+    nominal = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE)]
+    cases = [*(nominal if "parameter" in groups else []), *family(vehicle, groups)]
     rows = []
     for case in cases:
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
