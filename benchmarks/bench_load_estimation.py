@@ -34,7 +34,7 @@ import time
 import numpy as np
 
 from roll_predictor.accuracy import case_accuracy, rmse_deg
-from roll_predictor.load_estimation import MODELS, METHODS, LoadEstimationConfig, make_estimator
+from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig, make_estimator
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
@@ -191,7 +191,8 @@ def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
             true = math.degrees(roll_gradient(case.plant))
             for model in models:
                 on = row[model]
-                ratio, kin = on["filter"] / on["correct"], on["filter"] / on["calibrated_kinematic"]
+                ratio = on["filter"] / on["correct"]
+                kin = on["filter"] / on["calibrated_kinematic"]
                 print(f"{preset:15s} {case.name:28s} {model:10s} {off['filter']:6.3f} "
                       f"{on['filter']:6.3f} {on['correct']:7.3f} "
                       f"{on['calibrated_kinematic']:7.3f} {ratio:7.2f} {kin:6.2f} "

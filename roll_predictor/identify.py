@@ -436,8 +436,9 @@ def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[Standstill
     runs = [(i, run) for i, run in runs if run["a"].size >= 2]
     if not runs:
         return RollGradientFit(math.nan, math.nan, math.nan, math.nan, 0.0, math.nan, math.nan,
-                               (math.nan, math.nan), f"no moving run of >= "
-                               f"{config.turn_min_duration:g} s at >= {config.turn_min_speed:g} m/s")
+                               (math.nan, math.nan),
+                               f"no moving run of >= {config.turn_min_duration:g} s at >= "
+                               f"{config.turn_min_speed:g} m/s")
     a = np.concatenate([run["a"] for _, run in runs])
     speed = np.concatenate([run["speed"] for _, run in runs])
     duration = float(sum(run["dt"].sum() for _, run in runs))

@@ -418,16 +418,37 @@ class RollRegression:
         return self.i[0] + (self.i[1] - self.lever_arm) * theta
 
 
-def excitation_gate(config: LoadEstimationConfig, rms: np.ndarray, speed: float,
-                    ltr: float) -> bool:
-    """Whether a step may teach the learner (RMS of band-passed roll rate, lateral force).
+class GatedSignals:
+    """The band-passed regression signals of both learners and their excitation gate.
 
-    ``rms`` = ``[roll rate [rad/s], lateral specific force [m/s²]]`` (:class:`Excitation`),
-    ``speed`` [m/s], the filter's ``ltr``.
+    :meth:`step` band-passes ``[gyro_x, acc_y, unit step]`` (the third column: the response
+    to a unit step at the restart, the start-up transient) and sets :attr:`excited`: the RMS
+    (:class:`Excitation`) of the band-passed lateral specific force and roll rate reach
+    ``min_lateral_excitation`` / ``min_roll_rate_excitation``, speed >= ``min_speed`` and the
+    filter's ``|LTR| <= max_ltr``.
     """
-    return bool(rms[1] >= config.min_lateral_excitation
-                and rms[0] >= config.min_roll_rate_excitation
-                and speed >= config.min_speed and abs(ltr) <= config.max_ltr)
+
+    def __init__(self, config: LoadEstimationConfig) -> None:
+        self.band = BandPass(config.band_low, config.band_high, 3)
+        self.excitation = Excitation(config.excitation_window, 2)
+        self.excited = False
+
+    def restart(self) -> None:
+        """Signal break: restart the band-pass and the excitation RMS."""
+        self.band.restart()
+        self.excitation.reset()
+        self.excited = False
+
+    def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
+             lateral_accel: float, speed: float, ltr: float) -> np.ndarray:
+        """Advance by ``dt`` [s] (gyro_x [rad/s], acc_y [m/s²], speed [m/s], LTR); (4, 3) rows."""
+        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
+                            initial=np.array([roll_rate, lateral_accel, 0.0]))
+        rms = self.excitation.step(dt, bp[2, :2])
+        self.excited = bool(rms[1] >= config.min_lateral_excitation
+                            and rms[0] >= config.min_roll_rate_excitation
+                            and speed >= config.min_speed and abs(ltr) <= config.max_ltr)
+        return bp
 
 
 # --------------------------------------------------------------------------- estimators
@@ -456,17 +477,18 @@ class LoadEstimator:
                                  f"unphysical vehicle on the load model: {err}") from None
         self.theta = float(np.clip(_moment(vehicle), *self.bounds))
         self.variance = (config.initial_std / self.model.arm_slope(self.theta)) ** 2
-        self.band = BandPass(config.band_low, config.band_high, 3)
-        self.excitation = Excitation(config.excitation_window, 2)
-        self.excited = False
+        self.signals = GatedSignals(config)
         self.updates = 0
+
+    @property
+    def excited(self) -> bool:
+        """Whether the latest step was excited enough to learn from."""
+        return self.signals.excited
 
     # ----------------------------------------------------------------------- per step
     def restart(self) -> None:
         """Signal break (filter reset or gap): restart the signal filters, keep the estimate."""
-        self.band.restart()
-        self.excitation.reset()
-        self.excited = False
+        self.signals.restart()
         self._restart()
 
     def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
@@ -476,11 +498,7 @@ class LoadEstimator:
         ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
         raw), speed [m/s] and the filter's LTR.
         """
-        # Third column: the response to a unit step at the restart (start-up transient).
-        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
-                            initial=np.array([roll_rate, lateral_accel, 0.0]))
-        rms = self.excitation.step(dt, bp[2, :2])
-        self.excited = excitation_gate(self.config, rms, speed, ltr)
+        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, speed, ltr)
         learned = self._learn(dt, bp, roll_rate, lateral_accel, self.excited)
         self.theta = float(np.clip(self.theta, *self.bounds))
         self.updates += int(learned)

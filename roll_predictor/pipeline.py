@@ -364,11 +364,11 @@ class RollPipeline:
         """Whether this step's filter state may become the rebuild checkpoint.
 
         Only without lateral excitation (the model-dependent states are then close to straight
-        ahead whatever the vehicle), and only once the learner is ``settled`` (its h_s or roll-gradient
-        uncertainty within ``checkpoint_std``): until then the accelerometer bias the filter learns depends
-        on a vehicle that may be wrong, so the checkpoint stays where it was, at the start of
-        the drive, or, once that is older than ``max_rebuild_time`` (dropped), the next
-        unexcited step. Never during a rebuild: the live state then still carries what the old
+        ahead whatever the vehicle), and only once the learner is ``settled`` (its h_s or
+        roll-gradient uncertainty within ``checkpoint_std``): until then the accelerometer bias
+        the filter learns depends on a vehicle that may be wrong, so the checkpoint stays where
+        it was, at the start of the drive, or, once that is older than ``max_rebuild_time``
+        (dropped), the next unexcited step. Never during a rebuild: the live state then still carries what the old
         vehicle taught it.
         """
         load = self.load

@@ -1,4 +1,4 @@
-"""Online adaptation of the configured truck's roll parameters (``load_estimation.model: configured``).
+"""Online adaptation of the configured truck's roll parameters (model ``configured``).
 
 What the data determine. The roll equation with what an IMU on the sprung mass measures
 (MODEL.md; ``acc_y = a_y + g phi - h_imu phi''`` + bias, ``gyro_x = phi'`` + bias) is::
@@ -7,8 +7,8 @@ What the data determine. The roll equation with what an IMU on the sprung mass m
 
 It is homogeneous: roll rate and lateral specific force alone fix only the ratios
 
-    G = theta / K_phi        (roll per lateral specific force [rad/(m/s²)]; the roll gradient
-                              per lateral acceleration is m_s h_s / (K_phi - m_s g h_s) = G / (1 - g G))
+    G = theta / K_phi        (roll per lateral specific force [rad/(m/s²)]; per lateral
+                              acceleration: m_s h_s / (K_phi - m_s g h_s) = G / (1 - g G))
     c = C_phi / K_phi        [s]
     i = (I_phi - theta h_imu) / K_phi   [s²]  (1 / roll-mode frequency²)
 
@@ -48,14 +48,7 @@ import math
 
 import numpy as np
 
-from .load_estimation import (
-    BandPass,
-    Excitation,
-    LoadEstimationConfig,
-    LoadEstimator,
-    excitation_gate,
-    make_estimator,
-)
+from .load_estimation import GatedSignals, LoadEstimationConfig, LoadEstimator, make_estimator
 from .measurement import ImuMounting, Mounting
 from .vehicle import GRAVITY, VehicleParams
 
@@ -112,9 +105,7 @@ class RollAdaptation:
         self._xy = np.zeros(5)
         self._yy = 0.0
         self._count = 0.0
-        self.band = BandPass(config.band_low, config.band_high, 3)
-        self.excitation = Excitation(config.excitation_window, 2)
-        self.excited = False
+        self.signals = GatedSignals(config)
         self.updates = 0
         self._since_sample = 0.0
         self.residual_std = math.nan
@@ -149,9 +140,7 @@ class RollAdaptation:
 
         The start-up transients of the old band-pass run are marginalised out of the data.
         """
-        self.band.restart()
-        self.excitation.reset()
-        self.excited = False
+        self.signals.restart()
         self._xx[:3, :3], self._xy[:3] = self._marginal()
         self._xx[3:, :] = self._xx[:, 3:] = 0.0
         self._xy[3:] = 0.0
@@ -163,15 +152,12 @@ class RollAdaptation:
         ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
         raw), speed [m/s] and the filter's LTR.
         """
-        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
-                            initial=np.array([roll_rate, lateral_accel, 0.0]))
-        rms = self.excitation.step(dt, bp[2, :2])
-        self.excited = excitation_gate(self.config, rms, speed, ltr)
+        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, speed, ltr)
         self._since_sample += dt
         if self._since_sample + 1e-9 < self.config.sample_period:
             return False
         self._since_sample = 0.0
-        if not self.excited:
+        if not self.signals.excited:
             return False
         self._accumulate(bp)
         self._solve()
@@ -190,7 +176,7 @@ class RollAdaptation:
         self._count = keep * self._count + 1.0
 
     def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
-        """Normal equations of ``[G, c, i]`` with the start-up nuisances marginalised out."""
+        """Return the normal equations of ``[G, c, i]``, start-up nuisances marginalised out."""
         xx, xy = self._xx, self._xy
         nn = xx[3:, 3:] + np.diag(self._nuisance_info * self._noise_var())
         solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
@@ -228,6 +214,11 @@ class RollAdaptation:
         self.P = np.linalg.inv(info)
 
     # ----------------------------------------------------------------------- outputs
+    @property
+    def excited(self) -> bool:
+        """Whether the latest step was excited enough to learn from."""
+        return self.signals.excited
+
     @property
     def log_gradient_std(self) -> float:
         """Standard deviation of ``ln`` of the roll gradient per lateral acceleration."""
@@ -282,7 +273,7 @@ Learner = LoadEstimator | RollAdaptation
 
 def make_learner(config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting()) -> Learner | None:
-    """The configured learner (``load_estimation.model``), or None when disabled."""
+    """Make the configured learner (``load_estimation.model``); None when disabled."""
     if not config.enabled:
         return None
     if config.model == "configured":
