@@ -368,8 +368,8 @@ class RollPipeline:
         roll-gradient uncertainty within ``checkpoint_std``): until then the accelerometer bias
         the filter learns depends on a vehicle that may be wrong, so the checkpoint stays where
         it was, at the start of the drive, or, once that is older than ``max_rebuild_time``
-        (dropped), the next unexcited step. Never during a rebuild: the live state then still carries what the old
-        vehicle taught it.
+        (dropped), the next unexcited step. Never during a rebuild: the live state then still
+        carries what the old vehicle taught it.
         """
         load = self.load
         if self.rebuild is not None:  # the live state is not rebuilt yet
