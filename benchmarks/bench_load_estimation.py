@@ -30,6 +30,7 @@ from __future__ import annotations
 import argparse
 import math
 import time
+from typing import Iterator
 
 import numpy as np
 
@@ -145,21 +146,24 @@ MAX_RATIO, MAX_CAB, MAX_NOMINAL = 1.5, 0.3, 1.10
 
 
 def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[str, ...],
-                learned: bool) -> list[dict]:
+                learned: bool, only: tuple[str, ...] = ()) -> Iterator[dict]:
     """Per case of the family (and, with the parameter group, the nominal case): RMSE off / on.
 
     One simulation and one correctly configured run per case, shared by all configurations;
-    ``learned``: one more run per model for the learned vehicle at the end (else nan).
+    ``learned``: one more run per model for the learned vehicle at the end (else nan);
+    ``only``: the cases whose names contain one of these (all if empty).
     """
     vehicle = PRESETS[preset]
     nominal = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE)]
-    cases = [*(nominal if "parameter" in groups else []), *family(vehicle, groups)]
-    rows = []
+    cases = [case for case in (*(nominal if "parameter" in groups else []),
+                               *family(vehicle, groups))
+             if not only or any(name in case.name for name in only)]
     for case in cases:
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
         correct = run_core(result, case.plant)
+        off = correct if case.plant == vehicle else None  # the same run: nothing to learn
         row = {"preset": preset, "case": case, "off": case_accuracy(
-            case, vehicle, seed, result=result, correct=correct)}
+            case, vehicle, seed, result=result, correct=correct, run=off)}
         for model in models:
             config = LoadEstimationConfig(enabled=True, model=model)
             row[model] = case_accuracy(case, vehicle, seed, result=result, correct=correct,
@@ -172,12 +176,11 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
                 end = pipeline.load.vehicle()
                 row[model].update(gradient=math.degrees(roll_gradient(end)),
                                   h_s=end.roll_moment_arm, K_phi=end.roll_stiffness)
-        rows.append(row)
-    return rows
+        yield row
 
 
 def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
-                 models: tuple[str, ...], learned: bool) -> None:
+                 models: tuple[str, ...], learned: bool, only: tuple[str, ...] = ()) -> None:
     """Print the family table and the acceptance summary."""
     print(f"mismatch family, seed {seed}; roll RMSE [deg] from 30 s on (parameter, cab and "
           "nominal cases, normal driving), whole run (low speed); against the IMU body's roll")
@@ -186,7 +189,7 @@ def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
           f"{'true':>5s} {'h_s':>5s} {'K_phi':>7s}")
     failures: list[str] = []
     for preset in presets:
-        for row in family_rows(preset, groups, seed, models, learned):
+        for row in family_rows(preset, groups, seed, models, learned, only):
             case, off = row["case"], row["off"]
             true = math.degrees(roll_gradient(case.plant))
             for model in models:
@@ -232,12 +235,15 @@ def main() -> None:
     parser.add_argument("--presets", default=",".join(PRESETS))
     parser.add_argument("--models", default="configured", help=f"among {MODELS}")
     parser.add_argument("--seed", type=int, default=0, help="seed of --family")
+    parser.add_argument("--cases", default="",
+                        help="--family: only cases whose names contain one of these (comma-sep.)")
     parser.add_argument("--learned", action="store_true",
                         help="--family: also the learned roll gradient, h_s, K_phi (slower)")
     args = parser.parse_args()
     if args.family:
         print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),
-                     tuple(args.models.split(",")), args.learned)
+                     tuple(args.models.split(",")), args.learned,
+                     tuple(n for n in args.cases.split(",") if n))
         return
     compare(args.seeds)
     straight_drift(args.straight_minutes)

@@ -72,7 +72,7 @@ def alternatives(result: Any, vehicle: VehicleParams, run: dict[str, np.ndarray]
 
 def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
                   result: Any = None, correct: dict[str, np.ndarray] | None = None,
-                  **configs: Any) -> dict[str, float]:
+                  run: dict[str, np.ndarray] | None = None, **configs: Any) -> dict[str, float]:
     """Roll RMSE [deg] of one mismatch case (:class:`roll_predictor.plant.mismatch.MismatchCase`).
 
     The filter is configured with ``configured`` (and ``configs`` for :func:`run_core`); the
@@ -84,14 +84,15 @@ def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
     share of moving steps with an active estimate (whole run), ``max_step`` [deg] the largest
     change of the published roll between consecutive active steps (from
     :data:`SETTLE_AFTER_START` s after each start of the estimate: its first updates move it
-    from the level-road start). ``result`` (the case's simulation for ``seed``) and
-    ``correct`` (the correctly configured run over it) may be given to compare several
-    configurations on one simulation.
+    from the level-road start). ``result`` (the case's simulation for ``seed``),
+    ``correct`` (the correctly configured run over it) and ``run`` (the run to score) may be
+    given to compare several configurations on one simulation.
     """
     if result is None:
         from .plant import simulate
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
-    run = run_core(result, configured, **configs)
+    if run is None:
+        run = run_core(result, configured, **configs)
     if correct is None:
         correct = run_core(result, case.plant, **{k: v for k, v in configs.items()
                                                   if k != "load_estimation_config"})
