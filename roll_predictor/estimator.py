@@ -36,8 +36,8 @@ speed_hysteresis``, keeping the learned biases.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from typing import Mapping, Sequence
+from dataclasses import dataclass
+from typing import ClassVar, Mapping, Sequence
 
 import numpy as np
 from filterpy.kalman import predict as kf_predict
@@ -46,6 +46,7 @@ from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
 from .model import PHI, continuous_matrices, mass_matrix
+from .ranges import check_settings, setting
 from .vehicle import GRAVITY, VehicleParams
 
 DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 10
@@ -61,18 +62,6 @@ DISTURBANCE_MODES: tuple[str, ...] = ("decay", "hold")
 _BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
 
 
-def _positive(obj: object, prefix: str, allow_zero: tuple[str, ...] = ()) -> None:
-    for f in fields(obj):
-        value = getattr(obj, f.name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            continue
-        low_ok = value >= 0.0 if f.name in allow_zero else value > 0.0
-        if not math.isfinite(value) or not low_ok or value > f.metadata.get("max", math.inf):
-            bound = ">= 0" if f.name in allow_zero else "> 0"
-            limit = f.metadata.get("max", math.inf)
-            raise ValueError(f"{prefix}{f.name} = {value} must be finite, {bound} and <= {limit}")
-
-
 @dataclass(frozen=True)
 class FilterNoise:
     """Noise model of the filter (parameters ``filter.*``).
@@ -81,85 +70,105 @@ class FilterNoise:
     standard deviation of one sample, used when a message carries no covariance.
     """
 
-    lateral_force_psd: float = field(default=1.0e5, metadata={"max": 1e12})  # N² s
-    disturbance_force_std: float = field(default=2.0e4, metadata={"max": 1e6})  # N
-    disturbance_moment_std: float = field(default=2.0e4, metadata={"max": 1e7})  # N m
-    disturbance_time_constant: float = field(default=1.0, metadata={"max": 1000.0})  # s
-    yaw_moment_psd: float = field(default=1.0e5, metadata={"max": 1e13})  # (N m)² s
-    roll_moment_psd: float = field(default=1.0e4, metadata={"max": 1e13})  # (N m)² s
-    steer_psd: float = field(default=1.0e-6, metadata={"max": 1.0})  # rad² s
-    accel_bias_psd: float = field(default=1.0e-5, metadata={"max": 1.0})  # (m/s²)²/s
-    yaw_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
-    roll_gyro_bias_psd: float = field(default=1.0e-8, metadata={"max": 1.0})  # (rad/s)²/s
-    yaw_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
-    roll_rate_std: float = field(default=0.003, metadata={"max": 1.0})  # rad/s
-    lateral_accel_std: float = field(default=0.08, metadata={"max": 10.0})  # m/s²
-    bank_rate_std: float = field(default=0.006, metadata={"max": 1.0})  # rad/s
-    bank_rate_time_constant: float = field(default=2.0, metadata={"max": 1000.0})  # s
-    bank_time_constant: float = field(default=300.0, metadata={"max": 1e6})  # s
+    PREFIX: ClassVar[str] = "filter"
+
+    lateral_force_psd: float = setting(
+        "process noise: PSD of unmodelled lateral force",
+        "N^2 s", 0.0, 1e12, low_exclusive=True, default=1.0e5)
+    disturbance_force_std: float = setting(
+        "steady-state std of the lateral tyre-force disturbance d_F (Gauss-Markov state)",
+        "N", 0.0, 1e6, low_exclusive=True, default=2.0e4)
+    disturbance_moment_std: float = setting(
+        "steady-state std of the yaw-moment disturbance d_M (Gauss-Markov state)",
+        "N m", 0.0, 1e7, low_exclusive=True, default=2.0e4)
+    disturbance_time_constant: float = setting(
+        "correlation time of the tyre-force disturbances",
+        "s", 0.0, 1000.0, low_exclusive=True, default=1.0)
+    yaw_moment_psd: float = setting(
+        "process noise: PSD of unmodelled yaw moment",
+        "(N m)^2 s", 0.0, 1e13, low_exclusive=True, default=1.0e5)
+    roll_moment_psd: float = setting(
+        "process noise: PSD of unmodelled roll moment",
+        "(N m)^2 s", 0.0, 1e13, low_exclusive=True, default=1.0e4)
+    steer_psd: float = setting(
+        "process noise: PSD of the road-wheel angle error",
+        "rad^2 s", 0.0, 1.0, low_exclusive=True, default=1.0e-6)
+    accel_bias_psd: float = setting(
+        "random-walk PSD of the lateral accelerometer bias (slow drift; road bank has "
+        "its own state)",
+        "(m/s^2)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-5)
+    yaw_gyro_bias_psd: float = setting(
+        "random-walk PSD of the yaw gyro bias",
+        "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-8)
+    roll_gyro_bias_psd: float = setting(
+        "random-walk PSD of the roll gyro bias",
+        "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-8)
+    yaw_rate_std: float = setting(
+        "yaw-rate noise std of one sample (when the message has no covariance)",
+        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.003)
+    roll_rate_std: float = setting(
+        "roll-rate noise std of one sample (when the message has no covariance)",
+        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.003)
+    lateral_accel_std: float = setting(
+        "lateral specific-force noise std of one sample (when the message has no covariance)",
+        "m/s^2", 0.0, 10.0, low_exclusive=True, default=0.08)
+    bank_rate_std: float = setting(
+        "steady-state std of the road-bank rate (Gauss-Markov state)",
+        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.006)
+    bank_rate_time_constant: float = setting(
+        "correlation time of the road-bank rate (how long a bank transition lasts)",
+        "s", 0.0, 1000.0, low_exclusive=True, default=2.0)
+    bank_time_constant: float = setting(
+        "time over which an estimated road bank relaxes to a level road without evidence",
+        "s", 0.0, 1e6, low_exclusive=True, default=300.0)
 
     def __post_init__(self) -> None:
-        """Validate: every entry finite and positive."""
-        _positive(self, "filter.")
+        """Validate: every entry finite, positive and at most its maximum."""
+        check_settings(self)
 
     def measurement_std(self, channel: str) -> float:
         """Default standard deviation of one sample of ``channel``."""
         return float(getattr(self, f"{channel}_std"))
 
 
-#: Ranges :class:`EstimatorConfig` enforces: field -> (low, high, unit).
-ESTIMATOR_RANGES: dict[str, tuple[float, float, str]] = {
-    "min_speed": (0.5, 50.0, "m/s"),
-    "speed_hysteresis": (0.0, 20.0, "m/s"),
-    "gate_threshold": (0.0, 1e6, ""),
-    "max_consecutive_rejections": (1, 100000, ""),
-}
-
-
 @dataclass(frozen=True)
 class EstimatorConfig:
-    """Configuration of :class:`RollEstimator`.
+    """Configuration of :class:`RollEstimator` (parameters ``filter.*``, ``imu.*``)."""
 
-    Attributes:
-        mounting: IMU mounting model.
-        use_roll_rate: update with the roll-rate gyro (adds the roll-gyro bias state).
-        min_speed: below this speed [m/s] the model is not propagated.
-        speed_hysteresis: re-entry needs ``min_speed + speed_hysteresis`` [m/s].
-        gate_threshold: per-channel chi-square (1 dof) gate on the normalised innovation
-            squared; 0 disables gating.
-        max_consecutive_rejections: after this many rejections in a row a channel is accepted
-            again, so a persistent change is followed instead of ignored.
-        initial_std: initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s],
-            phi [rad].
-        initial_bias_std: initial standard deviations of b_ay [m/s²], b_gz, b_gx [rad/s].
-        initial_bank_std: initial standard deviations of the bank [rad] and its rate [rad/s]
-            (the filter starts on a nearly level, steady road).
-        noise: the noise model.
-    """
+    PREFIX: ClassVar[str] = "filter"
 
     mounting: ImuMounting = ImuMounting()
-    use_roll_rate: bool = True
-    min_speed: float = 3.0
-    speed_hysteresis: float = 0.5
-    gate_threshold: float = 30.0
-    max_consecutive_rejections: int = 25
-    initial_std: tuple[float, float, float, float] = (0.02, 0.05, 0.05, 0.02)
-    initial_bias_std: tuple[float, float, float] = (0.5, 0.01, 0.01)
-    initial_bank_std: tuple[float, float] = (0.002, 0.0005)
+    use_roll_rate: bool = setting(
+        "update with the roll-rate gyro (angular_velocity.x); false for chassis",
+        name="imu.use_roll_rate", read_only=True, default=True)
+    min_speed: float = setting("below this speed the model is not propagated", "m/s", 0.5, 50.0,
+                               default=3.0)
+    speed_hysteresis: float = setting("re-entry needs min_speed + speed_hysteresis", "m/s",
+                                      0.0, 20.0, default=0.5)
+    gate_threshold: float = setting(
+        "per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables "
+        "gating", "", 0.0, 1e6, default=30.0)
+    max_consecutive_rejections: int = setting(
+        "after this many rejections in a row a channel is accepted again, so a persistent "
+        "change is followed instead of ignored", "", 1, 100000, default=25)
+    initial_std: tuple[float, float, float, float] = setting(
+        "initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s], phi [rad]",
+        "", 0.0, low_exclusive=True, ros=False, default=(0.02, 0.05, 0.05, 0.02))
+    initial_bias_std: tuple[float, float, float] = setting(
+        "initial standard deviations of b_ay [m/s^2], b_gz, b_gx [rad/s]", "", 0.0,
+        low_exclusive=True, ros=False, default=(0.5, 0.01, 0.01))
+    initial_bank_std: tuple[float, float] = setting(
+        "initial standard deviations of the bank [rad] and its rate [rad/s] (the filter starts "
+        "on a nearly level, steady road)", "", 0.0, low_exclusive=True, ros=False,
+        default=(0.002, 0.0005))
     noise: FilterNoise = FilterNoise()
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the field."""
+        check_settings(self)
         if self.use_roll_rate and not self.mounting.has_roll_rate:
             raise ValueError("filter.use_roll_rate = true needs a mounting with a roll-rate "
                              "channel (imu.mounting 'body' or 'gravity_compensated')")
-        for name, (low, high, _) in ESTIMATOR_RANGES.items():
-            value = getattr(self, name)
-            if not math.isfinite(value) or not low <= value <= high:
-                raise ValueError(f"filter.{name} = {value} is outside [{low}, {high}]")
-        for name in ("initial_std", "initial_bias_std", "initial_bank_std"):
-            if not all(math.isfinite(v) and v > 0 for v in getattr(self, name)):
-                raise ValueError(f"filter.{name} entries must be finite and > 0")
 
 
 @dataclass(frozen=True)

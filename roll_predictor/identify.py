@@ -218,7 +218,7 @@ def load_recording(path: str | Path, parameters: Sequence[str | Path] = ()) -> R
     from .pipeline import rotation_matrix
 
     plan = make_plan(path, load_parameters(list(parameters)))
-    inputs = plan.configs[4]
+    inputs = plan.configs.inputs
     rotation = rotation_matrix(*inputs.imu_rotation)
     return _recording_from_events(samples(plan, rotation), str(path), rotation,
                                   inputs.steering_offset, inputs.steering_ratio)
@@ -817,7 +817,7 @@ def _verdicts(fit: _Fit, config: IdentifyConfig) -> list[ParameterEstimate]:
             others = [j for j in range(n) if j != i]
             j = max(others, key=lambda k: abs(corr[i, k]))
             partner, rho = fit.names[j], float(corr[i, j])
-        out.append(ParameterEstimate(name, str(FIELD_SPECS[name]["unit"]), value, lower, upper,
+        out.append(ParameterEstimate(name, FIELD_SPECS[name].unit, value, lower, upper,
                                      getattr(fit.problem.base, name), not reason, reason,
                                      partner, rho))
     return out
@@ -832,7 +832,7 @@ def _unexcited(base: VehicleParams, names: Sequence[str], segments: list[Segment
     else:
         reason = (f"no driving segment of >= {config.min_segment:g} s at >= "
                   f"{config.min_speed:g} m/s")
-    return [ParameterEstimate(n, str(FIELD_SPECS[n]["unit"]), math.nan, math.nan, math.nan,
+    return [ParameterEstimate(n, FIELD_SPECS[n].unit, math.nan, math.nan, math.nan,
                               getattr(base, n), False, reason) for n in names]
 
 

@@ -55,128 +55,104 @@ from __future__ import annotations
 import math
 from collections import OrderedDict, deque
 from dataclasses import dataclass, fields, replace
-from typing import Any, Callable
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 from scipy.linalg import expm
 
 from .estimator import N_DYNAMIC
 from .measurement import ImuMounting, Mounting
-from .ranges import check_number
+from .ranges import check_settings, setting
 from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
 
 METHODS: tuple[str, ...] = ("rls", "ekf")
-
-_RANGES: dict[str, tuple[float, float, str]] = {
-    "forgetting_time": (1.0, 1.0e5, "s"),
-    "equation_noise_std": (1.0e-3, 1.0e7, "N m"),
-    "random_walk": (0.0, 10.0, "1/sqrt(s)"),
-    "sample_period": (0.001, 10.0, "s"),
-    "band_low": (0.001, 5.0, "Hz"),
-    "band_high": (0.05, 50.0, "Hz"),
-    "excitation_window": (0.05, 600.0, "s"),
-    "min_lateral_excitation": (0.0, 20.0, "m/s^2"),
-    "min_roll_rate_excitation": (0.0, 1.0, "rad/s"),
-    "min_speed": (0.0, 100.0, "m/s"),
-    "max_ltr": (0.05, 2.0, ""),
-    "update_period": (0.01, 3600.0, "s"),
-    "min_relative_change": (0.0, 1.0, ""),
-    "rebuild_change": (0.0, 10.0, ""),
-    "max_rebuild_time": (0.0, 600.0, "s"),
-    "rebuild_steps_per_update": (2, 100000, ""),
-    "checkpoint_std": (0.0, 5.0, "m"),
-    "min_roll_moment_arm": (0.01, 5.0, "m"),
-    "max_roll_moment_arm": (0.01, 5.0, "m"),
-    "initial_std": (1.0e-3, 5.0, "m"),
-}
 
 
 @dataclass(frozen=True)
 class LoadEstimationConfig:
     """Configuration of the online load estimation (parameters ``load_estimation.*``).
 
-    Attributes:
-        enabled: learn the load online (off: the configured vehicle is used as is).
-        method: ``'rls'`` or ``'ekf'`` (see the module docstring).
-        empty_preset: vehicle preset of load fraction 0 (the load model).
-        full_preset: vehicle preset of load fraction 1.
-        forgetting_time: RLS forgetting time constant [s] of excited driving.
-        equation_noise_std: RLS equation-error standard deviation [N m] per sample.
-        random_walk: EKF random walk of the load fraction [1/sqrt(s)] while excited.
-        sample_period: RLS regression sample period [s] (decorrelates the band-passed samples).
-        band_low: high-pass corner of the regression band-pass [Hz].
-        band_high: low-pass corner of the regression band-pass [Hz].
-        excitation_window: time constant [s] of the excitation RMS.
-        min_lateral_excitation: minimum RMS of the band-passed lateral specific force [m/s²].
-        min_roll_rate_excitation: minimum RMS of the band-passed roll rate [rad/s].
-        min_speed: no learning below this speed [m/s].
-        max_ltr: no learning while the filter's |LTR| exceeds this.
-        update_period: period [s] (message time) of feeding the vehicle back to the filter.
-        min_relative_change: feed back only when a vehicle field changed by more than this
-            fraction.
-        rebuild_change: a feedback that changes h_s by more than this fraction rebuilds the
-            filter from its checkpoint at a moment without lateral excitation (see
-            ``checkpoint_std``), replaying the samples since with the new vehicle (what the
-            wrong vehicle taught the filter's accelerometer bias and side slip in the meantime
-            is discarded).
-        max_rebuild_time: longest replay [s]; older checkpoints are dropped (plain swap).
-        rebuild_steps_per_update: recorded filter steps a rebuild replays per live filter step
-            (a shadow filter catches up while the live one runs on with the new vehicle and
-            takes over its state when it has; the backlog shrinks by this minus one per
-            step, so a rebuild takes ``max_rebuild_time / (this - 1)`` [s] at most,
-            whatever the IMU rate).
-        checkpoint_std: the rebuild checkpoint moves on only while the h_s standard deviation
-            is at most this [m]: before, the filter's state (above all its accelerometer
-            bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the
-            start of the drive (or the oldest unexcited step within ``max_rebuild_time``).
-        min_roll_moment_arm: lower bound of the estimate [m].
-        max_roll_moment_arm: upper bound of the estimate [m].
-        initial_std: prior standard deviation of h_s [m] around the configured vehicle.
+    Read-only settings are fixed at start-up: the method and load model, and what the estimator
+    builds once (band-pass, excitation filter, bounds, prior, replay window); the others are
+    read at every step, so the node applies them at run time.
     """
 
-    enabled: bool = False
-    method: str = "rls"
-    empty_preset: str = "paper_unloaded"
-    full_preset: str = "paper_loaded"
-    forgetting_time: float = 120.0
-    equation_noise_std: float = 300.0
-    random_walk: float = 0.02
-    sample_period: float = 0.1
-    band_low: float = 0.03
-    band_high: float = 1.5
-    excitation_window: float = 2.0
-    min_lateral_excitation: float = 0.25
-    min_roll_rate_excitation: float = 0.0005
-    min_speed: float = 5.0
-    max_ltr: float = 0.6
-    update_period: float = 1.0
-    min_relative_change: float = 0.01
-    rebuild_change: float = 0.0
-    max_rebuild_time: float = 30.0
-    rebuild_steps_per_update: int = 25
-    checkpoint_std: float = 0.05
-    min_roll_moment_arm: float = 0.3
-    max_roll_moment_arm: float = 1.2
-    initial_std: float = 0.3
+    PREFIX: ClassVar[str] = "load_estimation"
+
+    enabled: bool = setting(
+        "learn the load online (off: the configured vehicle is used as is)",
+        read_only=True, default=False)
+    method: str = setting(
+        "estimator of the roll moment: rls (recursive least squares with forgetting) or ekf "
+        "(output-error extended Kalman filter); see docs/load_estimation.md",
+        choices=METHODS, read_only=True, default="rls")
+    empty_preset: str = setting(
+        "vehicle preset of load fraction 0 (the load model)",
+        choices=tuple(PRESETS), read_only=True, default="paper_unloaded")
+    full_preset: str = setting(
+        "vehicle preset of load fraction 1",
+        choices=tuple(PRESETS), read_only=True, default="paper_loaded")
+    forgetting_time: float = setting(
+        "RLS forgetting time constant of excited driving", "s", 1.0, 1.0e5, default=120.0)
+    equation_noise_std: float = setting(
+        "RLS equation-error standard deviation per sample",
+        "N m", 0.001, 1.0e7, default=300.0)
+    random_walk: float = setting(
+        "EKF random walk of the load fraction while excited", "1/sqrt(s)", 0.0, 10.0, default=0.02)
+    sample_period: float = setting(
+        "RLS regression sample period (decorrelates the band-passed samples)",
+        "s", 0.001, 10.0, default=0.1)
+    band_low: float = setting(
+        "high-pass corner of the regression band-pass",
+        "Hz", 0.001, 5.0, read_only=True, default=0.03)
+    band_high: float = setting(
+        "low-pass corner of the regression band-pass",
+        "Hz", 0.05, 50.0, read_only=True, default=1.5)
+    excitation_window: float = setting(
+        "time constant of the excitation RMS", "s", 0.05, 600.0, read_only=True, default=2.0)
+    min_lateral_excitation: float = setting(
+        "minimum RMS of the band-passed lateral specific force", "m/s^2", 0.0, 20.0, default=0.25)
+    min_roll_rate_excitation: float = setting(
+        "minimum RMS of the band-passed roll rate", "rad/s", 0.0, 1.0, default=0.0005)
+    min_speed: float = setting("no learning below this speed", "m/s", 0.0, 100.0, default=5.0)
+    max_ltr: float = setting(
+        "no learning while the filter's |LTR| exceeds this", "", 0.05, 2.0, default=0.6)
+    update_period: float = setting(
+        "period (message time) of feeding the vehicle back to the filter",
+        "s", 0.01, 3600.0, default=1.0)
+    min_relative_change: float = setting(
+        "feed back only when a vehicle field changed by more than this fraction",
+        "", 0.0, 1.0, default=0.01)
+    rebuild_change: float = setting(
+        "a feedback that changes h_s by more than this fraction rebuilds the filter from its "
+        "checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the "
+        "samples since with the new vehicle (what the wrong vehicle taught the filter's "
+        "accelerometer bias and side slip in the meantime is discarded)",
+        "", 0.0, 10.0, default=0.0)
+    max_rebuild_time: float = setting(
+        "longest replay; older checkpoints are dropped (plain swap)",
+        "s", 0.0, 600.0, read_only=True, default=30.0)
+    rebuild_steps_per_update: int = setting(
+        "recorded filter steps a rebuild replays per live filter step (a shadow filter catches up "
+        "while the live one runs on with the new vehicle and takes over its state when it has; "
+        "the backlog shrinks by this minus one per step, so a rebuild takes max_rebuild_time / "
+        "(this - 1) at most, whatever the IMU rate)", "", 2, 100000, default=25)
+    checkpoint_std: float = setting(
+        "the rebuild checkpoint moves on only while the h_s standard deviation is at most this: "
+        "before, the filter's state (above all its accelerometer bias) is shaped by a vehicle "
+        "that may be wrong, so a rebuild goes back to the start of the drive (or the oldest "
+        "unexcited step within max_rebuild_time)", "m", 0.0, 5.0, default=0.05)
+    min_roll_moment_arm: float = setting(
+        "lower bound of the estimate", "m", 0.01, 5.0, read_only=True, default=0.3)
+    max_roll_moment_arm: float = setting(
+        "upper bound of the estimate", "m", 0.01, 5.0, read_only=True, default=1.2)
+    initial_std: float = setting(
+        "prior standard deviation of h_s around the configured vehicle",
+        "m", 0.001, 5.0, read_only=True, default=0.3)
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names ``load_estimation.<field>`` and range."""
-        if not isinstance(self.enabled, bool):
-            raise ValueError(f"load_estimation.enabled must be true or false, "
-                             f"got {self.enabled!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"load_estimation.method = {self.method!r} must be one of "
-                             f"{list(METHODS)}")
-        for name in ("empty_preset", "full_preset"):
-            if getattr(self, name) not in PRESETS:
-                raise ValueError(f"load_estimation.{name} = {getattr(self, name)!r} must be one "
-                                 f"of {sorted(PRESETS)}")
-        for name, (low, high, unit) in _RANGES.items():
-            check_number("load_estimation", name, getattr(self, name), low, high, unit)
-        if (isinstance(self.rebuild_steps_per_update, float)
-                and not self.rebuild_steps_per_update.is_integer()):
-            raise ValueError(f"load_estimation.rebuild_steps_per_update = "
-                             f"{self.rebuild_steps_per_update!r} must be an integer")
+        check_settings(self)
         if self.min_roll_moment_arm >= self.max_roll_moment_arm:
             raise ValueError(f"load_estimation.min_roll_moment_arm = "
                              f"{self.min_roll_moment_arm} m must be below "

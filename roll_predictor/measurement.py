@@ -32,12 +32,13 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
-from typing import Sequence
+from typing import ClassVar, Sequence
 
 import numpy as np
 
 from .model import PHI, PHI_DOT, R
 from .model import ay_row as model_ay_row
+from .ranges import check_settings, setting
 from .vehicle import GRAVITY
 
 CHANNELS: tuple[str, ...] = ("yaw_rate", "roll_rate", "lateral_accel")
@@ -51,33 +52,23 @@ class Mounting(str, Enum):
     GRAVITY_COMPENSATED = "gravity_compensated"
 
 
-#: Allowed IMU height above the roll axis [m] (``imu.lever_arm``).
-LEVER_ARM_RANGE: tuple[float, float] = (-3.0, 3.0)
-
-
 @dataclass(frozen=True)
 class ImuMounting:
-    """IMU mounting model.
+    """IMU mounting model (parameters ``imu.mounting``, ``imu.lever_arm``)."""
 
-    Attributes:
-        kind: one of :class:`Mounting`.
-        lever_arm: height of the IMU above the roll axis [m] (sprung mountings only).
-    """
+    PREFIX: ClassVar[str] = "imu"
 
-    kind: Mounting = Mounting.BODY
-    lever_arm: float = 0.3
+    kind: Mounting = setting(
+        "IMU mounting model: body (on the sprung mass, raw specific force), chassis (does not "
+        "roll), gravity_compensated", choices=tuple(m.value for m in Mounting),
+        name="imu.mounting", read_only=True, default=Mounting.BODY)
+    lever_arm: float = setting("height of the IMU above the roll axis (sprung mountings)", "m",
+                               -3.0, 3.0, default=0.3)
 
     def __post_init__(self) -> None:
         """Validate; ``ValueError`` names the field and range."""
-        try:
-            object.__setattr__(self, "kind", Mounting(self.kind))
-        except ValueError:
-            raise ValueError(f"imu.mounting = {self.kind!r} must be one of "
-                             f"{[m.value for m in Mounting]}") from None
-        low, high = LEVER_ARM_RANGE
-        if not math.isfinite(self.lever_arm) or not low <= self.lever_arm <= high:
-            raise ValueError(f"imu.lever_arm = {self.lever_arm} m is outside "
-                             f"[{low:g}, {high:g}] m")
+        check_settings(self)
+        object.__setattr__(self, "kind", Mounting(self.kind))
 
     @property
     def has_roll_rate(self) -> bool:

@@ -2,53 +2,56 @@
 
 One table, :func:`parameter_table`, describes every ROS parameter of the ``roll_predictor`` node:
 name, type, default, allowed range or choices, unit, description, whether it is read-only
-(structural: fixed at start-up) and so whether it can change at run time. Defaults, ranges and
-descriptions are taken from the core dataclasses wherever they carry them:
+(structural: fixed at start-up) and so whether it can change at run time. It is built
+generically from the ``setting(...)`` declarations of the configuration dataclasses
+(:mod:`roll_predictor.ranges`): the six of :class:`~roll_predictor.configs.Configs`, with their
+nested ``ImuMounting`` and ``FilterNoise``, and the node's own :class:`NodeConfig`. The one
+parameter that is no field is ``vehicle_preset``: it selects the defaults of ``vehicle.*``.
 
-========================  ===============================================================
-``vehicle.*``             :data:`roll_predictor.vehicle.FIELD_SPECS`; defaults from the preset
-``filter.*`` (noise)      :class:`~roll_predictor.estimator.FilterNoise` (defaults, ``max``)
-``filter.*`` (gating)     :class:`~roll_predictor.estimator.EstimatorConfig` (defaults, docs)
-``prediction.*``          :class:`~roll_predictor.prediction.PredictionConfig` (``_RANGES``)
-``warning.*``             :class:`~roll_predictor.warning.WarningConfig` (``warning._RANGES``)
-``steering.*``, ...       :class:`~roll_predictor.pipeline.InputConfig` (defaults, docs)
-``load_estimation.*``     :class:`~roll_predictor.load_estimation.LoadEstimationConfig`
-                          (defaults, docs, ``load_estimation._RANGES``)
-========================  ===============================================================
+How to add a parameter: declare the field with ``setting(...)`` in its configuration dataclass
+(see :mod:`roll_predictor.ranges` for the example and the options), e.g.::
 
-Ranges the dataclasses only enforce inside ``__post_init__`` (EstimatorConfig, InputConfig,
-ImuMounting) are repeated here; ``test/test_params.py`` checks that both agree.
+    max_gap: float = setting("an IMU gap longer than this re-initialises the filter", "s",
+                             0.001, 60.0, default=0.5)
+
+and regenerate ``config/roll_predictor.yaml`` (``python -m roll_predictor.params yaml >
+config/roll_predictor.yaml``) and the README table (``python -m roll_predictor.params
+markdown``). Nothing here changes: the table, descriptors, YAML, README table and
+:func:`configs_from_parameters` follow the declaration.
+
+Table order: by name section (:data:`SECTIONS`; sections not listed follow in declaration
+order), within a section the settings of nested configurations first, then by source in data
+flow order (node, vehicle, inputs, estimator, prediction, warning, load estimation), then in
+field order.
 
 The same table serves the node (descriptors, set-time validation), the README and the offline
 replay, which configures the identical core from YAML with :func:`flat_parameters_from_yaml` and
-:func:`configs_from_parameters` (the five core configurations) and
-:func:`load_estimation_from_parameters` (the sixth, :func:`pipeline_configs` gives all six in
-:class:`~roll_predictor.pipeline.RollPipeline`'s argument order).
+:func:`configs_from_parameters` (a :class:`~roll_predictor.configs.Configs`).
 """
 
 from __future__ import annotations
 
-import inspect
-import math
-import re
-from dataclasses import MISSING, dataclass, fields
+from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any, ClassVar, Iterable, Iterator, Mapping
 
 import yaml
 
-from . import load_estimation as load_module
-from . import warning as warning_module
-from .estimator import ESTIMATOR_RANGES, EstimatorConfig, FilterNoise
+from .configs import CONFIG_GROUPS, Configs
 from .load_estimation import LoadEstimationConfig, make_estimator
-from .measurement import LEVER_ARM_RANGE, ImuMounting, Mounting
-from .pipeline import INPUT_RANGES, InputConfig
-from .prediction import PredictionConfig
-from .vehicle import DEFAULT_PRESET, FIELD_NAMES, FIELD_SPECS, PRESETS, VehicleParams
-from .vehicle import from_overrides as vehicle_from_overrides
+from .measurement import Mounting
+from .ranges import (
+    check_settings,
+    declaration,
+    nested,
+    parameter_name,
+    setting,
+    settings,
+    within,
+)
+from .vehicle import DEFAULT_PRESET, PRESETS
 from .vehicle import preset as vehicle_preset
 from .vehicle import ros_parameters as vehicle_ros_parameters
-from .warning import WarningConfig
 
 #: Parameter types (the ROS ``ParameterType`` they map to in ``ros/parameters.py``).
 TYPES: tuple[str, ...] = ("bool", "integer", "double", "string", "double_array")
@@ -56,9 +59,51 @@ TYPES: tuple[str, ...] = ("bool", "integer", "double", "string", "double_array")
 STEERING_TYPES: tuple[str, ...] = ("float64", "joint_state")
 SPEED_TYPES: tuple[str, ...] = ("float64", "odometry", "twist_stamped")
 
-#: Groups of parameters and the configuration object each one feeds.
-GROUPS: tuple[str, ...] = ("vehicle", "estimator", "prediction", "warning", "inputs",
-                           "load_estimation", "node")
+#: Groups of parameters: the :class:`~roll_predictor.configs.Configs` field each one feeds, or
+#: ``node`` (:class:`NodeConfig`).
+GROUPS: tuple[str, ...] = CONFIG_GROUPS + ("node",)
+
+#: Order of the name sections (first dotted component, or the whole undotted name) in the table.
+SECTIONS: tuple[str, ...] = (
+    "vehicle_preset", "vehicle", "imu", "filter", "prediction", "warning", "steering", "speed",
+    "input_timeout", "max_gap", "load_estimation", "diagnostics_period", "frame_id")
+
+#: Sources of the table in data-flow order (see the module docstring).
+_SOURCE_ORDER: tuple[str, ...] = ("node", "vehicle", "inputs", "estimator", "prediction",
+                                  "warning", "load_estimation")
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """The node's own parameters: input message types, output frame, diagnostics period."""
+
+    PREFIX: ClassVar[str] = ""
+
+    steering_type: str = setting(
+        "message type on vehicle/steering_angle: std_msgs/Float64 or sensor_msgs/JointState",
+        choices=STEERING_TYPES, name="steering.type", read_only=True, default="float64")
+    steering_joint_name: str = setting(
+        "JointState joint whose position is the steering angle (steering.type joint_state)",
+        name="steering.joint_name", default="steering")
+    speed_type: str = setting(
+        "message type on vehicle/speed: std_msgs/Float64, nav_msgs/Odometry "
+        "(twist.twist.linear.x) or geometry_msgs/TwistStamped (twist.linear.x)",
+        choices=SPEED_TYPES, name="speed.type", read_only=True, default="float64")
+    diagnostics_period: float = setting("period of the /diagnostics report (ROS time)", "s",
+                                        0.05, 60.0, default=1.0)
+    frame_id: str = setting(
+        "vehicle frame of the outputs (child_frame_id of ~/state, frame_id of "
+        "~/lateral_acceleration)", default="base_link")
+
+    def __post_init__(self) -> None:
+        """Validate every field; ``ValueError`` names the parameter and its range."""
+        check_settings(self)
+
+
+#: LoadEstimationConfig fields fixed at start-up (declared ``read_only``); the others are read
+#: from the configuration at every step, so the node applies them at run time.
+LOAD_ESTIMATION_READ_ONLY: frozenset[str] = frozenset(
+    f.name for f in fields(LoadEstimationConfig) if declaration(f).read_only)
 
 
 @dataclass(frozen=True)
@@ -121,11 +166,7 @@ class ParamSpec:
         return coerced
 
     def _in_range(self, v: float) -> bool:
-        if not math.isfinite(v):
-            return False
-        if self.low is not None and (v < self.low or (self.low_exclusive and v == self.low)):
-            return False
-        return self.high is None or v <= self.high
+        return within(v, self.low, self.high, self.low_exclusive)
 
 
 def _show(value: Any) -> str:
@@ -155,255 +196,43 @@ def _coerce(spec: ParamSpec, value: Any) -> Any:
     raise ValueError(f"{spec.name} must be of type {kind}, got {value!r}")
 
 
-# --------------------------------------------------------------------------- docstrings
-_ATTR_LINE = re.compile(r"^(\s+)(\w+): (.*)$")
+def _param_spec(name: str, declared: Any, kind: str, value: Any, group: str) -> ParamSpec:
+    cast = {"integer": int, "bool": bool, "string": lambda v: getattr(v, "value", v),
+            "double_array": lambda v: tuple(float(x) for x in v)}.get(kind, float)
+    bound = int if kind == "integer" else float
+    low, high = (None if b is None else bound(b) for b in (declared.low, declared.high))
+    return ParamSpec(name, kind, cast(value), declared.description, declared.unit, low, high,
+                     declared.low_exclusive, tuple(declared.choices), declared.read_only, group)
 
 
-def attribute_docs(cls: type) -> dict[str, str]:
-    """One-line descriptions from the ``Attributes:`` section of a class docstring."""
-    doc = cls.__doc__ or ""
-    lines = doc.splitlines()
-    try:
-        start = next(i for i, line in enumerate(lines) if line.strip() == "Attributes:")
-    except StopIteration:
-        return {}
-    out: dict[str, str] = {}
-    indent, current = None, None
-    for line in lines[start + 1:]:
-        if not line.strip():
-            break
-        match = _ATTR_LINE.match(line)
-        if match and (indent is None or len(match.group(1)) == indent):
-            indent, current = len(match.group(1)), match.group(2)
-            out[current] = match.group(3).strip()
-        elif current is not None:
-            out[current] += " " + line.strip()
-    return out
+def _walk(config: Any, group: str, depth: int = 0) -> Iterator[tuple[int, ParamSpec]]:
+    """``(depth, spec)`` of every ROS setting of ``config`` and its nested configurations."""
+    for sub in nested(config):
+        yield from _walk(sub, group, depth + 1)
+    for name, declared, kind, value, _ in settings(config):
+        if declared.ros:
+            yield depth, _param_spec(name, declared, kind, value, group)
 
 
-def _clean(text: str) -> str:
-    """Strip bracketed units, reST backticks and the final full stop from a description."""
-    text = re.sub(r"\s*\[[^]]*\]", "", text).replace("``", "")
-    return text.strip().rstrip(".")
-
-
-def _field_default(cls: type, name: str) -> Any:
-    f = next(f for f in fields(cls) if f.name == name)
-    if f.default is not MISSING:
-        return f.default
-    return f.default_factory()  # type: ignore[misc]
-
-
-# --------------------------------------------------------------------------- groups
-#: Descriptions (and fallback units) of the noise model; FilterNoise keeps its units as source
-#: comments, read by :func:`field_comments`. A new field without an entry still gets a parameter.
-FILTER_NOISE_DOCS: dict[str, tuple[str, str]] = {
-    "lateral_force_psd": ("N^2 s", "process noise: PSD of unmodelled lateral force"),
-    "disturbance_force_std": ("N", "steady-state std of the lateral tyre-force disturbance "
-                              "d_F (Gauss-Markov state)"),
-    "disturbance_moment_std": ("N m", "steady-state std of the yaw-moment disturbance d_M "
-                               "(Gauss-Markov state)"),
-    "disturbance_time_constant": ("s", "correlation time of the tyre-force disturbances"),
-    "yaw_moment_psd": ("(N m)^2 s", "process noise: PSD of unmodelled yaw moment"),
-    "roll_moment_psd": ("(N m)^2 s", "process noise: PSD of unmodelled roll moment"),
-    "steer_psd": ("rad^2 s", "process noise: PSD of the road-wheel angle error"),
-    "accel_bias_psd": ("(m/s^2)^2/s", "random-walk PSD of the lateral accelerometer bias "
-                       "(slow drift; road bank has its own state)"),
-    "yaw_gyro_bias_psd": ("(rad/s)^2/s", "random-walk PSD of the yaw gyro bias"),
-    "roll_gyro_bias_psd": ("(rad/s)^2/s", "random-walk PSD of the roll gyro bias"),
-    "yaw_rate_std": ("rad/s", "yaw-rate noise std of one sample (when the message has no "
-                     "covariance)"),
-    "roll_rate_std": ("rad/s", "roll-rate noise std of one sample (when the message has no "
-                      "covariance)"),
-    "lateral_accel_std": ("m/s^2", "lateral specific-force noise std of one sample (when the "
-                          "message has no covariance)"),
-    "bank_rate_std": ("rad/s", "steady-state std of the road-bank rate (Gauss-Markov state)"),
-    "bank_rate_time_constant": ("s", "correlation time of the road-bank rate (how long a bank "
-                                "transition lasts)"),
-    "bank_time_constant": ("s", "time over which an estimated road bank relaxes to a level road "
-                           "without evidence"),
-}
-
-#: InputConfig fields exposed as parameters: field -> (parameter name, unit, low, high).
-INPUT_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
-    field: (name, unit, *INPUT_RANGES[field])
-    for field, (name, unit) in {"steering_ratio": ("steering.ratio", ""),
-                                "steering_offset": ("steering.offset", ""),
-                                "input_timeout": ("input_timeout", "s"),
-                                "max_gap": ("max_gap", "s")}.items()}
-
-
-def _vehicle_specs(preset_name: str) -> list[ParamSpec]:
-    base = vehicle_preset(preset_name)
-    out = [ParamSpec("vehicle_preset", "string", preset_name,
-                     "vehicle preset whose values are the defaults of vehicle.*",
-                     choices=tuple(PRESETS), read_only=True, group="vehicle")]
-    for name in FIELD_NAMES:
-        spec = FIELD_SPECS[name]
-        out.append(ParamSpec(f"vehicle.{name}", "double", float(getattr(base, name)),
-                             spec["description"], spec["unit"], float(spec["min"]),
-                             float(spec["max"]), group="vehicle"))
-    return out
-
-
-def _imu_specs() -> list[ParamSpec]:
-    mounting = ImuMounting()
-    docs = attribute_docs(InputConfig)
-    return [
-        ParamSpec("imu.mounting", "string", Mounting(mounting.kind).value,
-                  "IMU mounting model: body (on the sprung mass, raw specific force), chassis "
-                  "(does not roll), gravity_compensated", choices=tuple(m.value for m in Mounting),
-                  read_only=True, group="estimator"),
-        ParamSpec("imu.lever_arm", "double", float(mounting.lever_arm),
-                  "height of the IMU above the roll axis (sprung mountings)", "m",
-                  *LEVER_ARM_RANGE, group="estimator"),
-        ParamSpec("imu.rotation", "double_array",
-                  tuple(float(a) for a in _field_default(InputConfig, "imu_rotation")),
-                  _clean(docs.get("imu_rotation", "IMU orientation in the vehicle frame")), "rad",
-                  -math.pi, math.pi, group="inputs"),
-        ParamSpec("imu.use_roll_rate", "bool", bool(_field_default(EstimatorConfig,
-                                                                   "use_roll_rate")),
-                  "update with the roll-rate gyro (angular_velocity.x); false for chassis",
-                  read_only=True, group="estimator"),
-    ]
-
-
-def field_comments(cls: type) -> dict[str, str]:
-    """Trailing ``# comment`` of each field line in a class's source (units of FilterNoise)."""
-    try:
-        source = inspect.getsource(cls)
-    except (OSError, TypeError):
-        return {}
-    return {m.group(1): m.group(2).strip()
-            for m in re.finditer(r"^\s+(\w+): [^#\n]*#\s*([^\n]+)$", source, flags=re.M)}
-
-
-def _ascii_unit(unit: str) -> str:
-    return unit.replace("²", "^2").replace("³", "^3")
-
-
-def _filter_specs() -> list[ParamSpec]:
-    out = []
-    comments = field_comments(FilterNoise)
-    for f in fields(FilterNoise):
-        doc_unit, text = FILTER_NOISE_DOCS.get(f.name, ("", f"filter noise {f.name}"))
-        unit = f.metadata.get("unit") or _ascii_unit(comments.get(f.name, doc_unit))
-        text = f.metadata.get("description", text)
-        out.append(ParamSpec(f"filter.{f.name}", "double", float(f.default), text, unit, 0.0,
-                             float(f.metadata["max"]), low_exclusive=True, group="estimator"))
-    docs = attribute_docs(EstimatorConfig)
-    for name, (low, high, unit) in ESTIMATOR_RANGES.items():
-        default = _field_default(EstimatorConfig, name)
-        kind = "integer" if isinstance(default, int) else "double"
-        cast = int if kind == "integer" else float
-        text = _clean(docs[name])
-        out.append(ParamSpec(f"filter.{name}", kind, cast(default), text, unit, cast(low),
-                             cast(high), group="estimator"))
-    return out
-
-
-def _prediction_specs() -> list[ParamSpec]:
-    docs = attribute_docs(PredictionConfig)
-    ranges = PredictionConfig._RANGES
-    out = []
-    for f in fields(PredictionConfig):
-        spec, text = ranges[f.name], _clean(docs.get(f.name, f.name))
-        if "options" in spec:
-            out.append(ParamSpec(f"prediction.{f.name}", "string", f.default, text,
-                                 choices=tuple(spec["options"]), group="prediction"))
-        else:
-            out.append(ParamSpec(f"prediction.{f.name}", "double", float(f.default), text,
-                                 spec["unit"], float(spec["low"]), float(spec["high"]),
-                                 group="prediction"))
-    return out
-
-
-def _warning_specs() -> list[ParamSpec]:
-    docs = attribute_docs(WarningConfig)
-    ranges = warning_module._RANGES
-    out = []
-    for f in fields(WarningConfig):
-        low, high, unit = ranges[f.name]
-        text = _clean(docs.get(f.name, f.name))
-        out.append(ParamSpec(f"warning.{f.name}", "double", float(f.default), text, unit,
-                             float(low), float(high), group="warning"))
-    return out
-
-
-def _input_specs() -> list[ParamSpec]:
-    docs = attribute_docs(InputConfig)
-    derived = {name: ParamSpec(name, "double", float(_field_default(InputConfig, field_name)),
-                               _clean(docs[field_name]), unit, low, high, group="inputs")
-               for field_name, (name, unit, low, high) in INPUT_PARAMETERS.items()}
-    return [
-        ParamSpec("steering.type", "string", "float64",
-                  "message type on vehicle/steering_angle: std_msgs/Float64 or "
-                  "sensor_msgs/JointState", choices=STEERING_TYPES, read_only=True,
-                  group="node"),
-        ParamSpec("steering.joint_name", "string", "steering",
-                  "JointState joint whose position is the steering angle (steering.type "
-                  "joint_state)", group="node"),
-        derived["steering.ratio"],
-        derived["steering.offset"],
-        ParamSpec("speed.type", "string", "float64",
-                  "message type on vehicle/speed: std_msgs/Float64, nav_msgs/Odometry "
-                  "(twist.twist.linear.x) or geometry_msgs/TwistStamped (twist.linear.x)",
-                  choices=SPEED_TYPES, read_only=True, group="node"),
-        derived["input_timeout"],
-        derived["max_gap"],
-    ]
-
-
-#: LoadEstimationConfig fields fixed at start-up: the method and load model, and what the
-#: estimator builds once (band-pass, excitation filter, bounds, prior, replay window). The
-#: others are read from the configuration at every step, so the node applies them at run time.
-LOAD_ESTIMATION_READ_ONLY: frozenset[str] = frozenset({
-    "enabled", "method", "empty_preset", "full_preset", "band_low", "band_high",
-    "excitation_window", "max_rebuild_time", "min_roll_moment_arm", "max_roll_moment_arm",
-    "initial_std"})
-
-
-def _load_estimation_specs() -> list[ParamSpec]:
-    docs = attribute_docs(LoadEstimationConfig)
-    docs["method"] = ("estimator of the roll moment: rls (recursive least squares with "
-                      "forgetting) or ekf (output-error extended Kalman filter); see "
-                      "docs/load_estimation.md")
-    choices = {"method": load_module.METHODS, "empty_preset": tuple(PRESETS),
-               "full_preset": tuple(PRESETS)}
-    out = []
-    for f in fields(LoadEstimationConfig):
-        common = {"read_only": f.name in LOAD_ESTIMATION_READ_ONLY, "group": "load_estimation"}
-        name, text = f"load_estimation.{f.name}", _clean(docs.get(f.name, f.name))
-        if isinstance(f.default, bool):
-            out.append(ParamSpec(name, "bool", f.default, text, **common))
-        elif isinstance(f.default, str):
-            out.append(ParamSpec(name, "string", f.default, text, choices=choices[f.name],
-                                 **common))
-        else:
-            low, high, unit = load_module._RANGES[f.name]
-            kind = "integer" if isinstance(f.default, int) else "double"
-            cast = int if kind == "integer" else float
-            out.append(ParamSpec(name, kind, cast(f.default), text, unit, cast(low),
-                                 cast(high), **common))
-    return out
-
-
-def _node_specs() -> list[ParamSpec]:
-    return [
-        ParamSpec("diagnostics_period", "double", 1.0,
-                  "period of the /diagnostics report (ROS time)", "s", 0.05, 60.0),
-        ParamSpec("frame_id", "string", "base_link",
-                  "vehicle frame of the outputs (child_frame_id of ~/state, frame_id of "
-                  "~/lateral_acceleration)"),
-    ]
+def _section(name: str) -> str:
+    return name.split(".")[0]
 
 
 def parameter_table(preset_name: str = DEFAULT_PRESET) -> dict[str, ParamSpec]:
-    """Every node parameter, in declaration order; ``vehicle.*`` defaults from the preset."""
-    specs: Iterable[ParamSpec] = [
-        *_vehicle_specs(preset_name), *_imu_specs(), *_filter_specs(), *_prediction_specs(),
-        *_warning_specs(), *_input_specs(), *_load_estimation_specs(), *_node_specs()]
-    return {s.name: s for s in specs}
+    """Every node parameter, in table order; ``vehicle.*`` defaults from the preset."""
+    preset = ParamSpec("vehicle_preset", "string", preset_name,
+                       "vehicle preset whose values are the defaults of vehicle.*",
+                       choices=tuple(PRESETS), read_only=True, group="vehicle")
+    sources = {"node": NodeConfig(), **Configs(vehicle_preset(preset_name)).by_group()}
+    walked = [(0, preset)] + [item for group in _SOURCE_ORDER
+                              for item in _walk(sources[group], group)]
+    sections = list(SECTIONS) + [s for s in dict.fromkeys(_section(spec.name)
+                                                          for _, spec in walked)
+                                 if s not in SECTIONS]
+    order = sorted(range(len(walked)), key=lambda i: (
+        sections.index(_section(walked[i][1].name)), -walked[i][0],
+        _SOURCE_ORDER.index(walked[i][1].group), i))
+    return {walked[i][1].name: walked[i][1] for i in order}
 
 
 def defaults(preset_name: str = DEFAULT_PRESET) -> dict[str, Any]:
@@ -441,59 +270,39 @@ def unknown_parameters(flat: Mapping[str, Any]) -> list[str]:
     return sorted(k for k in flat if k not in table and k.split(".")[0] in prefixes)
 
 
-def configs_from_parameters(flat: Mapping[str, Any]
-                            ) -> tuple[VehicleParams, EstimatorConfig, PredictionConfig,
-                                       WarningConfig, InputConfig]:
-    """Core configurations from flat (dotted) parameters; missing ones take their defaults.
-
-    Raises ``ValueError`` naming the parameter and its allowed range (or the violated
-    cross-field rule) when a value or a combination is invalid, ``load_estimation.*``
-    included (its configuration: :func:`load_estimation_from_parameters`).
-    """
-    return pipeline_configs(flat)[:5]
-
-
-def load_estimation_from_parameters(flat: Mapping[str, Any]) -> LoadEstimationConfig:
-    """Return the :class:`LoadEstimationConfig` of flat parameters (``load_estimation.*``).
-
-    Checks everything :func:`configs_from_parameters` checks (``ValueError`` likewise).
-    """
-    return pipeline_configs(flat)[5]
+def _configured(base: Any, values: Mapping[str, Any]) -> Any:
+    """Return ``base`` with each ROS setting (nested ones included) taken from ``values``."""
+    changes = {}
+    for f in fields(base):
+        declared = declaration(f)
+        if declared is None:
+            changes[f.name] = _configured(getattr(base, f.name), values)
+        elif declared.ros:
+            changes[f.name] = values[parameter_name(type(base), f)]
+    return replace(base, **changes)
 
 
-def pipeline_configs(flat: Mapping[str, Any]) -> tuple[VehicleParams, EstimatorConfig,
-                                                       PredictionConfig, WarningConfig,
-                                                       InputConfig, LoadEstimationConfig]:
-    """All six configurations of :class:`~roll_predictor.pipeline.RollPipeline`, in order.
+def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
+    """Return the core configurations of flat (dotted) parameters; missing ones: defaults.
 
-    :func:`configs_from_parameters` plus the load estimation: ``RollPipeline(*pipeline_configs(
-    flat))`` is the core the node runs with the parameters ``flat``.
+    ``Configs.pipeline()`` is the core the node runs with the parameters ``flat``. Raises
+    ``ValueError`` naming the parameter and its allowed range (or the violated cross-field rule)
+    when a value or a combination is invalid.
     """
     p = checked_parameters(flat)
-    load = LoadEstimationConfig.from_mapping(_prefixed(p, "load_estimation"))
-    if load.enabled and (p["imu.mounting"] == Mounting.CHASSIS.value
-                         or not p["imu.use_roll_rate"]):
+    if p["load_estimation.enabled"] and (p["imu.mounting"] == Mounting.CHASSIS.value
+                                         or not p["imu.use_roll_rate"]):
         raise ValueError(
             f"load_estimation.enabled = true needs the roll-rate gyro on the sprung mass, "
             f"not imu.mounting = {p['imu.mounting']!r} with imu.use_roll_rate = "
             f"{str(p['imu.use_roll_rate']).lower()}: use imu.mounting 'body' or "
             f"'gravity_compensated' with imu.use_roll_rate true, or load_estimation.enabled "
             f"false")
-    vehicle = vehicle_from_overrides(vehicle_preset(p["vehicle_preset"]),
-                                     _prefixed(p, "vehicle"))
-    noise = FilterNoise(**{f.name: p[f"filter.{f.name}"] for f in fields(FilterNoise)})
-    mounting = ImuMounting(Mounting(p["imu.mounting"]), p["imu.lever_arm"])
-    estimator = EstimatorConfig(mounting=mounting, use_roll_rate=p["imu.use_roll_rate"],
-                                noise=noise,
-                                **{k: p[f"filter.{k}"] for k in ESTIMATOR_RANGES})
-    prediction = PredictionConfig(**{f.name: p[f"prediction.{f.name}"]
-                                     for f in fields(PredictionConfig)})
-    warning = WarningConfig(**{f.name: p[f"warning.{f.name}"] for f in fields(WarningConfig)})
-    inputs = InputConfig(imu_rotation=tuple(p["imu.rotation"]),
-                         **{k: p[name] for k, (name, *_) in INPUT_PARAMETERS.items()})
+    configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
+    load = configs.load_estimation
     if load.enabled:
-        make_estimator(load, vehicle, mounting)  # bounds valid on the load model
-    return vehicle, estimator, prediction, warning, inputs, load
+        make_estimator(load, configs.vehicle, configs.estimator.mounting)  # bounds: valid model
+    return configs
 
 
 def flatten(nested: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:

@@ -34,6 +34,7 @@ from .load_estimation import (
     relative_change,
 )
 from .prediction import Prediction, PredictionConfig, Predictor
+from .ranges import check_settings, setting
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
@@ -51,46 +52,32 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ])
 
 
-#: Ranges :class:`InputConfig` enforces: field -> (low, high) [SI units of the field].
-INPUT_RANGES: dict[str, tuple[float, float]] = {
-    "steering_ratio": (0.05, 100.0), "steering_offset": (-10.0, 10.0),
-    "input_timeout": (0.001, 60.0), "max_gap": (0.001, 60.0),
-    "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0)}
-
-
 @dataclass(frozen=True)
 class InputConfig:
-    """How raw inputs are turned into model inputs, and the time rules (seconds).
+    """How raw inputs are turned into model inputs, and the time rules (seconds)."""
 
-    Attributes:
-        steering_ratio: raw steering units per road-wheel radian (1 for a road-wheel angle,
-            e.g. 20 for a steering-wheel angle in rad).
-        steering_offset: raw steering value when the wheels point straight ahead.
-        imu_rotation: (roll, pitch, yaw) [rad] of the IMU frame in the vehicle frame.
-        input_timeout: steering or speed older than this [s] (message time) is stale.
-        max_gap: an IMU gap longer than this [s] re-initialises the filter.
-        backward_jump: an IMU stamp this much [s] before the previous one is a time jump
-            (reset), a smaller step back is an out-of-order sample (dropped).
-        steer_rate_time_constant: low-pass time constant [s] of the steering-rate estimate.
-    """
-
-    steering_ratio: float = 1.0
-    steering_offset: float = 0.0
-    imu_rotation: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    input_timeout: float = 0.5
-    max_gap: float = 0.5
-    backward_jump: float = 1.0
-    steer_rate_time_constant: float = 0.1
+    steering_ratio: float = setting(
+        "raw steering units per road-wheel radian (1 for a road-wheel angle, e.g. 20 for a "
+        "steering-wheel angle in rad)", "", 0.05, 100.0, name="steering.ratio", default=1.0)
+    steering_offset: float = setting("raw steering value when the wheels point straight ahead",
+                                     "", -10.0, 10.0, name="steering.offset", default=0.0)
+    imu_rotation: tuple[float, float, float] = setting(
+        "(roll, pitch, yaw) of the IMU frame in the vehicle frame", "rad", -math.pi, math.pi,
+        name="imu.rotation", default=(0.0, 0.0, 0.0))
+    input_timeout: float = setting("steering or speed older than this (message time) is stale",
+                                   "s", 0.001, 60.0, default=0.5)
+    max_gap: float = setting("an IMU gap longer than this re-initialises the filter", "s",
+                             0.001, 60.0, default=0.5)
+    backward_jump: float = setting(
+        "an IMU stamp this much before the previous one is a time jump (reset), a smaller step "
+        "back is an out-of-order sample (dropped)", "s", 0.0, 3600.0, ros=False, default=1.0)
+    steer_rate_time_constant: float = setting(
+        "low-pass time constant of the steering-rate estimate", "s", 0.0, 10.0, ros=False,
+        default=0.1)
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the parameter."""
-        for name, (low, high) in INPUT_RANGES.items():
-            value = getattr(self, name)
-            if not math.isfinite(value) or not low <= value <= high:
-                raise ValueError(f"{name} = {value} is outside [{low}, {high}]")
-        if len(self.imu_rotation) != 3 or not all(
-                math.isfinite(a) and abs(a) <= math.pi for a in self.imu_rotation):
-            raise ValueError("imu.rotation must be three finite angles in [-pi, pi] rad")
+        check_settings(self)
 
 
 @dataclass

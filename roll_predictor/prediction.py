@@ -55,8 +55,8 @@ from __future__ import annotations
 import contextlib
 import math
 from collections import OrderedDict
-from dataclasses import dataclass, fields, replace
-from typing import Sequence
+from dataclasses import dataclass, replace
+from typing import ClassVar, Sequence
 
 import numpy as np
 from scipy.special import ndtr
@@ -65,7 +65,7 @@ from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
-from .ranges import check_number
+from .ranges import check_settings, setting
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
 from .vehicle import GRAVITY, VehicleParams
 
@@ -76,73 +76,50 @@ DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
 
 
-def _num(low: float, high: float, unit: str) -> dict:
-    return {"low": low, "high": high, "unit": unit}
-
-
-def _choice(options: tuple[str, ...]) -> dict:
-    return {"options": options}
-
-
 @dataclass(frozen=True)
 class PredictionConfig:
-    """Configuration of :class:`Predictor` (parameters ``prediction.*``).
+    """Configuration of :class:`Predictor` (parameters ``prediction.*``)."""
 
-    Attributes:
-        horizon: prediction horizon [s].
-        step: propagation step [s]; ``horizon / step`` is rounded to a whole number of steps.
-        steering: ``'hold'`` or ``'extrapolate'`` (see the module docstring).
-        steer_rate_time_constant: decay time constant of the extrapolated steering rate [s].
-        limit: ``'ltr'`` (|LTR| >= ``ltr_limit``) or ``'roll'`` (|phi| >= ``roll_limit``, for
-            users without track geometry).
-        ltr_limit: LTR limit of the time to rollover (1 = wheel lift).
-        roll_limit: roll-angle limit [rad] of the ``'roll'`` alternative.
-        friction: ``'brush'`` (steer replaced by its brush-tyre equivalent, see the module
-            docstring) or ``'none'`` (plain linear prediction).
-        mu: tyre-road friction coefficient of the friction limit.
-        disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
-            along the horizon (see the module docstring).
-        speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
-        min_speed: below this speed [m/s] the 1/V model is not valid (no prediction).
-        period: the horizon is recomputed at most this often [s] of message time (0: every
-            filter step); between, the pipeline reuses it with the current LTR and the times
-            shifted, so a 1 kHz IMU does not pay for 1000 horizons a second.
-    """
+    PREFIX: ClassVar[str] = "prediction"
 
-    horizon: float = 3.0
-    step: float = 0.05
-    steering: str = "hold"
-    steer_rate_time_constant: float = 0.3
-    limit: str = "ltr"
-    ltr_limit: float = 0.9
-    roll_limit: float = math.radians(6.0)
-    friction: str = "brush"
-    mu: float = 0.9
-    disturbance: str = "decay"
-    speed_resolution: float = 0.25
-    min_speed: float = 3.0
-    period: float = 0.02
-
-    _RANGES = {
-        "horizon": _num(0.05, 60.0, "s"),
-        "step": _num(0.001, 1.0, "s"),
-        "steering": _choice(STEERING_ASSUMPTIONS),
-        "steer_rate_time_constant": _num(0.01, 10.0, "s"),
-        "limit": _choice(LIMITS),
-        "ltr_limit": _num(0.05, 2.0, ""),
-        "roll_limit": _num(0.001, 1.0, "rad"),
-        "friction": _choice(FRICTION_MODELS),
-        "mu": _num(0.05, 2.0, ""),
-        "disturbance": _choice(DISTURBANCES),
-        "speed_resolution": _num(0.001, 5.0, "m/s"),
-        "min_speed": _num(0.5, 50.0, "m/s"),
-        "period": _num(0.0, 1.0, "s"),
-    }
+    horizon: float = setting("prediction horizon", "s", 0.05, 60.0, default=3.0)
+    step: float = setting(
+        "propagation step; horizon / step is rounded to a whole number of steps",
+        "s", 0.001, 1.0, default=0.05)
+    steering: str = setting(
+        "'hold' or 'extrapolate' (see the module docstring)",
+        choices=STEERING_ASSUMPTIONS, default="hold")
+    steer_rate_time_constant: float = setting(
+        "decay time constant of the extrapolated steering rate", "s", 0.01, 10.0, default=0.3)
+    limit: str = setting(
+        "'ltr' (|LTR| >= ltr_limit) or 'roll' (|phi| >= roll_limit, for users without track "
+        "geometry)", choices=LIMITS, default="ltr")
+    ltr_limit: float = setting(
+        "LTR limit of the time to rollover (1 = wheel lift)", "", 0.05, 2.0, default=0.9)
+    roll_limit: float = setting(
+        "roll-angle limit of the 'roll' alternative",
+        "rad", 0.001, 1.0, default=math.radians(6.0))
+    friction: str = setting(
+        "'brush' (steer replaced by its brush-tyre equivalent, see the module docstring) or "
+        "'none' (plain linear prediction)", choices=FRICTION_MODELS, default="brush")
+    mu: float = setting(
+        "tyre-road friction coefficient of the friction limit", "", 0.05, 2.0, default=0.9)
+    disturbance: str = setting(
+        "'hold', 'decay' or 'ignore': the tyre-force disturbance states along the horizon (see "
+        "the module docstring)", choices=DISTURBANCES, default="decay")
+    speed_resolution: float = setting(
+        "speed bin of the precomputed horizon matrices", "m/s", 0.001, 5.0, default=0.25)
+    min_speed: float = setting(
+        "below this speed the 1/V model is not valid (no prediction)",
+        "m/s", 0.5, 50.0, default=3.0)
+    period: float = setting(
+        "the horizon is recomputed at most this often of message time (0: every filter step); "
+        "between, the pipeline reuses it with the current LTR and the times shifted, so a 1 kHz "
+        "IMU does not pay for 1000 horizons a second", "s", 0.0, 1.0, default=0.02)
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names the field and its allowed range."""
-        for f in fields(self):
-            _validate(f.name, getattr(self, f.name), self._RANGES[f.name])
+        check_settings(self)
         if self.step > self.horizon:
             raise ValueError(f"prediction.step = {self.step} s must not exceed "
                              f"prediction.horizon = {self.horizon} s")
@@ -154,15 +131,6 @@ class PredictionConfig:
     def n_steps(self) -> int:
         """Number of propagation steps in the horizon."""
         return max(1, round(self.horizon / self.step))
-
-
-def _validate(name: str, value: object, spec: dict) -> None:
-    if "options" in spec:
-        if value not in spec["options"]:
-            raise ValueError(f"prediction.{name} = {value!r} must be one of "
-                             f"{list(spec['options'])}")
-        return
-    check_number("prediction", name, value, spec["low"], spec["high"], spec["unit"])
 
 
 @dataclass(frozen=True)

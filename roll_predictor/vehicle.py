@@ -21,12 +21,13 @@ understeer of magnitude 0.1 rad/rad on both axles that the paper's Figs. 5-6 use
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, ClassVar, Mapping
 
 import yaml
+
+from .ranges import Setting, check_settings, declaration, setting
 
 #: Gravitational acceleration [m/s²] (the paper's value).
 GRAVITY = 9.81
@@ -44,11 +45,6 @@ DEFAULT_FIT: tuple[str, ...] = ("front_cornering_stiffness", "rear_cornering_sti
 FITTABLE: tuple[str, ...] = DEFAULT_FIT + ("roll_moment_arm", "roll_inertia", "yaw_inertia")
 
 
-def _spec(unit: str, low: float, high: float, description: str) -> Any:
-    """Metadata of one parameter: unit, closed allowed range and a one-line description."""
-    return field(metadata={"unit": unit, "min": low, "max": high, "description": description})
-
-
 @dataclass(frozen=True)
 class VehicleParams:
     """Parameters of the linear 3-DOF (side slip, yaw, roll) model of Takano et al. (2003).
@@ -59,42 +55,36 @@ class VehicleParams:
     its allowed range.
     """
 
-    mass: float = _spec("kg", 100.0, 200000.0, "total vehicle mass m")
-    sprung_mass: float = _spec("kg", 50.0, 200000.0, "sprung mass m_s (<= mass)")
-    yaw_inertia: float = _spec("kg m^2", 10.0, 5.0e6, "yaw moment of inertia I")
-    roll_inertia: float = _spec(
-        "kg m^2", 10.0, 5.0e6, "roll moment of inertia I_phi about the roll axis")
-    roll_yaw_product_of_inertia: float = _spec(
-        "kg m^2", -1.0e6, 1.0e6, "roll-yaw product of inertia I_xz (the paper uses 0)")
-    roll_moment_arm: float = _spec(
-        "m", 0.01, 5.0, "roll moment arm h_s: sprung CG above roll axis")
-    cg_to_front_axle: float = _spec("m", 0.1, 15.0, "distance CG to front axle l_f")
-    cg_to_rear_axle: float = _spec("m", 0.1, 15.0, "distance CG to rear axle l_r")
-    front_cornering_stiffness: float = _spec(
-        "N/rad", 100.0, 2.0e6, "cornering stiffness K_f of one front tyre")
-    rear_cornering_stiffness: float = _spec(
-        "N/rad", 100.0, 2.0e6, "cornering stiffness K_r of one rear tyre")
-    roll_stiffness: float = _spec("N m/rad", 100.0, 1.0e8, "total roll stiffness K_phi")
-    roll_damping: float = _spec("N m s/rad", 1.0, 1.0e7, "total roll damping C_phi")
-    front_roll_steer: float = _spec(
-        "rad/rad", -1.0, 1.0, "front roll steer d(alpha_f)/d(phi); < 0 is roll understeer")
-    rear_roll_steer: float = _spec(
-        "rad/rad", -1.0, 1.0, "rear roll steer d(alpha_r)/d(phi); > 0 is roll understeer")
-    track_width: float = _spec("m", 0.5, 4.0, "track width T (for load transfer)")
-    roll_center_height: float = _spec(
-        "m", 0.0, 3.0, "roll-centre height h_R above ground (for load transfer)")
+    PREFIX: ClassVar[str] = "vehicle"
+
+    mass: float = setting("total vehicle mass m", "kg", 100.0, 200000.0)
+    sprung_mass: float = setting("sprung mass m_s (<= mass)", "kg", 50.0, 200000.0)
+    yaw_inertia: float = setting("yaw moment of inertia I", "kg m^2", 10.0, 5.0e6)
+    roll_inertia: float = setting(
+        "roll moment of inertia I_phi about the roll axis", "kg m^2", 10.0, 5.0e6)
+    roll_yaw_product_of_inertia: float = setting(
+        "roll-yaw product of inertia I_xz (the paper uses 0)", "kg m^2", -1.0e6, 1.0e6)
+    roll_moment_arm: float = setting(
+        "roll moment arm h_s: sprung CG above roll axis", "m", 0.01, 5.0)
+    cg_to_front_axle: float = setting("distance CG to front axle l_f", "m", 0.1, 15.0)
+    cg_to_rear_axle: float = setting("distance CG to rear axle l_r", "m", 0.1, 15.0)
+    front_cornering_stiffness: float = setting(
+        "cornering stiffness K_f of one front tyre", "N/rad", 100.0, 2.0e6)
+    rear_cornering_stiffness: float = setting(
+        "cornering stiffness K_r of one rear tyre", "N/rad", 100.0, 2.0e6)
+    roll_stiffness: float = setting("total roll stiffness K_phi", "N m/rad", 100.0, 1.0e8)
+    roll_damping: float = setting("total roll damping C_phi", "N m s/rad", 1.0, 1.0e7)
+    front_roll_steer: float = setting(
+        "front roll steer d(alpha_f)/d(phi); < 0 is roll understeer", "rad/rad", -1.0, 1.0)
+    rear_roll_steer: float = setting(
+        "rear roll steer d(alpha_r)/d(phi); > 0 is roll understeer", "rad/rad", -1.0, 1.0)
+    track_width: float = setting("track width T (for load transfer)", "m", 0.5, 4.0)
+    roll_center_height: float = setting(
+        "roll-centre height h_R above ground (for load transfer)", "m", 0.0, 3.0)
 
     def __post_init__(self) -> None:
         """Validate every field; raise ``ValueError`` naming the field and its range."""
-        for f in fields(self):
-            value = getattr(self, f.name)
-            low, high, unit = f.metadata["min"], f.metadata["max"], f.metadata["unit"]
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f"vehicle.{f.name} must be a number in [{low}, {high}] {unit}, "
-                                 f"got {value!r}")
-            if not math.isfinite(value) or not low <= value <= high:
-                raise ValueError(f"vehicle.{f.name} = {value} is outside its allowed range "
-                                 f"[{low}, {high}] {unit}")
+        check_settings(self)
         if self.sprung_mass > self.mass:
             raise ValueError(f"vehicle.sprung_mass = {self.sprung_mass} kg exceeds vehicle.mass = "
                              f"{self.mass} kg: the allowed range is (0, mass]")
@@ -130,8 +120,8 @@ class VehicleParams:
 #: Field names in declaration order (the node's ``vehicle.*`` parameter names).
 FIELD_NAMES: tuple[str, ...] = tuple(f.name for f in fields(VehicleParams))
 
-#: Unit, range and description per field, for parameter descriptors and documentation.
-FIELD_SPECS: dict[str, Mapping[str, Any]] = {f.name: f.metadata for f in fields(VehicleParams)}
+#: Declaration (unit, range, description) per field.
+FIELD_SPECS: dict[str, Setting] = {f.name: declaration(f) for f in fields(VehicleParams)}
 
 _ASSUMED = dict(track_width=1.8, roll_center_height=0.7, roll_yaw_product_of_inertia=0.0,
                 front_roll_steer=-0.1, rear_roll_steer=0.1)

@@ -17,12 +17,12 @@ so replaying a bag at any rate gives the same levels. A step back in time larger
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
-from typing import Protocol
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
 
 import numpy as np
 
-from .ranges import check_number
+from .ranges import check_settings, setting
 
 NONE, CAUTION, CRITICAL = 0, 1, 2
 LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical")
@@ -35,48 +35,38 @@ class Risk(Protocol):
     exceedance_probability: float
 
 
-_RANGES = {
-    "caution_time": (0.0, 20.0, "s"),
-    "critical_time": (0.0, 20.0, "s"),
-    "caution_probability": (0.0, 1.0, ""),
-    "critical_probability": (0.0, 1.0, ""),
-    "time_hysteresis": (0.0, 10.0, "s"),
-    "probability_hysteresis": (0.0, 1.0, ""),
-    "hold_time": (0.0, 60.0, "s"),
-    "backward_jump": (0.0, 1.0e6, "s"),
-}
-
-
 @dataclass(frozen=True)
 class WarningConfig:
-    """Thresholds of the warning levels (parameters ``warning.*``).
+    """Thresholds of the warning levels (parameters ``warning.*``)."""
 
-    Attributes:
-        caution_time: caution when the time to rollover is <= this [s].
-        critical_time: critical when the time to rollover is <= this [s].
-        caution_probability: caution when the exceedance probability is >= this (1 disables).
-        critical_probability: critical when the exceedance probability is >= this (1 disables).
-        time_hysteresis: a level is kept while the time to rollover is <= its threshold plus
-            this [s].
-        probability_hysteresis: a level is kept while the probability is >= its threshold
-            minus this.
-        hold_time: a level drops only after its keep condition was false this long [s].
-        backward_jump: a step back in message time larger than this [s] resets the logic.
-    """
+    PREFIX: ClassVar[str] = "warning"
 
-    caution_time: float = 2.0
-    critical_time: float = 1.2
-    caution_probability: float = 0.8
-    critical_probability: float = 0.95
-    time_hysteresis: float = 0.3
-    probability_hysteresis: float = 0.1
-    hold_time: float = 1.0
-    backward_jump: float = 1.0
+    caution_time: float = setting(
+        "caution when the time to rollover is <= this", "s", 0.0, 20.0, default=2.0)
+    critical_time: float = setting(
+        "critical when the time to rollover is <= this", "s", 0.0, 20.0, default=1.2)
+    caution_probability: float = setting(
+        "caution when the exceedance probability is >= this (1 disables)",
+        "", 0.0, 1.0, default=0.8)
+    critical_probability: float = setting(
+        "critical when the exceedance probability is >= this (1 disables)",
+        "", 0.0, 1.0, default=0.95)
+    time_hysteresis: float = setting(
+        "a level is kept while the time to rollover is <= its threshold plus this",
+        "s", 0.0, 10.0, default=0.3)
+    probability_hysteresis: float = setting(
+        "a level is kept while the probability is >= its threshold minus this",
+        "", 0.0, 1.0, default=0.1)
+    hold_time: float = setting(
+        "a level drops only after its keep condition was false this long",
+        "s", 0.0, 60.0, default=1.0)
+    backward_jump: float = setting(
+        "a step back in message time larger than this resets the logic",
+        "s", 0.0, 1.0e6, default=1.0)
 
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""
-        for f in fields(self):
-            check_number("warning", f.name, getattr(self, f.name), *_RANGES[f.name])
+        check_settings(self)
         if self.critical_time > self.caution_time:
             raise ValueError(f"warning.critical_time = {self.critical_time} s must not exceed "
                              f"warning.caution_time = {self.caution_time} s")

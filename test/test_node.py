@@ -26,7 +26,6 @@ from sensor_msgs.msg import Imu, JointState  # noqa: E402
 from std_msgs.msg import Float64, Float64MultiArray, UInt8  # noqa: E402
 
 from roll_predictor import params  # noqa: E402
-from roll_predictor.pipeline import RollPipeline  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 from roll_predictor.ros.node import RollPredictorNode  # noqa: E402
 
@@ -190,7 +189,7 @@ def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):
 
 def run_against_core(h, events, sim_time=False, cov=None):
     """Publish events to the node and feed the core; return (node outputs, core results)."""
-    core = RollPipeline(*params.pipeline_configs(h.overrides))
+    core = params.configs_from_parameters(h.overrides).pipeline()
     results = []
     for t, _, kind, value in events:
         if sim_time:

@@ -1,8 +1,13 @@
 """The core parameter table against the dataclasses, YAML loading and rejection messages."""
 
 import ast
+import compileall
 import math
+import os
 import re
+import shutil
+import subprocess
+import sys
 from dataclasses import fields
 from pathlib import Path
 
@@ -10,12 +15,14 @@ import pytest
 import yaml
 
 from roll_predictor import params
+from roll_predictor.configs import Configs
 from roll_predictor.estimator import EstimatorConfig, FilterNoise
 from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.measurement import ImuMounting
 from roll_predictor.pipeline import InputConfig
 from roll_predictor.prediction import PredictionConfig
-from roll_predictor.vehicle import FIELD_NAMES, PRESETS, ros_parameters
+from roll_predictor.ranges import declaration, kind, parameter_name
+from roll_predictor.vehicle import FIELD_NAMES, PRESETS, VehicleParams, ros_parameters
 from roll_predictor.warning import WarningConfig
 
 REPO = Path(__file__).resolve().parents[1]
@@ -42,15 +49,15 @@ def test_every_dataclass_field_has_a_parameter():
 
 
 def test_defaults_are_the_dataclass_defaults():
-    vehicle, estimator, prediction, warning, inputs = params.configs_from_parameters({})
-    assert vehicle == PRESETS["paper_loaded"]
-    assert estimator == EstimatorConfig()
-    assert prediction == PredictionConfig()
-    assert warning == WarningConfig()
-    assert inputs == InputConfig()
-    assert params.pipeline_configs({})[:5] == (vehicle, estimator, prediction, warning, inputs)
-    assert params.load_estimation_from_parameters({}) == LoadEstimationConfig()
-    assert params.pipeline_configs({})[5] == LoadEstimationConfig()
+    configs = params.configs_from_parameters({})
+    assert configs.vehicle == PRESETS["paper_loaded"]
+    assert configs.estimator == EstimatorConfig()
+    assert configs.prediction == PredictionConfig()
+    assert configs.warning == WarningConfig()
+    assert configs.inputs == InputConfig()
+    assert configs.load_estimation == LoadEstimationConfig()
+    assert configs == Configs(PRESETS["paper_loaded"])
+    assert tuple(configs.by_group()) == params.GROUPS[:-1]
 
 
 def test_load_estimation_parameters():
@@ -61,9 +68,9 @@ def test_load_estimation_parameters():
         assert spec.read_only == (f.name in params.LOAD_ESTIMATION_READ_ONLY)
     assert table["load_estimation.method"].choices == ("rls", "ekf")
     assert table["load_estimation.min_roll_moment_arm"].unit == "m"
-    config = params.load_estimation_from_parameters({
+    config = params.configs_from_parameters({
         "load_estimation.enabled": True, "load_estimation.method": "ekf",
-        "load_estimation.forgetting_time": 60})
+        "load_estimation.forgetting_time": 60}).load_estimation
     assert config == LoadEstimationConfig(enabled=True, method="ekf", forgetting_time=60.0)
     with pytest.raises(ValueError, match=r"load_estimation\.band_low .* below"):
         params.configs_from_parameters({"load_estimation.band_low": 2.0,
@@ -77,18 +84,17 @@ def test_load_estimation_parameters():
 def test_load_estimation_rejected_with_a_chassis_imu(use_roll_rate):
     flat = {"load_estimation.enabled": True, "imu.mounting": "chassis",
             "imu.use_roll_rate": use_roll_rate}
-    for function in (params.configs_from_parameters, params.pipeline_configs):
-        with pytest.raises(ValueError, match=r"load_estimation\.enabled = true .*imu\.mounting "
-                                             r"= 'chassis'"):
-            function(flat)
+    with pytest.raises(ValueError, match=r"load_estimation\.enabled = true .*imu\.mounting "
+                                         r"= 'chassis'"):
+        params.configs_from_parameters(flat)
     params.configs_from_parameters({**flat, "load_estimation.enabled": False,
                                     "imu.use_roll_rate": False})
 
 
 def test_preset_sets_vehicle_defaults_and_explicit_values_override():
     assert params.parameter_table("paper_unloaded")["vehicle.mass"].default == 4665.0
-    vehicle, *_ = params.configs_from_parameters({"vehicle_preset": "paper_unloaded",
-                                                  "vehicle.roll_moment_arm": 0.6})
+    vehicle = params.configs_from_parameters({"vehicle_preset": "paper_unloaded",
+                                              "vehicle.roll_moment_arm": 0.6}).vehicle
     assert vehicle == PRESETS["paper_unloaded"].with_values(roll_moment_arm=0.6)
 
 
@@ -102,33 +108,56 @@ def test_read_only_are_the_structural_parameters():
     assert all(s.runtime != s.read_only for s in params.parameter_table().values())
 
 
-@pytest.mark.parametrize("name", sorted(params.ESTIMATOR_RANGES))
-def test_estimator_ranges_match_the_dataclass(name):
-    low, high, _ = params.ESTIMATOR_RANGES[name]
-    EstimatorConfig(**{name: low})
-    EstimatorConfig(**{name: high})
-    step = 1 if isinstance(low, int) else 1e-6 * max(1.0, abs(high))
-    for bad in (low - step, high + step):
-        with pytest.raises(ValueError, match=f"filter.{name}"):
-            EstimatorConfig(**{name: bad})
+#: Every declared range of the core and node configurations, as (class, field).
+RANGED = [(cls, f) for cls in (ImuMounting, FilterNoise, EstimatorConfig, InputConfig,
+                               PredictionConfig, WarningConfig, LoadEstimationConfig,
+                               params.NodeConfig)
+          for f in fields(cls) if (d := declaration(f)) is not None and d.high is not None]
 
 
-@pytest.mark.parametrize("field_name", sorted(params.INPUT_PARAMETERS))
-def test_input_ranges_match_the_dataclass(field_name):
-    _, _, low, high = params.INPUT_PARAMETERS[field_name]
-    InputConfig(**{field_name: low})
-    InputConfig(**{field_name: high})
-    for bad in (low - 1e-6 * max(1.0, abs(low)), high * (1 + 1e-6)):
-        with pytest.raises(ValueError, match=field_name):
-            InputConfig(**{field_name: bad})
+@pytest.mark.parametrize("cls, f", RANGED, ids=[f"{c.__name__}.{f.name}" for c, f in RANGED])
+def test_declared_ranges_are_enforced_at_construction(cls, f):
+    declared, name = declaration(f), parameter_name(cls, f)
+
+    def make(value):
+        return cls(**{f.name: (value,) * len(f.default) if isinstance(f.default, tuple)
+                      else value})
+
+    step = 1 if kind(f) == "integer" else 1e-6 * max(1.0, abs(declared.high))
+    bad = [declared.high + step, math.nan]
+    if declared.low is not None:
+        bad.append(declared.low if declared.low_exclusive else declared.low - step)
+    for value in bad:
+        with pytest.raises(ValueError, match=re.escape(name) + r" .*allowed range|must be"):
+            make(value)
+    if cls in (ImuMounting, FilterNoise, EstimatorConfig, InputConfig):  # no cross-field rules
+        make(declared.high)
+        if declared.low is not None and not declared.low_exclusive:
+            make(declared.low)
 
 
-def test_lever_arm_range_matches_the_mounting():
-    low, high = params.LEVER_ARM_RANGE
-    ImuMounting(lever_arm=low)
-    ImuMounting(lever_arm=high)
-    with pytest.raises(ValueError, match="imu.lever_arm"):
-        ImuMounting(lever_arm=high + 1e-6)
+def test_every_configuration_field_is_declared():
+    for cls in (VehicleParams, ImuMounting, FilterNoise, EstimatorConfig, InputConfig,
+                PredictionConfig, WarningConfig, LoadEstimationConfig, params.NodeConfig):
+        for f in fields(cls):
+            assert declaration(f) is not None or f.name in ("mounting", "noise"), f.name
+            if declaration(f) is not None:
+                assert declaration(f).description, f.name
+
+
+def test_table_is_generated_from_compiled_files_only(tmp_path):
+    """The table needs no source: units and descriptions are field metadata (.pyc install)."""
+    package = tmp_path / "roll_predictor"
+    shutil.copytree(REPO / "roll_predictor", package,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    assert compileall.compile_dir(package, legacy=True, quiet=1)
+    for source in package.rglob("*.py"):
+        source.unlink()
+    code = ("import sys, roll_predictor.params as p; assert p.__file__.endswith('.pyc'), "
+            "p.__file__; sys.stdout.write(p.markdown_table() + p.defaults_yaml())")
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, capture_output=True,
+                         text=True, check=True, env={**os.environ, "PYTHONPATH": str(tmp_path)})
+    assert out.stdout == params.markdown_table() + params.defaults_yaml()
 
 
 def test_noise_and_derived_ranges_reject_just_outside():
@@ -162,15 +191,15 @@ def test_cross_field_rules_are_enforced():
         params.configs_from_parameters({"vehicle.sprung_mass": 9000.0})
     with pytest.raises(ValueError, match="use_roll_rate"):
         params.configs_from_parameters({"imu.mounting": "chassis"})
-    _, est, *_ = params.configs_from_parameters({"imu.mounting": "chassis",
-                                                 "imu.use_roll_rate": False})
+    est = params.configs_from_parameters({"imu.mounting": "chassis",
+                                          "imu.use_roll_rate": False}).estimator
     assert not est.mounting.has_roll_rate
     with pytest.raises(ValueError, match="warning.critical_time"):
         params.configs_from_parameters({"warning.critical_time": 3.0})
 
 
 def test_integers_are_accepted_for_doubles_offline():
-    _, _, _, _, inputs = params.configs_from_parameters({"steering.ratio": 20})
+    inputs = params.configs_from_parameters({"steering.ratio": 20}).inputs
     assert inputs.steering_ratio == 20.0 and isinstance(inputs.steering_ratio, float)
 
 
@@ -189,7 +218,8 @@ def test_flat_parameters_from_yaml_later_files_win(tmp_path):
     flat = params.flat_parameters_from_yaml([a, b])
     assert flat == {"vehicle_preset": "paper_unloaded", "vehicle.mass": 5100.0,
                     "filter.min_speed": 4.0, "imu.rotation": [0.0, 0.0, 3.14159]}
-    vehicle, est, *_, inputs = params.configs_from_parameters(flat)
+    configs = params.configs_from_parameters(flat)
+    vehicle, est, inputs = configs.vehicle, configs.estimator, configs.inputs
     assert vehicle == PRESETS["paper_unloaded"].with_values(mass=5100.0)
     assert est.min_speed == 4.0 and inputs.imu_rotation == (0.0, 0.0, 3.14159)
 
@@ -214,7 +244,7 @@ def test_config_roll_predictor_yaml_is_current_and_complete():
 def test_vehicle_config_files(preset):
     path = REPO / "config" / f"{preset}.yaml"
     flat = params.flat_parameters_from_yaml([REPO / "config" / "roll_predictor.yaml", path])
-    vehicle, *_ = params.configs_from_parameters(flat)
+    vehicle = params.configs_from_parameters(flat).vehicle
     assert vehicle == PRESETS[preset]
     assert all(isinstance(v, float) for k, v in flat.items() if k.startswith("vehicle."))
 

@@ -14,7 +14,7 @@ import time
 from typing import Any, Callable, Iterator
 
 from ..offline import feed
-from ..pipeline import RollPipeline, StepResult
+from ..pipeline import StepResult
 from ..ros import conversions as cv
 from . import cdr, io
 from .csvout import Row, make_row, roll_moment_arm_cells
@@ -87,7 +87,7 @@ def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
              ) -> tuple[list[Row], float]:
     """Replay ``plan`` through the core; returns the rows and the wall time [s] taken."""
     start = time.perf_counter()
-    pipeline = RollPipeline(*plan.configs)
+    pipeline = plan.configs.pipeline()
     arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
     inputs = samples(plan, pipeline.rotation, progress)
     rows = [step_row(step, arm, enabled) for t, name, value in inputs

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 from .. import params
+from ..configs import Configs
 from . import io
 
 #: Resolved names of the node's default (relative) input topics, default namespace.
@@ -62,6 +63,7 @@ class ReplayPlan:
         types: ``{input name: message type}``.
         ignored: bag topics that are not inputs (after remapping).
         info: the bag's topics, counts and time span.
+        configs: the core configurations of ``flat``.
     """
 
     bag: Path
@@ -70,19 +72,12 @@ class ReplayPlan:
     types: dict[str, str]
     ignored: tuple[str, ...]
     info: io.BagInfo
+    configs: Configs
 
     @property
     def message_count(self) -> int:
         """Number of input messages to play."""
         return sum(self.info.counts[topic] for topic in self.sources)
-
-    @property
-    def configs(self) -> tuple:
-        """``RollPipeline`` configurations (:func:`roll_predictor.params.pipeline_configs`).
-
-        ``(vehicle, estimator, prediction, warning, inputs, load_estimation)``.
-        """
-        return params.pipeline_configs(self.flat)
 
 
 def load_parameters(paths: Sequence[str | Path] = ()) -> dict[str, Any]:
@@ -118,4 +113,5 @@ def make_plan(bag: str | Path, flat: Mapping[str, Any], remaps: Iterable[str] = 
             f"bag {bag}: {'; '.join(problems)}; the bag has {sorted(info.topics)} "
             "(use --remap FROM:=TO, or steering.type / speed.type in --params)")
     ignored = tuple(sorted(t for t in info.topics if t not in sources))
-    return ReplayPlan(Path(bag), dict(flat), sources, types, ignored, info)
+    return ReplayPlan(Path(bag), dict(flat), sources, types, ignored, info,
+                      params.configs_from_parameters(flat))

@@ -222,7 +222,7 @@ class _Session:
                                                          INPUT_TOPICS[name], QOS)
                      for topic, name in plan.sources.items()}
         self.recorder = _Recorder(Node("roll_predictor_replay_recorder", **options),
-                                  plan.configs[0].roll_moment_arm)
+                                  plan.configs.vehicle.roll_moment_arm)
         for pub, attr in self.outputs():
             self.recorder.subscribe(attr[:-4], pub.msg_type, pub.topic_name)
         self.executor = make_executor(self.context)

@@ -72,9 +72,10 @@ Integration: fixed-step classic RK4 (``PlantConfig.dt``) in plain floats.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
-from typing import Any, Callable, Optional
+from dataclasses import dataclass
+from typing import Any, Callable, ClassVar, Optional
 
+from ..ranges import check_settings, setting
 from ..vehicle import GRAVITY, VehicleParams
 from .tyres import DEFAULT_LOAD_DEGRESSION, fiala_force, load_dependent_stiffness
 
@@ -88,33 +89,6 @@ AUX_FIELDS: tuple[str, ...] = (
 AUX_INDEX: dict[str, int] = {name: i for i, name in enumerate(AUX_FIELDS)}
 
 
-def _cfg(unit: str, low: float, high: float, description: str, default: Any,
-         optional: bool = False) -> Any:
-    return field(default=default, metadata={"unit": unit, "min": low, "max": high,
-                                            "description": description, "optional": optional})
-
-
-def check_fields(obj: Any, prefix: str) -> None:
-    """Check every numeric dataclass field of ``obj`` against its ``min``/``max`` metadata.
-
-    Raises ``ValueError`` naming ``prefix.field`` and the allowed range; fields without range
-    metadata are skipped and ``None`` is accepted where the metadata says ``optional``.
-    """
-    for f in fields(obj):
-        if "min" not in f.metadata:
-            continue
-        value = getattr(obj, f.name)
-        low, high, unit = f.metadata["min"], f.metadata["max"], f.metadata["unit"]
-        if value is None and f.metadata.get("optional"):
-            continue
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{prefix}.{f.name} must be a number in [{low}, {high}] {unit}, "
-                             f"got {value!r}")
-        if not math.isfinite(value) or not low <= value <= high:
-            raise ValueError(f"{prefix}.{f.name} = {value} is outside its allowed range "
-                             f"[{low}, {high}] {unit}")
-
-
 @dataclass(frozen=True)
 class PlantConfig:
     """Configuration of the truth plant (what the filter's model does not share).
@@ -122,23 +96,28 @@ class PlantConfig:
     Validated at construction; ``ValueError`` names the field and its range.
     """
 
-    mu: float = _cfg("-", 0.05, 100.0, "tyre-road friction coefficient", 0.9)
-    load_degression: float = _cfg(
-        "-", 0.0, 0.5, "k2 of K(Fz) = K0 x (1 - k2 (x - 1)), x = Fz/Fz0", DEFAULT_LOAD_DEGRESSION)
-    dt: float = _cfg("s", 1.0e-4, 0.02, "fixed RK4 step", 0.002)
-    front_roll_stiffness_share: Optional[float] = _cfg(
-        "-", 0.0, 1.0, "front axle's share of the lateral load transfer (None: l_r / L)", None,
-        optional=True)
-    unsprung_cg_height: float = _cfg(
-        "m", 0.0, 3.0, "height of the unsprung mass above ground (if mass > sprung_mass)", 0.5)
-    rollover_tip_angle: float = _cfg(
-        "rad", 0.05, 1.4, "tip angle at which the vehicle counts as rolled over", math.radians(30))
-    standstill_speed: float = _cfg(
-        "m/s", 0.0, 5.0, "below this speed the vehicle is laterally at rest", 0.5)
+    PREFIX: ClassVar[str] = "plant"
+
+    mu: float = setting("tyre-road friction coefficient", "-", 0.05, 100.0, default=0.9)
+    load_degression: float = setting(
+        "k2 of K(Fz) = K0 x (1 - k2 (x - 1)), x = Fz/Fz0",
+        "-", 0.0, 0.5, default=DEFAULT_LOAD_DEGRESSION)
+    dt: float = setting("fixed RK4 step", "s", 0.0001, 0.02, default=0.002)
+    front_roll_stiffness_share: Optional[float] = setting(
+        "front axle's share of the lateral load transfer (None: l_r / L)",
+        "-", 0.0, 1.0, optional=True, default=None)
+    unsprung_cg_height: float = setting(
+        "height of the unsprung mass above ground (if mass > sprung_mass)",
+        "m", 0.0, 3.0, default=0.5)
+    rollover_tip_angle: float = setting(
+        "tip angle at which the vehicle counts as rolled over",
+        "rad", 0.05, 1.4, default=math.radians(30))
+    standstill_speed: float = setting(
+        "below this speed the vehicle is laterally at rest", "m/s", 0.0, 5.0, default=0.5)
 
     def __post_init__(self) -> None:
         """Validate every field (``ValueError`` naming the field and range)."""
-        check_fields(self, "plant")
+        check_settings(self)
 
 
 #: Speed profile: t [s] -> (V [m/s], dV/dt [m/s²]).

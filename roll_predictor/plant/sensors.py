@@ -27,59 +27,62 @@ sensors (no noise, bias, offset, walk or quantisation).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from typing import Any
+from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
+from ..ranges import check_settings, setting
 from ..vehicle import GRAVITY
 
 IMU_CHANNELS: tuple[str, ...] = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")
-
-
-def _spec(unit: str, low: float, high: float, description: str, default: Any) -> Any:
-    return field(default=default,
-                 metadata={"unit": unit, "min": low, "max": high, "description": description})
 
 
 @dataclass(frozen=True)
 class SensorConfig:
     """Sensor errors, rates and mounting; validated at construction (``ValueError``)."""
 
-    noise: bool = True
-    imu_rate_hz: float = _spec("Hz", 1.0, 2000.0, "IMU sample rate", 100.0)
-    imu_height_above_roll_axis: float = _spec("m", -3.0, 5.0, "IMU height above roll axis", 0.3)
-    imu_longitudinal_offset: float = _spec("m", -15.0, 15.0, "IMU ahead of the CG", 0.0)
-    gyro_noise: float = _spec("rad/s", 0.0, 1.0, "gyro white noise std per sample", 0.002)
-    acc_noise: float = _spec("m/s^2", 0.0, 10.0, "accelerometer white noise std per sample", 0.05)
-    gyro_x_bias: float = _spec("rad/s", -1.0, 1.0, "constant gyro x bias", 0.002)
-    gyro_y_bias: float = _spec("rad/s", -1.0, 1.0, "constant gyro y bias", 0.0)
-    gyro_z_bias: float = _spec("rad/s", -1.0, 1.0, "constant gyro z bias", 0.002)
-    acc_x_bias: float = _spec("m/s^2", -5.0, 5.0, "constant accelerometer x bias", 0.0)
-    acc_y_bias: float = _spec("m/s^2", -5.0, 5.0, "constant accelerometer y bias", 0.1)
-    acc_z_bias: float = _spec("m/s^2", -5.0, 5.0, "constant accelerometer z bias", 0.0)
-    gyro_bias_std: float = _spec("rad/s", 0.0, 1.0, "std of an extra random constant gyro "
-                                 "bias drawn per run", 0.0)
-    acc_bias_std: float = _spec("m/s^2", 0.0, 5.0, "std of an extra random constant "
-                                "accelerometer bias drawn per run", 0.0)
-    gyro_bias_walk: float = _spec("rad/s/sqrt(s)", 0.0, 0.1, "gyro bias random walk", 1.0e-4)
-    acc_bias_walk: float = _spec("m/s^2/sqrt(s)", 0.0, 1.0, "accelerometer bias random walk",
-                                 1.0e-3)
-    steering_rate_hz: float = _spec("Hz", 1.0, 1000.0, "steering sensor rate", 50.0)
-    steering_noise: float = _spec("rad", 0.0, 0.1, "steering white noise std", 0.0005)
-    steering_offset: float = _spec("rad", -0.2, 0.2, "steering sensor offset", 0.002)
-    steering_quantum: float = _spec("rad", 0.0, 0.1, "steering quantisation step (0: off)", 0.0)
-    steering_time_offset: float = _spec("s", 0.0, 1.0, "first steering sample time", 0.004)
-    speed_rate_hz: float = _spec("Hz", 1.0, 1000.0, "speed sensor rate", 50.0)
-    speed_noise: float = _spec("m/s", 0.0, 5.0, "speed white noise std", 0.05)
-    speed_time_offset: float = _spec("s", 0.0, 1.0, "first speed sample time", 0.008)
+    PREFIX: ClassVar[str] = "sensors"
+
+    noise: bool = setting("noisy sensors (false: ideal, no noise, bias, offset, walk or "
+                          "quantisation)", default=True)
+    imu_rate_hz: float = setting("IMU sample rate", "Hz", 1.0, 2000.0, default=100.0)
+    imu_height_above_roll_axis: float = setting(
+        "IMU height above roll axis", "m", -3.0, 5.0, default=0.3)
+    imu_longitudinal_offset: float = setting("IMU ahead of the CG", "m", -15.0, 15.0, default=0.0)
+    gyro_noise: float = setting(
+        "gyro white noise std per sample", "rad/s", 0.0, 1.0, default=0.002)
+    acc_noise: float = setting(
+        "accelerometer white noise std per sample", "m/s^2", 0.0, 10.0, default=0.05)
+    gyro_x_bias: float = setting("constant gyro x bias", "rad/s", -1.0, 1.0, default=0.002)
+    gyro_y_bias: float = setting("constant gyro y bias", "rad/s", -1.0, 1.0, default=0.0)
+    gyro_z_bias: float = setting("constant gyro z bias", "rad/s", -1.0, 1.0, default=0.002)
+    acc_x_bias: float = setting("constant accelerometer x bias", "m/s^2", -5.0, 5.0, default=0.0)
+    acc_y_bias: float = setting("constant accelerometer y bias", "m/s^2", -5.0, 5.0, default=0.1)
+    acc_z_bias: float = setting("constant accelerometer z bias", "m/s^2", -5.0, 5.0, default=0.0)
+    gyro_bias_std: float = setting(
+        "std of an extra random constant gyro bias drawn per run", "rad/s", 0.0, 1.0, default=0.0)
+    acc_bias_std: float = setting(
+        "std of an extra random constant accelerometer bias drawn per run",
+        "m/s^2", 0.0, 5.0, default=0.0)
+    gyro_bias_walk: float = setting(
+        "gyro bias random walk", "rad/s/sqrt(s)", 0.0, 0.1, default=0.0001)
+    acc_bias_walk: float = setting(
+        "accelerometer bias random walk", "m/s^2/sqrt(s)", 0.0, 1.0, default=0.001)
+    steering_rate_hz: float = setting("steering sensor rate", "Hz", 1.0, 1000.0, default=50.0)
+    steering_noise: float = setting("steering white noise std", "rad", 0.0, 0.1, default=0.0005)
+    steering_offset: float = setting("steering sensor offset", "rad", -0.2, 0.2, default=0.002)
+    steering_quantum: float = setting(
+        "steering quantisation step (0: off)", "rad", 0.0, 0.1, default=0.0)
+    steering_time_offset: float = setting(
+        "first steering sample time", "s", 0.0, 1.0, default=0.004)
+    speed_rate_hz: float = setting("speed sensor rate", "Hz", 1.0, 1000.0, default=50.0)
+    speed_noise: float = setting("speed white noise std", "m/s", 0.0, 5.0, default=0.05)
+    speed_time_offset: float = setting("first speed sample time", "s", 0.0, 1.0, default=0.008)
 
     def __post_init__(self) -> None:
         """Validate the fields; ``ValueError`` names the field and its allowed range."""
-        if not isinstance(self.noise, bool):
-            raise ValueError(f"sensors.noise must be a bool, got {self.noise!r}")
-        from .dynamics import check_fields
-        check_fields(self, "sensors")
+        check_settings(self)
 
     def biases(self, rng: np.random.Generator) -> dict[str, float]:
         """Constant biases of one run: the configured values plus the optional random draw."""

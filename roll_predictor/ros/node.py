@@ -33,7 +33,8 @@ from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
-from ..pipeline import INPUTS, RollPipeline, StepResult
+from ..configs import Configs
+from ..pipeline import INPUTS, StepResult
 from . import conversions
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
@@ -86,7 +87,7 @@ class RollPredictorNode(Node):
         self._last_log: dict[str, float] = {}
         self._params = ParameterHandler(self, self._on_parameters)
         values = self._params.values
-        self.pipeline = RollPipeline(*self._params.configs)
+        self.pipeline = self._params.configs.pipeline()
         self.frame_id = str(values["frame_id"])
         self.joint_name = str(values["steering.joint_name"])
         self._create_publishers()
@@ -256,10 +257,9 @@ class RollPredictorNode(Node):
             self._warn("clock", f"clock jumped back {-jump.delta.nanoseconds * 1e-9:.3f} s: "
                        "filter reset")
 
-    def _on_parameters(self, configs: tuple, groups: set, values: dict) -> None:
+    def _on_parameters(self, configs: Configs, groups: set, values: dict) -> None:
         """Apply accepted parameter changes without a restart."""
-        names = ("vehicle", "estimator", "prediction", "warning", "inputs", "load_estimation")
-        changes = {key: cfg for key, cfg in zip(names, configs) if key in groups}
+        changes = configs.by_group(groups)
         if changes:
             self.pipeline.configure(**changes)
         self.frame_id = str(values["frame_id"])

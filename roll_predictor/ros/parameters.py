@@ -23,6 +23,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 
 from .. import params as core
+from ..configs import Configs
 
 _TYPES = {
     "bool": ParameterType.PARAMETER_BOOL,
@@ -33,7 +34,7 @@ _TYPES = {
 }
 
 #: Called with (configs, changed groups, flat values) after accepted changes.
-ApplyCallback = Callable[[tuple, set, dict], None]
+ApplyCallback = Callable[[Configs, set, dict], None]
 
 
 def descriptor(spec: core.ParamSpec) -> ParameterDescriptor:
@@ -69,8 +70,7 @@ class ParameterHandler:
     Args:
         node: the node to declare on.
         apply: called after accepted changes with the new configurations
-            ``(vehicle, estimator, prediction, warning, inputs, load_estimation)``
-            (:func:`roll_predictor.params.pipeline_configs`), the set of changed groups
+            (:func:`roll_predictor.params.configs_from_parameters`), the set of changed groups
             and the new flat values.
     """
 
@@ -84,7 +84,7 @@ class ParameterHandler:
                                           else core.DEFAULT_PRESET)
         self._declare(spec for name, spec in self.table.items() if name != "vehicle_preset")
         self.values = {name: _plain(node.get_parameter(name).value) for name in self.table}
-        self.configs = core.pipeline_configs(self.values)  # ValueError: bad start-up
+        self.configs = core.configs_from_parameters(self.values)  # ValueError: bad start-up
         node.add_on_set_parameters_callback(self._validate)
         node.add_post_set_parameters_callback(self._applied)
 
@@ -103,7 +103,7 @@ class ParameterHandler:
                                            reason=f"{p.name} cannot be undeclared")
             candidate[p.name] = _plain(p.value)
         try:
-            core.pipeline_configs(candidate)
+            core.configs_from_parameters(candidate)
         except ValueError as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
@@ -117,7 +117,7 @@ class ParameterHandler:
         groups = core.changed_groups(self.values, new)
         if not groups:
             return
-        self.configs = core.pipeline_configs(new)
+        self.configs = core.configs_from_parameters(new)
         self.values = new
         self._apply(self.configs, groups, new)
 
