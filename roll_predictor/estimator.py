@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar, Mapping, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 from filterpy.kalman import predict as kf_predict
@@ -70,7 +70,7 @@ class FilterNoise:
     standard deviation of one sample, used when a message carries no covariance.
     """
 
-    PREFIX: ClassVar[str] = "filter"
+    PREFIX = "filter"
 
     lateral_force_psd: float = setting(
         "process noise: PSD of unmodelled lateral force",
@@ -135,7 +135,7 @@ class FilterNoise:
 class EstimatorConfig:
     """Configuration of :class:`RollEstimator` (parameters ``filter.*``, ``imu.*``)."""
 
-    PREFIX: ClassVar[str] = "filter"
+    PREFIX = "filter"
 
     mounting: ImuMounting = ImuMounting()
     use_roll_rate: bool = setting(

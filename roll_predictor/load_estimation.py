@@ -55,7 +55,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict, deque
 from dataclasses import dataclass, fields, replace
-from typing import Any, Callable, ClassVar
+from typing import Any, Callable
 
 import numpy as np
 from scipy.linalg import expm
@@ -77,7 +77,7 @@ class LoadEstimationConfig:
     read at every step, so the node applies them at run time.
     """
 
-    PREFIX: ClassVar[str] = "load_estimation"
+    PREFIX = "load_estimation"
 
     enabled: bool = setting(
         "learn the load online (off: the configured vehicle is used as is)",

@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from enum import Enum
-from typing import ClassVar, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -56,7 +56,7 @@ class Mounting(str, Enum):
 class ImuMounting:
     """IMU mounting model (parameters ``imu.mounting``, ``imu.lever_arm``)."""
 
-    PREFIX: ClassVar[str] = "imu"
+    PREFIX = "imu"
 
     kind: Mounting = setting(
         "IMU mounting model: body (on the sprung mass, raw specific force), chassis (does not "

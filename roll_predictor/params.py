@@ -33,7 +33,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
 from pathlib import Path
-from typing import Any, ClassVar, Iterable, Iterator, Mapping
+from typing import Any, Iterable, Iterator, Mapping
 
 import yaml
 
@@ -77,7 +77,7 @@ _SOURCE_ORDER: tuple[str, ...] = ("node", "vehicle", "inputs", "estimator", "pre
 class NodeConfig:
     """The node's own parameters: input message types, output frame, diagnostics period."""
 
-    PREFIX: ClassVar[str] = ""
+    PREFIX = ""
 
     steering_type: str = setting(
         "message type on vehicle/steering_angle: std_msgs/Float64 or sensor_msgs/JointState",

@@ -56,7 +56,7 @@ import contextlib
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, replace
-from typing import ClassVar, Sequence
+from typing import Sequence
 
 import numpy as np
 from scipy.special import ndtr
@@ -80,7 +80,7 @@ MAX_STEPS = 2000
 class PredictionConfig:
     """Configuration of :class:`Predictor` (parameters ``prediction.*``)."""
 
-    PREFIX: ClassVar[str] = "prediction"
+    PREFIX = "prediction"
 
     horizon: float = setting("prediction horizon", "s", 0.05, 60.0, default=3.0)
     step: float = setting(

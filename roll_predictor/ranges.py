@@ -12,7 +12,7 @@ How to add a setting (here ``warning.hold_time``)::
 
     @dataclass(frozen=True)
     class WarningConfig:
-        PREFIX: ClassVar[str] = "warning"      # parameter name: <PREFIX>.<field>
+        PREFIX = "warning"  # parameter names <PREFIX>.<field>; no annotation: not a field
         hold_time: float = setting("a level drops only after ... this long", "s", 0.0, 60.0,
                                    default=1.0)
         limit: str = setting("which limit counts", choices=("ltr", "roll"), default="ltr")

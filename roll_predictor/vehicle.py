@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
-from typing import Any, ClassVar, Mapping
+from typing import Any, Mapping
 
 import yaml
 
@@ -55,7 +55,7 @@ class VehicleParams:
     its allowed range.
     """
 
-    PREFIX: ClassVar[str] = "vehicle"
+    PREFIX = "vehicle"
 
     mass: float = setting("total vehicle mass m", "kg", 100.0, 200000.0)
     sprung_mass: float = setting("sprung mass m_s (<= mass)", "kg", 50.0, 200000.0)

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar, Protocol
+from typing import Protocol
 
 import numpy as np
 
@@ -39,7 +39,7 @@ class Risk(Protocol):
 class WarningConfig:
     """Thresholds of the warning levels (parameters ``warning.*``)."""
 
-    PREFIX: ClassVar[str] = "warning"
+    PREFIX = "warning"
 
     caution_time: float = setting(
         "caution when the time to rollover is <= this", "s", 0.0, 20.0, default=2.0)

@@ -73,7 +73,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, ClassVar, Optional
+from typing import Any, Callable, Optional
 
 from ..ranges import check_settings, setting
 from ..vehicle import GRAVITY, VehicleParams
@@ -96,7 +96,7 @@ class PlantConfig:
     Validated at construction; ``ValueError`` names the field and its range.
     """
 
-    PREFIX: ClassVar[str] = "plant"
+    PREFIX = "plant"
 
     mu: float = setting("tyre-road friction coefficient", "-", 0.05, 100.0, default=0.9)
     load_degression: float = setting(

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 
@@ -42,7 +41,7 @@ IMU_CHANNELS: tuple[str, ...] = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y",
 class SensorConfig:
     """Sensor errors, rates and mounting; validated at construction (``ValueError``)."""
 
-    PREFIX: ClassVar[str] = "sensors"
+    PREFIX = "sensors"
 
     noise: bool = setting("noisy sensors (false: ideal, no noise, bias, offset, walk or "
                           "quantisation)", default=True)
