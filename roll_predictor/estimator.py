@@ -73,54 +73,53 @@ class FilterNoise:
     PREFIX = "filter"
 
     lateral_force_psd: float = setting(
-        "process noise: PSD of unmodelled lateral force",
-        "N^2 s", 0.0, 1e12, low_exclusive=True, default=1.0e5)
+        "process noise: PSD of unmodelled lateral force", "N^2 s", 0.0, 1e12, low_exclusive=True,
+        default=1.0e5)
     disturbance_force_std: float = setting(
-        "steady-state std of the lateral tyre-force disturbance d_F (Gauss-Markov state)",
-        "N", 0.0, 1e6, low_exclusive=True, default=2.0e4)
+        "steady-state std of the lateral tyre-force disturbance d_F (Gauss-Markov state)", "N",
+        0.0, 1e6, low_exclusive=True, default=2.0e4)
     disturbance_moment_std: float = setting(
-        "steady-state std of the yaw-moment disturbance d_M (Gauss-Markov state)",
-        "N m", 0.0, 1e7, low_exclusive=True, default=2.0e4)
+        "steady-state std of the yaw-moment disturbance d_M (Gauss-Markov state)", "N m", 0.0, 1e7,
+        low_exclusive=True, default=2.0e4)
     disturbance_time_constant: float = setting(
-        "correlation time of the tyre-force disturbances",
-        "s", 0.0, 1000.0, low_exclusive=True, default=1.0)
+        "correlation time of the tyre-force disturbances", "s", 0.0, 1000.0, low_exclusive=True,
+        default=1.0)
     yaw_moment_psd: float = setting(
-        "process noise: PSD of unmodelled yaw moment",
-        "(N m)^2 s", 0.0, 1e13, low_exclusive=True, default=1.0e5)
+        "process noise: PSD of unmodelled yaw moment", "(N m)^2 s", 0.0, 1e13, low_exclusive=True,
+        default=1.0e5)
     roll_moment_psd: float = setting(
-        "process noise: PSD of unmodelled roll moment",
-        "(N m)^2 s", 0.0, 1e13, low_exclusive=True, default=1.0e4)
+        "process noise: PSD of unmodelled roll moment", "(N m)^2 s", 0.0, 1e13, low_exclusive=True,
+        default=1.0e4)
     steer_psd: float = setting(
-        "process noise: PSD of the road-wheel angle error",
-        "rad^2 s", 0.0, 1.0, low_exclusive=True, default=1.0e-6)
+        "process noise: PSD of the road-wheel angle error", "rad^2 s", 0.0, 1.0,
+        low_exclusive=True, default=1.0e-6)
     accel_bias_psd: float = setting(
-        "random-walk PSD of the lateral accelerometer bias (slow drift; road bank has "
-        "its own state)",
-        "(m/s^2)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-5)
+        "random-walk PSD of the lateral accelerometer bias (slow drift; road bank has its own "
+        "state)", "(m/s^2)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-5)
     yaw_gyro_bias_psd: float = setting(
-        "random-walk PSD of the yaw gyro bias",
-        "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-8)
+        "random-walk PSD of the yaw gyro bias", "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True,
+        default=1.0e-8)
     roll_gyro_bias_psd: float = setting(
-        "random-walk PSD of the roll gyro bias",
-        "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True, default=1.0e-8)
+        "random-walk PSD of the roll gyro bias", "(rad/s)^2/s", 0.0, 1.0, low_exclusive=True,
+        default=1.0e-8)
     yaw_rate_std: float = setting(
-        "yaw-rate noise std of one sample (when the message has no covariance)",
-        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.003)
+        "yaw-rate noise std of one sample (when the message has no covariance)", "rad/s", 0.0, 1.0,
+        low_exclusive=True, default=0.003)
     roll_rate_std: float = setting(
-        "roll-rate noise std of one sample (when the message has no covariance)",
-        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.003)
+        "roll-rate noise std of one sample (when the message has no covariance)", "rad/s", 0.0,
+        1.0, low_exclusive=True, default=0.003)
     lateral_accel_std: float = setting(
         "lateral specific-force noise std of one sample (when the message has no covariance)",
         "m/s^2", 0.0, 10.0, low_exclusive=True, default=0.08)
     bank_rate_std: float = setting(
-        "steady-state std of the road-bank rate (Gauss-Markov state)",
-        "rad/s", 0.0, 1.0, low_exclusive=True, default=0.006)
+        "steady-state std of the road-bank rate (Gauss-Markov state)", "rad/s", 0.0, 1.0,
+        low_exclusive=True, default=0.006)
     bank_rate_time_constant: float = setting(
-        "correlation time of the road-bank rate (how long a bank transition lasts)",
-        "s", 0.0, 1000.0, low_exclusive=True, default=2.0)
+        "correlation time of the road-bank rate (how long a bank transition lasts)", "s", 0.0,
+        1000.0, low_exclusive=True, default=2.0)
     bank_time_constant: float = setting(
-        "time over which an estimated road bank relaxes to a level road without evidence",
-        "s", 0.0, 1e6, low_exclusive=True, default=300.0)
+        "time over which an estimated road bank relaxes to a level road without evidence", "s",
+        0.0, 1e6, low_exclusive=True, default=300.0)
 
     def __post_init__(self) -> None:
         """Validate: every entry finite, positive and at most its maximum."""
@@ -141,25 +140,25 @@ class EstimatorConfig:
     use_roll_rate: bool = setting(
         "update with the roll-rate gyro (angular_velocity.x); false for chassis",
         name="imu.use_roll_rate", read_only=True, default=True)
-    min_speed: float = setting("below this speed the model is not propagated", "m/s", 0.5, 50.0,
-                               default=3.0)
-    speed_hysteresis: float = setting("re-entry needs min_speed + speed_hysteresis", "m/s",
-                                      0.0, 20.0, default=0.5)
+    min_speed: float = setting(
+        "below this speed the model is not propagated", "m/s", 0.5, 50.0, default=3.0)
+    speed_hysteresis: float = setting(
+        "re-entry needs min_speed + speed_hysteresis", "m/s", 0.0, 20.0, default=0.5)
     gate_threshold: float = setting(
         "per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables "
         "gating", "", 0.0, 1e6, default=30.0)
     max_consecutive_rejections: int = setting(
-        "after this many rejections in a row a channel is accepted again, so a persistent "
-        "change is followed instead of ignored", "", 1, 100000, default=25)
+        "after this many rejections in a row a channel is accepted again, so a persistent change "
+        "is followed instead of ignored", "", 1, 100000, default=25)
     initial_std: tuple[float, float, float, float] = setting(
-        "initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s], phi [rad]",
-        "", 0.0, low_exclusive=True, ros=False, default=(0.02, 0.05, 0.05, 0.02))
+        "initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s], phi [rad]", "",
+        0.0, low_exclusive=True, ros=False, default=(0.02, 0.05, 0.05, 0.02))
     initial_bias_std: tuple[float, float, float] = setting(
         "initial standard deviations of b_ay [m/s^2], b_gz, b_gx [rad/s]", "", 0.0,
         low_exclusive=True, ros=False, default=(0.5, 0.01, 0.01))
     initial_bank_std: tuple[float, float] = setting(
-        "initial standard deviations of the bank [rad] and its rate [rad/s] (the filter starts "
-        "on a nearly level, steady road)", "", 0.0, low_exclusive=True, ros=False,
+        "initial standard deviations of the bank [rad] and its rate [rad/s] (the filter starts on "
+        "a nearly level, steady road)", "", 0.0, low_exclusive=True, ros=False,
         default=(0.002, 0.0005))
     noise: FilterNoise = FilterNoise()
 

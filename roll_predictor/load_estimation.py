@@ -80,34 +80,33 @@ class LoadEstimationConfig:
     PREFIX = "load_estimation"
 
     enabled: bool = setting(
-        "learn the load online (off: the configured vehicle is used as is)",
-        read_only=True, default=False)
+        "learn the load online (off: the configured vehicle is used as is)", read_only=True,
+        default=False)
     method: str = setting(
         "estimator of the roll moment: rls (recursive least squares with forgetting) or ekf "
-        "(output-error extended Kalman filter); see docs/load_estimation.md",
-        choices=METHODS, read_only=True, default="rls")
+        "(output-error extended Kalman filter); see docs/load_estimation.md", choices=METHODS,
+        read_only=True, default="rls")
     empty_preset: str = setting(
-        "vehicle preset of load fraction 0 (the load model)",
-        choices=tuple(PRESETS), read_only=True, default="paper_unloaded")
+        "vehicle preset of load fraction 0 (the load model)", choices=tuple(PRESETS),
+        read_only=True, default="paper_unloaded")
     full_preset: str = setting(
-        "vehicle preset of load fraction 1",
-        choices=tuple(PRESETS), read_only=True, default="paper_loaded")
+        "vehicle preset of load fraction 1", choices=tuple(PRESETS), read_only=True,
+        default="paper_loaded")
     forgetting_time: float = setting(
         "RLS forgetting time constant of excited driving", "s", 1.0, 1.0e5, default=120.0)
     equation_noise_std: float = setting(
-        "RLS equation-error standard deviation per sample",
-        "N m", 0.001, 1.0e7, default=300.0)
+        "RLS equation-error standard deviation per sample", "N m", 0.001, 1.0e7, default=300.0)
     random_walk: float = setting(
         "EKF random walk of the load fraction while excited", "1/sqrt(s)", 0.0, 10.0, default=0.02)
     sample_period: float = setting(
-        "RLS regression sample period (decorrelates the band-passed samples)",
-        "s", 0.001, 10.0, default=0.1)
+        "RLS regression sample period (decorrelates the band-passed samples)", "s", 0.001, 10.0,
+        default=0.1)
     band_low: float = setting(
-        "high-pass corner of the regression band-pass",
-        "Hz", 0.001, 5.0, read_only=True, default=0.03)
+        "high-pass corner of the regression band-pass", "Hz", 0.001, 5.0, read_only=True,
+        default=0.03)
     band_high: float = setting(
-        "low-pass corner of the regression band-pass",
-        "Hz", 0.05, 50.0, read_only=True, default=1.5)
+        "low-pass corner of the regression band-pass", "Hz", 0.05, 50.0, read_only=True,
+        default=1.5)
     excitation_window: float = setting(
         "time constant of the excitation RMS", "s", 0.05, 600.0, read_only=True, default=2.0)
     min_lateral_excitation: float = setting(
@@ -118,20 +117,20 @@ class LoadEstimationConfig:
     max_ltr: float = setting(
         "no learning while the filter's |LTR| exceeds this", "", 0.05, 2.0, default=0.6)
     update_period: float = setting(
-        "period (message time) of feeding the vehicle back to the filter",
-        "s", 0.01, 3600.0, default=1.0)
+        "period (message time) of feeding the vehicle back to the filter", "s", 0.01, 3600.0,
+        default=1.0)
     min_relative_change: float = setting(
-        "feed back only when a vehicle field changed by more than this fraction",
-        "", 0.0, 1.0, default=0.01)
+        "feed back only when a vehicle field changed by more than this fraction", "", 0.0, 1.0,
+        default=0.01)
     rebuild_change: float = setting(
         "a feedback that changes h_s by more than this fraction rebuilds the filter from its "
         "checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the "
         "samples since with the new vehicle (what the wrong vehicle taught the filter's "
-        "accelerometer bias and side slip in the meantime is discarded)",
-        "", 0.0, 10.0, default=0.0)
+        "accelerometer bias and side slip in the meantime is discarded)", "", 0.0, 10.0,
+        default=0.0)
     max_rebuild_time: float = setting(
-        "longest replay; older checkpoints are dropped (plain swap)",
-        "s", 0.0, 600.0, read_only=True, default=30.0)
+        "longest replay; older checkpoints are dropped (plain swap)", "s", 0.0, 600.0,
+        read_only=True, default=30.0)
     rebuild_steps_per_update: int = setting(
         "recorded filter steps a rebuild replays per live filter step (a shadow filter catches up "
         "while the live one runs on with the new vehicle and takes over its state when it has; "
@@ -147,8 +146,8 @@ class LoadEstimationConfig:
     max_roll_moment_arm: float = setting(
         "upper bound of the estimate", "m", 0.01, 5.0, read_only=True, default=1.2)
     initial_std: float = setting(
-        "prior standard deviation of h_s around the configured vehicle",
-        "m", 0.001, 5.0, read_only=True, default=0.3)
+        "prior standard deviation of h_s around the configured vehicle", "m", 0.001, 5.0,
+        read_only=True, default=0.3)
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names ``load_estimation.<field>`` and range."""

@@ -62,8 +62,8 @@ class ImuMounting:
         "IMU mounting model: body (on the sprung mass, raw specific force), chassis (does not "
         "roll), gravity_compensated", choices=tuple(m.value for m in Mounting),
         name="imu.mounting", read_only=True, default=Mounting.BODY)
-    lever_arm: float = setting("height of the IMU above the roll axis (sprung mountings)", "m",
-                               -3.0, 3.0, default=0.3)
+    lever_arm: float = setting(
+        "height of the IMU above the roll axis (sprung mountings)", "m", -3.0, 3.0, default=0.3)
 
     def __post_init__(self) -> None:
         """Validate; ``ValueError`` names the field and range."""

@@ -11,8 +11,8 @@ parameter that is no field is ``vehicle_preset``: it selects the defaults of ``v
 How to add a parameter: declare the field with ``setting(...)`` in its configuration dataclass
 (see :mod:`roll_predictor.ranges` for the example and the options), e.g.::
 
-    max_gap: float = setting("an IMU gap longer than this re-initialises the filter", "s",
-                             0.001, 60.0, default=0.5)
+    max_gap: float = setting(
+        "an IMU gap longer than this re-initialises the filter", "s", 0.001, 60.0, default=0.5)
 
 and regenerate ``config/roll_predictor.yaml`` (``python -m roll_predictor.params yaml >
 config/roll_predictor.yaml``) and the README table (``python -m roll_predictor.params
@@ -89,8 +89,8 @@ class NodeConfig:
         "message type on vehicle/speed: std_msgs/Float64, nav_msgs/Odometry "
         "(twist.twist.linear.x) or geometry_msgs/TwistStamped (twist.linear.x)",
         choices=SPEED_TYPES, name="speed.type", read_only=True, default="float64")
-    diagnostics_period: float = setting("period of the /diagnostics report (ROS time)", "s",
-                                        0.05, 60.0, default=1.0)
+    diagnostics_period: float = setting(
+        "period of the /diagnostics report (ROS time)", "s", 0.05, 60.0, default=1.0)
     frame_id: str = setting(
         "vehicle frame of the outputs (child_frame_id of ~/state, frame_id of "
         "~/lateral_acceleration)", default="base_link")

@@ -59,15 +59,16 @@ class InputConfig:
     steering_ratio: float = setting(
         "raw steering units per road-wheel radian (1 for a road-wheel angle, e.g. 20 for a "
         "steering-wheel angle in rad)", "", 0.05, 100.0, name="steering.ratio", default=1.0)
-    steering_offset: float = setting("raw steering value when the wheels point straight ahead",
-                                     "", -10.0, 10.0, name="steering.offset", default=0.0)
+    steering_offset: float = setting(
+        "raw steering value when the wheels point straight ahead", "", -10.0, 10.0,
+        name="steering.offset", default=0.0)
     imu_rotation: tuple[float, float, float] = setting(
         "(roll, pitch, yaw) of the IMU frame in the vehicle frame", "rad", -math.pi, math.pi,
         name="imu.rotation", default=(0.0, 0.0, 0.0))
-    input_timeout: float = setting("steering or speed older than this (message time) is stale",
-                                   "s", 0.001, 60.0, default=0.5)
-    max_gap: float = setting("an IMU gap longer than this re-initialises the filter", "s",
-                             0.001, 60.0, default=0.5)
+    input_timeout: float = setting(
+        "steering or speed older than this (message time) is stale", "s", 0.001, 60.0, default=0.5)
+    max_gap: float = setting(
+        "an IMU gap longer than this re-initialises the filter", "s", 0.001, 60.0, default=0.5)
     backward_jump: float = setting(
         "an IMU stamp this much before the previous one is a time jump (reset), a smaller step "
         "back is an out-of-order sample (dropped)", "s", 0.0, 3600.0, ros=False, default=1.0)

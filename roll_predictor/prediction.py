@@ -84,11 +84,11 @@ class PredictionConfig:
 
     horizon: float = setting("prediction horizon", "s", 0.05, 60.0, default=3.0)
     step: float = setting(
-        "propagation step; horizon / step is rounded to a whole number of steps",
-        "s", 0.001, 1.0, default=0.05)
+        "propagation step; horizon / step is rounded to a whole number of steps", "s", 0.001, 1.0,
+        default=0.05)
     steering: str = setting(
-        "'hold' or 'extrapolate' (see the module docstring)",
-        choices=STEERING_ASSUMPTIONS, default="hold")
+        "'hold' or 'extrapolate' (see the module docstring)", choices=STEERING_ASSUMPTIONS,
+        default="hold")
     steer_rate_time_constant: float = setting(
         "decay time constant of the extrapolated steering rate", "s", 0.01, 10.0, default=0.3)
     limit: str = setting(
@@ -97,8 +97,7 @@ class PredictionConfig:
     ltr_limit: float = setting(
         "LTR limit of the time to rollover (1 = wheel lift)", "", 0.05, 2.0, default=0.9)
     roll_limit: float = setting(
-        "roll-angle limit of the 'roll' alternative",
-        "rad", 0.001, 1.0, default=math.radians(6.0))
+        "roll-angle limit of the 'roll' alternative", "rad", 0.001, 1.0, default=math.radians(6.0))
     friction: str = setting(
         "'brush' (steer replaced by its brush-tyre equivalent, see the module docstring) or "
         "'none' (plain linear prediction)", choices=FRICTION_MODELS, default="brush")
@@ -110,8 +109,8 @@ class PredictionConfig:
     speed_resolution: float = setting(
         "speed bin of the precomputed horizon matrices", "m/s", 0.001, 5.0, default=0.25)
     min_speed: float = setting(
-        "below this speed the 1/V model is not valid (no prediction)",
-        "m/s", 0.5, 50.0, default=3.0)
+        "below this speed the 1/V model is not valid (no prediction)", "m/s", 0.5, 50.0,
+        default=3.0)
     period: float = setting(
         "the horizon is recomputed at most this often of message time (0: every filter step); "
         "between, the pipeline reuses it with the current LTR and the times shifted, so a 1 kHz "

@@ -46,23 +46,23 @@ class WarningConfig:
     critical_time: float = setting(
         "critical when the time to rollover is <= this", "s", 0.0, 20.0, default=1.2)
     caution_probability: float = setting(
-        "caution when the exceedance probability is >= this (1 disables)",
-        "", 0.0, 1.0, default=0.8)
+        "caution when the exceedance probability is >= this (1 disables)", "", 0.0, 1.0,
+        default=0.8)
     critical_probability: float = setting(
-        "critical when the exceedance probability is >= this (1 disables)",
-        "", 0.0, 1.0, default=0.95)
+        "critical when the exceedance probability is >= this (1 disables)", "", 0.0, 1.0,
+        default=0.95)
     time_hysteresis: float = setting(
-        "a level is kept while the time to rollover is <= its threshold plus this",
-        "s", 0.0, 10.0, default=0.3)
+        "a level is kept while the time to rollover is <= its threshold plus this", "s", 0.0, 10.0,
+        default=0.3)
     probability_hysteresis: float = setting(
-        "a level is kept while the probability is >= its threshold minus this",
-        "", 0.0, 1.0, default=0.1)
+        "a level is kept while the probability is >= its threshold minus this", "", 0.0, 1.0,
+        default=0.1)
     hold_time: float = setting(
-        "a level drops only after its keep condition was false this long",
-        "s", 0.0, 60.0, default=1.0)
+        "a level drops only after its keep condition was false this long", "s", 0.0, 60.0,
+        default=1.0)
     backward_jump: float = setting(
-        "a step back in message time larger than this resets the logic",
-        "s", 0.0, 1.0e6, default=1.0)
+        "a step back in message time larger than this resets the logic", "s", 0.0, 1.0e6,
+        default=1.0)
 
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""

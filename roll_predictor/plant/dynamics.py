@@ -100,18 +100,18 @@ class PlantConfig:
 
     mu: float = setting("tyre-road friction coefficient", "-", 0.05, 100.0, default=0.9)
     load_degression: float = setting(
-        "k2 of K(Fz) = K0 x (1 - k2 (x - 1)), x = Fz/Fz0",
-        "-", 0.0, 0.5, default=DEFAULT_LOAD_DEGRESSION)
+        "k2 of K(Fz) = K0 x (1 - k2 (x - 1)), x = Fz/Fz0", "-", 0.0, 0.5,
+        default=DEFAULT_LOAD_DEGRESSION)
     dt: float = setting("fixed RK4 step", "s", 0.0001, 0.02, default=0.002)
     front_roll_stiffness_share: Optional[float] = setting(
-        "front axle's share of the lateral load transfer (None: l_r / L)",
-        "-", 0.0, 1.0, optional=True, default=None)
+        "front axle's share of the lateral load transfer (None: l_r / L)", "-", 0.0, 1.0,
+        optional=True, default=None)
     unsprung_cg_height: float = setting(
-        "height of the unsprung mass above ground (if mass > sprung_mass)",
-        "m", 0.0, 3.0, default=0.5)
+        "height of the unsprung mass above ground (if mass > sprung_mass)", "m", 0.0, 3.0,
+        default=0.5)
     rollover_tip_angle: float = setting(
-        "tip angle at which the vehicle counts as rolled over",
-        "rad", 0.05, 1.4, default=math.radians(30))
+        "tip angle at which the vehicle counts as rolled over", "rad", 0.05, 1.4,
+        default=math.radians(30))
     standstill_speed: float = setting(
         "below this speed the vehicle is laterally at rest", "m/s", 0.0, 5.0, default=0.5)
 

@@ -43,8 +43,8 @@ class SensorConfig:
 
     PREFIX = "sensors"
 
-    noise: bool = setting("noisy sensors (false: ideal, no noise, bias, offset, walk or "
-                          "quantisation)", default=True)
+    noise: bool = setting(
+        "noisy sensors (false: ideal, no noise, bias, offset, walk or quantisation)", default=True)
     imu_rate_hz: float = setting("IMU sample rate", "Hz", 1.0, 2000.0, default=100.0)
     imu_height_above_roll_axis: float = setting(
         "IMU height above roll axis", "m", -3.0, 5.0, default=0.3)
@@ -62,8 +62,8 @@ class SensorConfig:
     gyro_bias_std: float = setting(
         "std of an extra random constant gyro bias drawn per run", "rad/s", 0.0, 1.0, default=0.0)
     acc_bias_std: float = setting(
-        "std of an extra random constant accelerometer bias drawn per run",
-        "m/s^2", 0.0, 5.0, default=0.0)
+        "std of an extra random constant accelerometer bias drawn per run", "m/s^2", 0.0, 5.0,
+        default=0.0)
     gyro_bias_walk: float = setting(
         "gyro bias random walk", "rad/s/sqrt(s)", 0.0, 0.1, default=0.0001)
     acc_bias_walk: float = setting(
