@@ -31,7 +31,7 @@ replay, which configures the identical core from YAML with :func:`flat_parameter
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Mapping
 
@@ -41,13 +41,13 @@ from .configs import CONFIG_GROUPS, Configs
 from .load_estimation import LoadEstimationConfig, make_estimator
 from .measurement import Mounting
 from .ranges import (
+    Setting,
     check_settings,
     declaration,
     nested,
     parameter_name,
     setting,
     settings,
-    within,
 )
 from .vehicle import DEFAULT_PRESET, PRESETS
 from .vehicle import preset as vehicle_preset
@@ -107,33 +107,17 @@ LOAD_ESTIMATION_READ_ONLY: frozenset[str] = frozenset(
 
 
 @dataclass(frozen=True)
-class ParamSpec:
-    """One ROS parameter of the node.
+class ParamSpec(Setting):
+    """One ROS parameter of the node: a :class:`~roll_predictor.ranges.Setting` with its name.
 
     Attributes:
-        name: full parameter name (``vehicle.mass``).
         type: one of :data:`TYPES`.
         default: default value (of that type; a tuple for ``double_array``).
-        description: one line.
-        unit: SI unit ('' when dimensionless or not a number).
-        low: inclusive lower bound (numbers; per element for arrays), None if unbounded.
-        high: inclusive upper bound, None if unbounded.
-        low_exclusive: the lower bound itself is not allowed (``> low``).
-        choices: allowed values of a string parameter (empty: any string).
-        read_only: structural; only settable at start-up (launch file, YAML, command line).
         group: which configuration it feeds, one of :data:`GROUPS`.
     """
 
-    name: str
-    type: str
-    default: Any
-    description: str
-    unit: str = ""
-    low: float | None = None
-    high: float | None = None
-    low_exclusive: bool = False
-    choices: tuple[str, ...] = ()
-    read_only: bool = False
+    type: str = "string"
+    default: Any = None
     group: str = "node"
 
     @property
@@ -155,22 +139,8 @@ class ParamSpec:
     def check(self, value: Any) -> Any:
         """Return ``value`` coerced to this parameter's type; ``ValueError`` naming the range."""
         coerced = _coerce(self, value)
-        if self.choices and coerced not in self.choices:
-            raise ValueError(f"{self.name} = {coerced!r} must be one of {list(self.choices)}")
-        values = coerced if self.type == "double_array" else (coerced,)
-        if self.type in ("integer", "double", "double_array"):
-            for v in values:
-                if not self._in_range(v):
-                    raise ValueError(f"{self.name} = {_show(coerced)} is outside its allowed "
-                                     f"range {self.range_text()}".rstrip())
+        self.validate(self.name, self.type, coerced)
         return coerced
-
-    def _in_range(self, v: float) -> bool:
-        return within(v, self.low, self.high, self.low_exclusive)
-
-
-def _show(value: Any) -> str:
-    return str(list(value)) if isinstance(value, tuple) else repr(value)
 
 
 def _coerce(spec: ParamSpec, value: Any) -> Any:
@@ -201,8 +171,8 @@ def _param_spec(name: str, declared: Any, kind: str, value: Any, group: str) -> 
             "double_array": lambda v: tuple(float(x) for x in v)}.get(kind, float)
     bound = int if kind == "integer" else float
     low, high = (None if b is None else bound(b) for b in (declared.low, declared.high))
-    return ParamSpec(name, kind, cast(value), declared.description, declared.unit, low, high,
-                     declared.low_exclusive, tuple(declared.choices), declared.read_only, group)
+    return ParamSpec(**{**asdict(declared), "low": low, "high": high, "name": name,
+                        "type": kind, "default": cast(value), "group": group})
 
 
 def _walk(config: Any, group: str, depth: int = 0) -> Iterator[tuple[int, ParamSpec]]:
@@ -220,9 +190,9 @@ def _section(name: str) -> str:
 
 def parameter_table(preset_name: str = DEFAULT_PRESET) -> dict[str, ParamSpec]:
     """Every node parameter, in table order; ``vehicle.*`` defaults from the preset."""
-    preset = ParamSpec("vehicle_preset", "string", preset_name,
-                       "vehicle preset whose values are the defaults of vehicle.*",
-                       choices=tuple(PRESETS), read_only=True, group="vehicle")
+    preset = ParamSpec("vehicle preset whose values are the defaults of vehicle.*",
+                       choices=tuple(PRESETS), name="vehicle_preset", read_only=True,
+                       type="string", default=preset_name, group="vehicle")
     sources = {"node": NodeConfig(), **Configs(vehicle_preset(preset_name)).by_group()}
     walked = [(0, preset)] + [item for group in _SOURCE_ORDER
                               for item in _walk(sources[group], group)]

@@ -77,9 +77,12 @@ class Setting:
 
     def in_range(self, value: float) -> bool:
         """Whether the number ``value`` is finite and inside the range."""
-        return within(value, self.low, self.high, self.low_exclusive)
+        return math.isfinite(value) and not (
+            (self.low is not None and (value < self.low
+                                       or (self.low_exclusive and value == self.low)))
+            or (self.high is not None and value > self.high))
 
-    def check(self, name: str, kind: str, value: Any, length: int | None = None) -> None:
+    def validate(self, name: str, kind: str, value: Any, length: int | None = None) -> None:
         """Raise ``ValueError`` naming ``name`` and the range unless ``value`` is allowed."""
         if value is None and self.optional:
             return
@@ -114,14 +117,6 @@ class Setting:
             count = "" if length is None else f"{length} "
             raise ValueError(f"{name} = {value!r} must be {count}numbers, each in "
                              f"{self.range_text()}")
-
-
-def within(value: float, low: float | None, high: float | None,
-           low_exclusive: bool = False) -> bool:
-    """Whether ``value`` is finite and in ``[low, high]`` (``(low, high]``; None: unbounded)."""
-    return math.isfinite(value) and not (
-        (low is not None and (value < low or (low_exclusive and value == low)))
-        or (high is not None and value > high))
 
 
 def setting(description: str, unit: str = "", low: float | None = None,
@@ -179,4 +174,4 @@ def check_settings(config: Any) -> None:
     """Validate every declared field of ``config``; ``ValueError`` names it and its range."""
     for name, declared, field_kind, value, f in settings(config):
         length = len(f.default) if isinstance(f.default, tuple) else None
-        declared.check(name, field_kind, value, length)
+        declared.validate(name, field_kind, value, length)
