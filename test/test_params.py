@@ -226,15 +226,22 @@ def test_launch_file_is_valid_python():
     assert "generate_launch_description" in names
 
 
-def test_readme_documents_every_parameter():
+def test_parameter_reference_is_the_generated_table():
+    text = (REPO / "docs" / "parameters.md").read_text()
+    assert text == params.markdown_table(), (
+        "docs/parameters.md is stale; regenerate: "
+        "python -m roll_predictor.params markdown > docs/parameters.md")
+
+
+def test_readme_main_parameters_are_real_with_their_defaults():
     readme = (REPO / "README.md").read_text()
-    assert "## ROS 2 node" in readme
-    missing = [n for n in params.parameter_table() if f"`{n}`" not in readme]
-    assert not missing, f"README lacks parameters {missing}"
-    rows = [line for line in readme.splitlines() if line.startswith("| `")]
-    for spec in params.parameter_table().values():  # type and flags of every row
-        row = next(r for r in rows if r.startswith(f"| `{spec.name}` |"))
-        cells = [c.strip() for c in row.strip("|").split(" | ")]
-        assert cells[1] == spec.type, (spec.name, "regenerate: python -m roll_predictor.params")
-        assert cells[-2:] == ["yes" if spec.read_only else "no", "yes" if spec.runtime
-                              else "no"], spec.name
+    section = readme.split("### Main parameters", 1)[1].split("\n#", 1)[0]
+    rows = [line for line in section.splitlines() if line.startswith("| `")]
+    assert 10 <= len(rows) <= 15, "README's short table lists the 10-15 parameters set first"
+    reference = {line.split(" | ")[0][3:-1]: line.split(" | ")[2]
+                 for line in params.markdown_table().splitlines() if line.startswith("| `")}
+    for row in rows:
+        name, default = row.split(" | ")[0][3:-1], row.split(" | ")[1]
+        assert name in params.parameter_table(), f"README names unknown parameter {name}"
+        assert default == reference[name], (name, default, "default in docs/parameters.md:",
+                                            reference[name])
