@@ -196,13 +196,13 @@ def parameter_table(preset_name: str = DEFAULT_PRESET) -> dict[str, ParamSpec]:
     sources = {"node": NodeConfig(), **Configs(vehicle_preset(preset_name)).by_group()}
     walked = [(0, preset)] + [item for group in _SOURCE_ORDER
                               for item in _walk(sources[group], group)]
-    sections = list(SECTIONS) + [s for s in dict.fromkeys(_section(spec.name)
-                                                          for _, spec in walked)
-                                 if s not in SECTIONS]
-    order = sorted(range(len(walked)), key=lambda i: (
-        sections.index(_section(walked[i][1].name)), -walked[i][0],
-        _SOURCE_ORDER.index(walked[i][1].group), i))
-    return {walked[i][1].name: walked[i][1] for i in order}
+    sections = list(dict.fromkeys([*SECTIONS, *(_section(spec.name) for _, spec in walked)]))
+
+    def rank(item: tuple[int, ParamSpec]) -> tuple[int, int, int]:
+        depth, spec = item
+        return (sections.index(_section(spec.name)), -depth, _SOURCE_ORDER.index(spec.group))
+
+    return {spec.name: spec for _, spec in sorted(walked, key=rank)}  # stable: field order
 
 
 def defaults(preset_name: str = DEFAULT_PRESET) -> dict[str, Any]:
@@ -211,11 +211,6 @@ def defaults(preset_name: str = DEFAULT_PRESET) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------- conversion
-def _prefixed(flat: Mapping[str, Any], prefix: str) -> dict[str, Any]:
-    n = len(prefix) + 1
-    return {k[n:]: v for k, v in flat.items() if k.startswith(prefix + ".")}
-
-
 def checked_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
     """Defaults completed by ``flat``, each value checked against the table.
 
