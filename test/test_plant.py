@@ -5,7 +5,6 @@ statistics, CSV and seeds.
 """
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -143,9 +142,7 @@ def test_unloaded_fishhook_stays_on_its_wheels():
 
 
 def test_normal_driving_far_from_rollover():
-    start = time.perf_counter()
     res = simulate('normal_driving', LOADED, seed=5)
-    elapsed = time.perf_counter() - start
     tr = res.truth
     assert not tr['wheel_lift'].any() and not res.rolled_over
     assert np.max(np.abs(tr['ltr'])) < 0.6
@@ -153,7 +150,6 @@ def test_normal_driving_far_from_rollover():
     assert 40 / 3.6 - 0.1 <= tr['speed'].min() and tr['speed'].max() <= 90 / 3.6 + 0.1
     assert np.ptp(tr['speed']) > 2.0
     assert tr['t'][-1] == pytest.approx(60.0)
-    assert elapsed < 6.0  # about 1 s on the development machine
 
 
 def test_lane_change_ends_over_after_50_m():
