@@ -193,7 +193,7 @@
       max_rebuild_time: 30.0
       # recorded filter steps a rebuild replays per live filter step (a shadow filter catches up while the live one runs on with the new vehicle and takes over its state when it has; the backlog shrinks by this minus one per step, so a rebuild takes max_rebuild_time / (this - 1) at most, whatever the IMU rate); [2, 100000]
       rebuild_steps_per_update: 25
-      # the rebuild checkpoint moves on only while the h_s standard deviation is at most this: before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
+      # the rebuild checkpoint moves on only while the h_s standard deviation is at most this (model configured: the roll gradient's, relative, at most this / h_s): before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
       checkpoint_std: 0.05
       # lower bound of the estimate; [0.01, 5] m (read-only)
       min_roll_moment_arm: 0.3
@@ -203,11 +203,11 @@
       initial_std: 0.3
       # relative prior standard deviation of h_s (model configured); [0.01, 2] (read-only)
       arm_prior_std: 0.3
-      # relative prior standard deviation of K_phi (model configured); [0.01, 2] (read-only)
+      # relative prior standard deviation of the roll stiffness (model configured); [0.01, 2] (read-only)
       stiffness_prior_std: 0.5
-      # relative prior standard deviation of C_phi (model configured); [0.01, 2] (read-only)
+      # relative prior standard deviation of the roll damping (model configured); [0.01, 2] (read-only)
       damping_prior_std: 0.7
-      # floor of the regression's band-passed roll error per sample (model configured; the running RMS of the residuals is used above it); [1e-06, 0.1] rad
+      # floor of the regression's band-passed roll error per sample (model configured; the RMS of its residuals is used above it); [1e-06, 0.1] rad
       roll_noise_std: 0.0002
     # period of the /diagnostics report (ROS time); [0.05, 60] s
     diagnostics_period: 1.0

@@ -29,21 +29,24 @@ yaw rate by ``psi``. Units SI, angles in rad.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
 
+from ..ranges import check_settings, setting
+
 
 def _cab(unit: str, low: float, high: float, description: str, default: Any) -> Any:
-    return field(default=default, metadata={"unit": unit, "min": low, "max": high,
-                                            "description": description})
+    return setting(description, unit, low, high, default=default, ros=False)
 
 
 @dataclass(frozen=True)
 class CabConfig:
     """Cab roll suspension and IMU position on the cab; validated at construction."""
+
+    PREFIX = "cab"
 
     roll_gradient: float = _cab("rad/(m/s^2)", 0.0, 0.1,
                                 "cab roll relative to the frame per m/s² of lateral specific "
@@ -57,8 +60,7 @@ class CabConfig:
 
     def __post_init__(self) -> None:
         """Validate every field (``ValueError`` naming the field and range)."""
-        from .dynamics import check_fields
-        check_fields(self, "cab")
+        check_settings(self)
 
     @property
     def imu_height_above_roll_axis(self) -> float:
