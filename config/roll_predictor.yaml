@@ -82,10 +82,16 @@
       bank_rate_time_constant: 2.0
       # time over which an estimated road bank relaxes to a level road without evidence; (0, 1e+06] s
       bank_time_constant: 300.0
-      # below this speed the model is not propagated; [0.5, 50] m/s
+      # low-speed (kinematic) model: PSD of the yaw acceleration beyond the kinematic yaw rate V delta / L; (0, 1000] (rad/s^2)^2 s
+      kinematic_yaw_accel_psd: 0.05
+      # low-speed (kinematic) model: PSD of the roll acceleration (roll from the gyro and the gravity term of the specific force, no roll model); (0, 1000] (rad/s^2)^2 s
+      kinematic_roll_accel_psd: 0.002
+      # lowest speed of the 3-DOF model alone; below it the kinematic low-speed model is blended in (fully kinematic below half of it); [0.5, 50] m/s
       min_speed: 3.0
-      # re-entry needs min_speed + speed_hysteresis; [0, 20] m/s
-      speed_hysteresis: 0.5
+      # below this speed the estimate is inactive (standstill); [0.05, 2] m/s
+      standstill_speed: 0.2
+      # re-entry needs standstill_speed + speed_hysteresis; [0, 20] m/s
+      speed_hysteresis: 0.1
       # per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables gating; [0, 1e+06]
       gate_threshold: 30.0
       # after this many rejections in a row a channel is accepted again, so a persistent change is followed instead of ignored; [1, 100000]

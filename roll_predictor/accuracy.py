@@ -22,7 +22,7 @@ ALTERNATIVES: tuple[str, ...] = ("kinematic", "calibrated_kinematic", "quasi_sta
 #: True speed [m/s] above which the truck counts as moving (the estimate should be active).
 MOVING_SPEED = 0.2
 #: Seconds after each start of the estimate before :func:`case_accuracy` checks its steps.
-SETTLE_AFTER_START = 1.0
+SETTLE_AFTER_START = 3.0
 
 
 def rmse_deg(estimate: np.ndarray, truth: np.ndarray) -> float:

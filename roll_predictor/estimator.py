@@ -27,10 +27,25 @@ force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steer
 linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
 a body-fixed IMU); prediction is filterpy's ``predict``, the update is filterpy's Joseph form
 written out so that the innovation covariance computed for the gate is reused (one small inverse
-per step). Each channel's normalised innovation is gated on a chi-square threshold. Below
-``min_speed`` the model is not propagated and the estimate is flagged inactive; it re-enters
-from the straight-ahead, level-road state once the speed is back above ``min_speed +
-speed_hysteresis``, keeping the learned biases.
+per step). Each channel's normalised innovation is gated on a chi-square threshold.
+
+Low speed: the 3-DOF model's ``1/V`` terms (tyre slip from ``v_y / V`` and ``l r / V``) hold
+down to ``min_speed``. Below it a second filter of the same state runs on the kinematic
+relations (``RollEstimator(..., kinematic=True)``, :func:`kinematic_model`): side slip
+``beta = l_r r / V`` (small-angle ``atan``) and yaw rate ``r = V delta / L``, both followed
+within :data:`KINEMATIC_TIME_CONSTANT`, and roll from the measurements alone, the roll rate a
+random walk of spectral density ``filter.kinematic_roll_accel_psd`` (no roll stiffness, no roll
+moment: what the roll gyro and the gravity term of the lateral specific force show); the road
+bank is held (nothing tells it from roll without the roll model). The 3-DOF filter runs down to
+:data:`KINEMATIC_SPEED_RATIO` ``* min_speed``; in between both run and the pipeline publishes
+their mixture with the dynamic share :func:`model_blend` (a smoothstep of speed), so the
+switch leaves no step; a filter that starts takes over the state and covariance of the one
+running (:mod:`roll_predictor.pipeline`). Only below ``standstill_speed`` is nothing propagated
+and the estimate inactive; a filter re-enters from the straight-ahead, level-road state once
+the speed is back above its lowest speed plus ``speed_hysteresis``, keeping the learned biases.
+At rest the gyros read their biases (:meth:`RollEstimator.standstill_update`): the kinematic
+roll integrates the roll gyro, so a roll-gyro bias learned before driving off keeps it from
+drifting where the roll model does not pin it.
 """
 
 from __future__ import annotations
@@ -45,7 +60,7 @@ from filterpy.kalman import predict as kf_predict
 from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
-from .model import PHI, continuous_matrices, mass_matrix
+from .model import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix
 from .vehicle import GRAVITY, VehicleParams
 
 DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 10
@@ -59,6 +74,14 @@ _BIASES = BIAS_AY
 #: How the tyre-force disturbances evolve: Gauss-Markov decay (the filter), or held constant.
 DISTURBANCE_MODES: tuple[str, ...] = ("decay", "hold")
 _BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
+#: Time constant [s] with which side slip and yaw rate follow their kinematic values in the
+#: low-speed model (a tenth of a second: the tyres' relaxation at walking pace; the yaw gyro
+#: corrects the rest).
+KINEMATIC_TIME_CONSTANT = 0.1
+#: The low-speed model is fully kinematic below this share of ``min_speed``.
+KINEMATIC_SPEED_RATIO = 0.5
+#: Names of the model in use, by the dynamic model's share (see :func:`model_blend`).
+MODEL_MODES: tuple[str, ...] = ("kinematic", "blended", "dynamic")
 
 
 def _positive(obj: object, prefix: str, allow_zero: tuple[str, ...] = ()) -> None:
@@ -97,6 +120,8 @@ class FilterNoise:
     bank_rate_std: float = field(default=0.006, metadata={"max": 1.0})  # rad/s
     bank_rate_time_constant: float = field(default=2.0, metadata={"max": 1000.0})  # s
     bank_time_constant: float = field(default=300.0, metadata={"max": 1e6})  # s
+    kinematic_yaw_accel_psd: float = field(default=0.05, metadata={"max": 1e3})  # (rad/s²)² s
+    kinematic_roll_accel_psd: float = field(default=0.002, metadata={"max": 1e3})  # (rad/s²)² s
 
     def __post_init__(self) -> None:
         """Validate: every entry finite and positive."""
@@ -110,6 +135,7 @@ class FilterNoise:
 #: Ranges :class:`EstimatorConfig` enforces: field -> (low, high, unit).
 ESTIMATOR_RANGES: dict[str, tuple[float, float, str]] = {
     "min_speed": (0.5, 50.0, "m/s"),
+    "standstill_speed": (0.05, 2.0, "m/s"),
     "speed_hysteresis": (0.0, 20.0, "m/s"),
     "gate_threshold": (0.0, 1e6, ""),
     "max_consecutive_rejections": (1, 100000, ""),
@@ -123,8 +149,10 @@ class EstimatorConfig:
     Attributes:
         mounting: IMU mounting model.
         use_roll_rate: update with the roll-rate gyro (adds the roll-gyro bias state).
-        min_speed: below this speed [m/s] the model is not propagated.
-        speed_hysteresis: re-entry needs ``min_speed + speed_hysteresis`` [m/s].
+        min_speed: lowest speed [m/s] of the 3-DOF model alone; below it the kinematic
+            low-speed model is blended in (fully kinematic below half of it).
+        standstill_speed: below this speed [m/s] the estimate is inactive (standstill).
+        speed_hysteresis: re-entry needs ``standstill_speed + speed_hysteresis`` [m/s].
         gate_threshold: per-channel chi-square (1 dof) gate on the normalised innovation
             squared; 0 disables gating.
         max_consecutive_rejections: after this many rejections in a row a channel is accepted
@@ -140,7 +168,8 @@ class EstimatorConfig:
     mounting: ImuMounting = ImuMounting()
     use_roll_rate: bool = True
     min_speed: float = 3.0
-    speed_hysteresis: float = 0.5
+    standstill_speed: float = 0.2
+    speed_hysteresis: float = 0.1
     gate_threshold: float = 30.0
     max_consecutive_rejections: int = 25
     initial_std: tuple[float, float, float, float] = (0.02, 0.05, 0.05, 0.02)
@@ -157,6 +186,9 @@ class EstimatorConfig:
             value = getattr(self, name)
             if not math.isfinite(value) or not low <= value <= high:
                 raise ValueError(f"filter.{name} = {value} is outside [{low}, {high}]")
+        if self.standstill_speed >= self.min_speed:
+            raise ValueError(f"filter.standstill_speed = {self.standstill_speed} m/s must be "
+                             f"below filter.min_speed = {self.min_speed} m/s")
         for name in ("initial_std", "initial_bias_std", "initial_bank_std"):
             if not all(math.isfinite(v) and v > 0 for v in getattr(self, name)):
                 raise ValueError(f"filter.{name} entries must be finite and > 0")
@@ -212,6 +244,49 @@ def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
     return a, b, qc
 
 
+def kinematic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Continuous ``(A, B, Qc)`` of ``[beta, r, phi_dot, phi, d_F, d_M]`` at low ``speed``.
+
+    The kinematic relations of a vehicle rolling without tyre slip, followed within
+    :data:`KINEMATIC_TIME_CONSTANT` ``tau``: ``beta' = (l_r r / V - beta) / tau`` and
+    ``r' = (V delta / L - r) / tau`` plus white yaw acceleration (``kinematic_yaw_accel_psd``);
+    roll rate a random walk (``kinematic_roll_accel_psd``), so roll comes from the roll gyro
+    and the gravity term of the specific force, not from a roll model. The a_y output row of
+    these matrices is ``V r + (l_r r - V beta) / tau``, i.e. ``V r + l_r r'`` once beta follows.
+    The tyre-force disturbances only decay (no tyre forces here).
+    """
+    n = N_DYNAMIC
+    tau = KINEMATIC_TIME_CONSTANT
+    a = np.zeros((n, n))
+    b = np.zeros(n)
+    qc = np.zeros((n, n))
+    a[BETA, BETA] = a[R, R] = -1.0 / tau
+    a[BETA, R] = vehicle.cg_to_rear_axle / (speed * tau)
+    b[R] = speed / (vehicle.wheelbase * tau)
+    a[PHI, PHI_DOT] = 1.0
+    qc[R, R] = noise.kinematic_yaw_accel_psd
+    qc[PHI_DOT, PHI_DOT] = noise.kinematic_roll_accel_psd
+    a[DIST_F, DIST_F] = a[DIST_M, DIST_M] = -1.0 / noise.disturbance_time_constant
+    return a, b, qc
+
+
+def model_blend(speed: float, config: "EstimatorConfig") -> float:
+    """Share of the dynamic model [0, 1] at ``speed`` [m/s] (the rest is the kinematic one).
+
+    1 from ``config.min_speed`` up, 0 below ``KINEMATIC_SPEED_RATIO * min_speed``, a
+    smoothstep ``3 s² - 2 s³`` in between (continuous with a continuous slope).
+    """
+    high = config.min_speed
+    low = KINEMATIC_SPEED_RATIO * high
+    if speed >= high:
+        return 1.0
+    if speed <= low:
+        return 0.0
+    u = (speed - low) / (high - low)
+    return u * u * (3.0 - 2.0 * u)
+
+
 def force_response(vehicle: VehicleParams, speed: float) -> np.ndarray:
     """Return ``M^-1`` (4 x 3) at ``speed`` [m/s]: the mass-matrix form's input columns.
 
@@ -263,14 +338,18 @@ class RollEstimator:
     :meth:`update` with the channels that sample carries.
     """
 
-    def __init__(self, vehicle: VehicleParams, config: EstimatorConfig = EstimatorConfig()
-                 ) -> None:
+    def __init__(self, vehicle: VehicleParams, config: EstimatorConfig = EstimatorConfig(),
+                 kinematic: bool = False) -> None:
         self.vehicle = vehicle
         self.config = config
+        self.kinematic = bool(kinematic)
+        #: Lowest speed [m/s] this filter propagates at (below it: inactive).
+        self.low_speed = (config.standstill_speed if kinematic
+                          else KINEMATIC_SPEED_RATIO * config.min_speed)
         self.n = BIAS_GX + 1 if config.use_roll_rate else BIAS_GX
         # IMU stamps jitter by tens of microseconds: steps are binned at 0.1 ms so that a steady
         # rate reuses a handful of cached discrete models (a 100 Hz step is then within 0.5 %).
-        self._models = DiscreteModelCache(self._continuous, min_speed=config.min_speed,
+        self._models = DiscreteModelCache(self._continuous, min_speed=self.low_speed,
                                           dt_resolution=DT_RESOLUTION)
         self._rejections = {name: 0 for name in measurement.CHANNELS}
         self.x = np.zeros(self.n)
@@ -288,23 +367,34 @@ class RollEstimator:
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Augmented continuous (A, B, Qc) at ``speed``: model block, bank, random-walk biases."""
         n, noise = self.n, self.config.noise
-        a6, b6, q6 = dynamic_model(self.vehicle, speed, noise)
+        a6, b6, q6 = self._model_block(speed)
         a = np.zeros((n, n))
         a[:N_DYNAMIC, :N_DYNAMIC] = a6
         b = np.zeros(n)
         b[:N_DYNAMIC] = b6
         qc = np.zeros((n, n))
         qc[:N_DYNAMIC, :N_DYNAMIC] = q6
-        a[:4, BANK] = bank_forcing(self.vehicle, speed)
+        w = 0.0 if self.kinematic else 1.0
+        if not self.kinematic:
+            a[:4, BANK] = bank_forcing(self.vehicle, speed)
         a[BANK, BANK] = -1.0 / noise.bank_time_constant
         a[BANK, BANK_RATE] = 1.0
         a[BANK_RATE, BANK_RATE] = -1.0 / noise.bank_rate_time_constant
-        qc[BANK_RATE, BANK_RATE] = 2.0 * noise.bank_rate_std ** 2 / noise.bank_rate_time_constant
+        # Bank and roll are told apart by the roll model only; without it (kinematic model)
+        # the bank is held where it was and the roll takes what the sensors show.
+        qc[BANK_RATE, BANK_RATE] = (2.0 * w * noise.bank_rate_std ** 2
+                                    / noise.bank_rate_time_constant)
         qc[BIAS_AY, BIAS_AY] = noise.accel_bias_psd
         qc[BIAS_GZ, BIAS_GZ] = noise.yaw_gyro_bias_psd
         if n > BIAS_GX:
             qc[BIAS_GX, BIAS_GX] = noise.roll_gyro_bias_psd
         return a, b, qc
+
+    def _model_block(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Dynamic-state ``(A, B, Qc)``: the 3-DOF or (``kinematic``) the kinematic model."""
+        if self.kinematic:
+            return kinematic_model(self.vehicle, speed, self.config.noise)
+        return dynamic_model(self.vehicle, speed, self.config.noise)
 
     # ----------------------------------------------------------------------- life cycle
     def twin(self) -> "RollEstimator":
@@ -313,7 +403,7 @@ class RollEstimator:
         (The cache depends only on the vehicle and the configuration; sharing it spares a
         shadow filter the matrix exponentials the live one already computed.)
         """
-        twin = RollEstimator(self.vehicle, self.config)
+        twin = RollEstimator(self.vehicle, self.config, self.kinematic)
         twin._models = self._models
         return twin
 
@@ -336,14 +426,15 @@ class RollEstimator:
     def predict(self, dt: float, speed: float, delta: float) -> bool:
         """Propagate over ``dt`` [s] at ``speed`` [m/s] with steer ``delta`` [rad] held.
 
-        Returns whether the estimate is active (False below the minimum speed).
+        Returns whether the estimate is active (False below :attr:`low_speed`: standstill
+        for the kinematic filter, half of ``min_speed`` for the 3-DOF one).
         """
         if not (math.isfinite(dt) and dt > 0 and math.isfinite(speed) and math.isfinite(delta)):
             raise ValueError(f"predict needs finite dt > 0, speed and delta; got dt={dt}, "
                              f"speed={speed}, delta={delta}")
         cfg = self.config
         if not self.active:
-            if speed < cfg.min_speed + cfg.speed_hysteresis:
+            if speed < self.low_speed + cfg.speed_hysteresis:
                 return False
             self.reset(keep_biases=True)
             self.active = True
@@ -406,6 +497,40 @@ class RollEstimator:
                       np.square([noise.measurement_std(n) for n in names]))
             self._layouts[names] = layout
         return layout
+
+    def take_over(self, other: "RollEstimator") -> None:
+        """Continue from the state and covariance of ``other`` (same layout).
+
+        Used at a switch between the 3-DOF and the kinematic filter.
+        """
+        self.x, self.P = other.x.copy(), other.P.copy()
+
+    def standstill_update(self, dt: float, z: Mapping[str, float],
+                          std: Mapping[str, float] | None = None) -> int:
+        """At rest the gyros read their biases: update b_gz (and b_gx) from the gyro channels.
+
+        For use while inactive at standstill (the truck does not yaw or roll, so
+        ``yaw_rate = b_gz`` and ``roll_rate = b_gx``); the bias random walks are propagated
+        over ``dt`` [s] first, and a channel whose normalised innovation fails the gate (the
+        truck does move) is skipped. The accelerometer bias is not touched: at rest it cannot
+        be told from the roll of a parking place. Returns the number of channels used.
+        """
+        noise, std = self.config.noise, std or {}
+        used = 0
+        for name, idx, psd in (("yaw_rate", BIAS_GZ, noise.yaw_gyro_bias_psd),
+                               ("roll_rate", BIAS_GX, noise.roll_gyro_bias_psd)):
+            if name not in z or idx >= self.n:
+                continue
+            self.P[idx, idx] += psd * dt
+            s = self.P[idx, idx] + std.get(name, noise.measurement_std(name)) ** 2
+            y = z[name] - self.x[idx]
+            if 0.0 < self.config.gate_threshold < y * y / s:
+                continue
+            k = self.P[:, idx] / s
+            self.x = self.x + k * y
+            self.P = self.P - np.outer(k, self.P[idx])
+            used += 1
+        return used
 
     def update(self, z: Mapping[str, float], std: Mapping[str, float] | None = None
                ) -> UpdateReport:

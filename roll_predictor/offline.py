@@ -28,7 +28,7 @@ _ORDER = {"steering": 0, "speed": 1, "imu": 2}
 
 _FIELDS = ("beta", "r", "phi_dot", "phi", "phi_std", "ay", "ltr", "ltr_std", "ltr_peak",
            "t_peak", "time_to_rollover", "exceedance_probability", "ltr_ahead", "speed",
-           "delta", "nis", "accel_bias")
+           "delta", "nis", "accel_bias", "model_blend")
 
 
 def events(result: Any) -> Iterator[tuple[float, str, Any]]:
@@ -82,7 +82,8 @@ def run_core(result: Any, vehicle: VehicleParams,
     Returns:
         Arrays, one entry per filter step (IMU sample not dropped), at ``t`` [s]: ``active``
         (bool), the estimate ``beta``, ``r``, ``phi_dot``, ``phi``, ``phi_std``, ``ay`` and the
-        lateral accelerometer bias state ``accel_bias`` [m/s²]; the
+        lateral accelerometer bias state ``accel_bias`` [m/s²], the share ``model_blend`` of
+        the 3-DOF model (0: kinematic low-speed model); the
         prediction ``ltr``, ``ltr_std`` (now), ``ltr_peak``, ``t_peak``, ``time_to_rollover``
         (nan: no crossing), ``exceedance_probability``, ``ltr_ahead`` (predicted mean LTR
         :data:`AHEAD` s ahead); the held inputs ``speed``, ``delta``; ``nis``; ``level``
@@ -126,7 +127,9 @@ def _record(out: dict[str, np.ndarray], i: int, step: StepResult) -> None:
     out["beta"][i], out["r"][i], out["phi_dot"][i], out["phi"][i] = step.state
     out["phi_std"][i] = math.sqrt(max(step.covariance[3, 3], 0.0))
     out["ay"][i], out["nis"][i] = step.ay, step.nis
-    out["accel_bias"][i] = step.accel_bias
+    out["accel_bias"][i], out["model_blend"][i] = step.accel_bias, step.model_blend
+    if pred is None:  # active below the prediction's minimum speed
+        return
     out["ltr"][i], out["ltr_std"][i] = pred.ltr_now, pred.ltr_now_std
     out["ltr_peak"][i], out["t_peak"][i] = pred.ltr_peak, pred.t_peak
     ttr = pred.time_to_rollover

@@ -222,6 +222,11 @@ FILTER_NOISE_DOCS: dict[str, tuple[str, str]] = {
                                 "transition lasts)"),
     "bank_time_constant": ("s", "time over which an estimated road bank relaxes to a level road "
                            "without evidence"),
+    "kinematic_yaw_accel_psd": ("(rad/s^2)^2 s", "low-speed (kinematic) model: PSD of the yaw "
+                                "acceleration beyond the kinematic yaw rate V delta / L"),
+    "kinematic_roll_accel_psd": ("(rad/s^2)^2 s", "low-speed (kinematic) model: PSD of the roll "
+                                 "acceleration (roll from the gyro and the gravity term of the "
+                                 "specific force, no roll model)"),
 }
 
 #: InputConfig fields exposed as parameters: field -> (parameter name, unit, low, high).

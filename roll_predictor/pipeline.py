@@ -8,7 +8,9 @@ warning level. Bad input never reaches the filter: non-finite values, duplicate 
 stamps are dropped and counted per input; a backward jump larger than ``backward_jump`` (a bag
 that loops) and a forward gap beyond ``max_gap`` re-initialise the filter (keeping learned sensor
 biases); steering or speed older than ``input_timeout`` in message time make the estimate inactive
-instead of propagating on stale data.
+instead of propagating on stale data. Below ``filter.min_speed`` the filter blends in its
+kinematic low-speed model; it is inactive only at standstill, where the gyro samples update the
+gyro biases (:meth:`RollEstimator.standstill_update`).
 
 IMU vectors are given in the IMU frame and rotated into the vehicle frame (x forward, y left,
 z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame).
@@ -24,7 +26,13 @@ from typing import Mapping
 
 import numpy as np
 
-from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
+from .estimator import (
+    MODEL_MODES,
+    EstimatorConfig,
+    RollEstimator,
+    model_blend,
+    roll_moment_noise_psd,
+)
 from .load_estimation import (
     FilterHistory,
     LoadEstimationConfig,
@@ -38,6 +46,11 @@ from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
 INPUTS: tuple[str, ...] = ("imu", "steering", "speed")
+#: Time constant [s] of the low-passed speed that sets the 3-DOF filter's share: the share
+#: changes smoothly in time, not with every speed sample's noise.
+BLEND_TIME_CONSTANT = 0.5
+#: Inactive reason at standstill (below ``filter.standstill_speed``).
+STANDSTILL = "speed below minimum (standstill)"
 
 
 def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -105,7 +118,9 @@ class StepResult:
     configured vehicle's h_s and the standard deviation is NaN (not estimated).
     ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case) are NaN
     when load estimation is disabled. ``accel_bias`` [m/s²] is the filter's lateral
-    accelerometer bias state (NaN while inactive).
+    accelerometer bias state and ``model_blend`` the share of the 3-DOF model in the step's
+    model (1 above ``filter.min_speed``, 0 in the kinematic low-speed model; both NaN while
+    inactive).
     """
 
     t: float
@@ -127,6 +142,7 @@ class StepResult:
     load_fraction: float = math.nan
     load_fraction_std: float = math.nan
     accel_bias: float = math.nan
+    model_blend: float = math.nan
 
 
 @dataclass
@@ -157,6 +173,11 @@ class RollPipeline:
         self.vehicle = vehicle
         self.inputs = inputs
         self.estimator = RollEstimator(vehicle, estimator)
+        #: The kinematic low-speed filter (runs below ``filter.min_speed``).
+        self.kinematic = RollEstimator(vehicle, estimator, kinematic=True)
+        #: Share of the 3-DOF filter in the published estimate (nan while inactive).
+        self.model_blend = math.nan
+        self._blend_speed = math.nan  # low-passed speed [m/s] of the share
         self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
         self.warning = WarningLogic(warning)
         self._rotation = rotation_matrix(*inputs.imu_rotation)
@@ -202,6 +223,8 @@ class RollPipeline:
             old = self.estimator
             self.vehicle = vehicle or self.vehicle
             self.estimator = RollEstimator(self.vehicle, estimator or old.config)
+            self.kinematic = _rebuilt(self.kinematic, RollEstimator(
+                self.vehicle, self.estimator.config, kinematic=True))
             if self.estimator.n == old.n:
                 self.estimator.x, self.estimator.P = old.x.copy(), old.P.copy()
                 self.estimator.active = old.active
@@ -226,6 +249,7 @@ class RollPipeline:
         """
         self.resets[reason] += 1
         self.estimator.reset(keep_biases=True)
+        self.kinematic.reset(keep_biases=True)
         self.warning.reset()
         self._last_imu = math.nan
         self._prediction = None
@@ -235,6 +259,7 @@ class RollPipeline:
             if self._speed.t > now:
                 self._speed = _Held()
         self.inactive_reason = f"reset: {reason}"
+        self.model_blend = self._blend_speed = math.nan
         if self.load is not None:
             self.load.restart()
             self.rebuild = None
@@ -321,13 +346,21 @@ class RollPipeline:
         self._last_imu = t
         z = self._channels(angular_velocity, linear_acceleration)
         active = math.isfinite(dt) and self._propagate(t, dt)
-        report = self.estimator.update(z, std) if active else None
+        report = self._update(z, std) if active else None
+        if not active and math.isfinite(dt) and self._at_rest():
+            for est in (self.estimator, self.kinematic):
+                est.standstill_update(dt, z, std)
         self._pending = (dt, z, std)
         return self._result(t, active, report)
 
     def finish(self, step: StepResult) -> StepResult:
-        """Complete a step from :meth:`estimate`: prediction, warning level, load learning."""
-        if step.active:
+        """Complete a step from :meth:`estimate`: prediction, warning level, load learning.
+
+        Below ``prediction.min_speed`` (the low-speed estimate of the filter) there is no LTR
+        and no prediction: the step stays active with ``prediction`` None.
+        """
+        est = self.estimator
+        if step.active and est.active and est.model.speed >= self.predictor.config.min_speed:
             x, p = self.estimator.dynamic_state
             speed = self.estimator.model.speed
             now = self.predictor.ltr_now(x, p, speed, step.steer)
@@ -346,7 +379,7 @@ class RollPipeline:
             step.roll_moment_arm = self.vehicle.roll_moment_arm
             return
         self.rebuild_replayed = 0
-        if not step.active:
+        if not (step.active and self.estimator.active):  # learning needs the 3-DOF filter
             load.restart()
             self._history.drop()
             self.rebuild = None
@@ -430,20 +463,71 @@ class RollPipeline:
             self.health["imu"].dropped["non-finite channel"] += 1
         return {k: float(v) for k, v in z.items() if k not in bad}
 
+    def _at_rest(self) -> bool:
+        """Inactive at standstill with fresh inputs and a speed of at most half the threshold."""
+        limit = 0.5 * self.estimator.config.standstill_speed
+        return self.inactive_reason == STANDSTILL and abs(self._speed.value) <= limit
+
     def _propagate(self, t: float, dt: float) -> bool:
+        """Predict the filters the speed calls for; whether any is active.
+
+        The 3-DOF filter runs down to half of ``filter.min_speed``, the kinematic one below
+        ``filter.min_speed`` down to standstill; a filter that starts while the other runs
+        takes over its state and covariance (no restart from straight ahead mid-drive).
+        """
         timeout = self.inputs.input_timeout
+        dyn, kin = self.estimator, self.kinematic
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
                 self.inactive_reason = f"{name} missing or stale"
-                self.estimator.active = False
+                dyn.active = kin.active = False
+                self.model_blend = math.nan
                 return False
-        if not self.estimator.predict(dt, self._speed.value, self._steer.value):
-            self.inactive_reason = "speed below minimum"
+        speed, delta = self._speed.value, self._steer.value
+        was = (dyn.active, kin.active)
+        self.model_blend = model_blend(self._low_passed_speed(dt, speed), dyn.config)
+        on_dyn = dyn.predict(dt, speed, delta)
+        if self.model_blend < 1.0:
+            on_kin = kin.predict(dt, speed, delta)
+        else:
+            kin.active, on_kin = False, False
+        if on_dyn and on_kin:
+            if not was[1] and was[0]:
+                kin.take_over(dyn)
+            elif not was[0] and was[1]:
+                dyn.take_over(kin)
+        if not (on_dyn or on_kin):
+            self.model_blend = math.nan
+            self.inactive_reason = STANDSTILL
             return False
-        if self.load is not None:
-            self._roll_moment_noise(self.estimator, dt)
+        self.model_blend = self.model_blend if on_dyn and on_kin else float(on_dyn)
+        if self.load is not None and on_dyn:
+            self._roll_moment_noise(dyn, dt)
         self.inactive_reason = ""
         return True
+
+    def _low_passed_speed(self, dt: float, speed: float) -> float:
+        """Return the speed [m/s] low-passed over :data:`BLEND_TIME_CONSTANT` (nan: restart)."""
+        if not math.isfinite(self._blend_speed):
+            self._blend_speed = speed
+        else:
+            self._blend_speed += -math.expm1(-dt / BLEND_TIME_CONSTANT) * (
+                speed - self._blend_speed)
+        return self._blend_speed
+
+    def _update(self, z: Mapping[str, float], std: Mapping[str, float] | None):
+        """Update the active filters; the report of the one with the larger share."""
+        reports = [est.update(z, std) if est.active else None
+                   for est in (self.estimator, self.kinematic)]
+        return reports[0] if self.model_blend >= 0.5 else reports[1]
+
+    @property
+    def model_mode(self) -> str:
+        """``kinematic``, ``blended`` or ``dynamic`` (the published estimate), ``inactive``."""
+        w = self.model_blend
+        if math.isnan(w):
+            return "inactive"
+        return MODEL_MODES[0] if w == 0.0 else MODEL_MODES[2] if w == 1.0 else MODEL_MODES[1]
 
     def _roll_moment_noise(self, est: RollEstimator, dt: float) -> None:
         """Widen filter ``est`` for the uncertain roll moment over the last step ``dt`` [s].
@@ -470,14 +554,41 @@ class RollPipeline:
         return pred
 
     def _result(self, t: float, active: bool, report) -> StepResult:
-        est = self.estimator
         if not active:
             nan4 = np.full(4, math.nan)
             return StepResult(t, False, nan4, np.full((4, 4), math.nan), math.nan, math.nan,
                               math.nan, None, 0, math.nan, (), (), self._speed.value,
                               self._steer.value)
-        x, p = est.state, est.covariance
-        ay, ay_var = est.lateral_acceleration()
+        x, p, ay, ay_var, bias = self._published()
         return StepResult(t, True, x, p, ay, ay_var, math.nan, None, 0, report.nis,
-                          report.accepted, report.rejected, self._speed.value, est.delta,
-                          accel_bias=est.accel_bias)
+                          report.accepted, report.rejected, self._speed.value,
+                          self._steer.value, accel_bias=bias, model_blend=self.model_blend)
+
+    def _published(self) -> tuple[np.ndarray, np.ndarray, float, float, float]:
+        """State, covariance, a_y and its variance, accelerometer bias of the estimate.
+
+        The mixture of the 3-DOF and the kinematic filter with the share ``model_blend``:
+        mean ``w x_d + (1 - w) x_k``, covariance ``w P_d + (1 - w) P_k`` plus the spread of
+        the two means ``w (1 - w) (x_d - x_k)(x_d - x_k)'``.
+        """
+        w = self.model_blend
+        parts = [(share, est) for share, est in ((w, self.estimator), (1.0 - w, self.kinematic))
+                 if share > 0.0]
+        if len(parts) == 1:
+            est = parts[0][1]
+            return (est.state, est.covariance, *est.lateral_acceleration(), est.accel_bias)
+        (wd, dyn), (wk, kin) = parts
+        xd, xk = dyn.state, kin.state
+        diff = xd - xk
+        p = wd * dyn.covariance + wk * kin.covariance + wd * wk * np.outer(diff, diff)
+        (ay_d, var_d), (ay_k, var_k) = dyn.lateral_acceleration(), kin.lateral_acceleration()
+        ay_var = wd * var_d + wk * var_k + wd * wk * (ay_d - ay_k) ** 2
+        return (wd * xd + wk * xk, p, wd * ay_d + wk * ay_k, ay_var,
+                wd * dyn.accel_bias + wk * kin.accel_bias)
+
+
+def _rebuilt(old: RollEstimator, new: RollEstimator) -> RollEstimator:
+    """Return ``new`` continuing ``old``'s state where the layout allows (after a change)."""
+    if new.n == old.n:
+        new.x, new.P, new.active = old.x.copy(), old.P.copy(), old.active
+    return new

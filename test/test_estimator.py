@@ -149,15 +149,20 @@ def test_constant_accelerometer_offset_goes_to_the_bias_not_the_roll() -> None:
     assert est.x[BIAS_AY] > 0.7 * offset
 
 
-def test_low_speed_inactive_and_clean_reentry() -> None:
+def test_low_speed_limits_and_clean_reentry() -> None:
     est = RollEstimator(LOADED)
     z = {"yaw_rate": 0.02, "roll_rate": 0.0, "lateral_accel": 0.5}
     _run_steady(est, 200, z, delta=0.01)
     bias = est.x[BIAS_AY]
+    assert est.predict(DT, 2.0, 0.01)  # the 3-DOF filter runs down to half of min_speed
     assert not est.predict(DT, 1.0, 0.01)
     assert not est.active
     assert est.update(z).dof == 0
-    assert not est.predict(DT, 3.2, 0.01)  # above min_speed but inside the hysteresis band
+    kinematic = RollEstimator(LOADED, kinematic=True)
+    assert kinematic.predict(DT, 1.0, 0.01)  # walking pace: the kinematic filter runs
+    assert not kinematic.predict(DT, 0.1, 0.01)  # standstill
+    assert not kinematic.predict(DT, 0.25, 0.01)  # inside the hysteresis band
+    assert not est.predict(DT, 1.55, 0.01)  # inside the hysteresis band
     assert est.predict(DT, 4.0, 0.01)
     assert est.active
     assert est.x[BIAS_AY] == bias  # learned bias kept

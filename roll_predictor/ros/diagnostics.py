@@ -172,13 +172,17 @@ class DiagnosticsReporter:
         self._prev.resets, self._prev.errors = resets, total_errors
         nis = stats.nis_per_dof
         reason = pipeline.inactive_reason
+        mode, blend = pipeline.model_mode, pipeline.model_blend
         values = {"active": stats.last_active, "inactive reason": reason or "-",
+                  "model": mode, "dynamic model share": blend,
                   "steps in period": stats.steps, "active steps in period": stats.active_steps,
                   "NIS per dof": nis, "gate rejections in period": stats.rejected,
                   "resets": resets, "callback errors": total_errors}
         values.update({f"resets: {r}": n for r, n in sorted(pipeline.resets.items())})
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
         level, message = self._filter_level(stats, reason, nis, new_resets, new_errors)
+        if stats.last_active and mode in ("kinematic", "blended"):
+            message += f"; {mode} low-speed model ({100.0 * blend:.0f} % 3-DOF)"
         return status(f"{self.node_name}: filter", level, message, values, self.hardware_id)
 
     # ------------------------------------------------------------------ load estimation
