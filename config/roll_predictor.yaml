@@ -86,11 +86,11 @@
       kinematic_yaw_accel_psd: 0.05
       # low-speed (kinematic) model: PSD of the roll acceleration (roll from the gyro and the gravity term of the specific force, no roll model); (0, 1000] (rad/s^2)^2 s
       kinematic_roll_accel_psd: 0.002
-      # lowest speed of the 3-DOF model alone; below it the kinematic low-speed model is blended in (fully kinematic below half of it); [0.5, 50] m/s
+      # lowest speed of the 3-DOF model alone; below it the kinematic low-speed filter is blended in (alone below half of it); [0.5, 50] m/s
       min_speed: 3.0
-      # below this speed the estimate is inactive (standstill); [0.05, 2] m/s
+      # below this speed the estimate is inactive (standstill; the gyros update their biases); [0.05, 2] m/s
       standstill_speed: 0.2
-      # re-entry needs standstill_speed + speed_hysteresis; [0, 20] m/s
+      # a filter re-enters above its lowest speed (standstill_speed, or half of min_speed for the 3-DOF one) plus this; [0, 20] m/s
       speed_hysteresis: 0.1
       # per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables gating; [0, 1e+06]
       gate_threshold: 30.0
