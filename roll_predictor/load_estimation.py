@@ -396,7 +396,8 @@ class GatedSignals:
     to a unit step at the restart, the start-up transient) and sets :attr:`excited`: the RMS
     (:class:`Excitation`) of the band-passed lateral specific force and roll rate reach
     ``min_lateral_excitation`` / ``min_roll_rate_excitation``, speed >= ``min_speed`` and the
-    filter's ``|LTR| <= max_ltr``.
+    filter's ``|LTR| <= max_ltr`` (a NaN LTR, none computed below ``prediction.min_speed``,
+    does not block: at such speeds the roll equation holds and wheel lift is far).
     """
 
     def __init__(self, config: LoadEstimationConfig) -> None:
@@ -418,7 +419,7 @@ class GatedSignals:
         rms = self.excitation.step(dt, bp[2, :2])
         self.excited = bool(rms[1] >= config.min_lateral_excitation
                             and rms[0] >= config.min_roll_rate_excitation
-                            and speed >= config.min_speed and abs(ltr) <= config.max_ltr)
+                            and speed >= config.min_speed and not abs(ltr) > config.max_ltr)
         return bp
 
 
