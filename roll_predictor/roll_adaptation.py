@@ -22,19 +22,21 @@ it; where it does not, the Gaussian priors (``arm_prior_std``, ``stiffness_prior
 uncertainty stays. An effective roll gradient of a cab on its own suspension plus the frame, as
 a cab-mounted IMU sees it, is absorbed the same way (mostly as a softer roll stiffness).
 
-Estimation: both sides are band-passed as in :mod:`roll_predictor.load_estimation` (same
-:class:`~roll_predictor.load_estimation.BandPass`, which removes biases and a constant bank), and
-an extended Kalman filter on ``[u, v, w, n_g, n_a]`` (``n_*``: the start-up transients of the
-band-pass, as in the RLS there) uses, every ``sample_period``, the regression
+Estimation: both sides are band-passed as in :mod:`roll_predictor.load_estimation` (the same
+:class:`~roll_predictor.load_estimation.GatedSignals`: band-pass removing biases and a constant
+bank, and the excitation gate). Every ``sample_period`` an excited sample adds one row to the
+normal equations of the regression, *linear* in ``q = [G, c, i]``,
 
-    phi_bp = G(p) (a_bp + g_c phi_bp) - c(p) phi'_bp - i(p) phi''_bp + n_g s_g + n_a s_a
+    phi_bp = G (a_bp + g_c phi_bp) - c phi'_bp - i phi''_bp + n_g s_g + n_a s_a
 
-(``g_c = g`` for a gravity-compensated IMU, else 0). Its noise is the running mean square of the
-residuals (floor ``roll_noise_std``), so the learner's confidence follows how well the one-mode
-roll model fits this truck. Learning happens only under the same gate as the load estimation
-(lateral and roll-rate excitation, speed, ``|LTR|``); exponential forgetting
-(``forgetting_time``) of ``p`` acts only while excited and never beyond the prior. So the
-estimate neither drifts nor changes its uncertainty on a straight.
+(``g_c = g`` for a gravity-compensated IMU, else 0; ``n_g s_g``, ``n_a s_a`` the start-up
+transients of the band-pass, as in the RLS there, marginalised out), with exponential forgetting
+(``forgetting_time``) while excited. The posterior of ``p`` (Gaussian priors times this
+likelihood through ``q(p)``) is found by warm-started Gauss-Newton steps; its covariance is the
+inverse Hessian. The noise of one sample is the regression's residual variance at the estimate
+(floor ``roll_noise_std``), so the learner's confidence follows how well the one-mode roll model
+fits this truck. Without excitation nothing is added and nothing is forgotten: the estimate
+neither drifts nor changes its uncertainty on a straight.
 
 No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it through the interface it
 shares with :class:`~roll_predictor.load_estimation.LoadEstimator`: ``update``, ``restart``,
@@ -66,7 +68,7 @@ def roll_gradient(vehicle: VehicleParams) -> float:
 
 
 class RollAdaptation:
-    """EKF on the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
+    """Posterior of the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
 
     Call :meth:`update` once per accepted filter step with the raw roll rate and lateral
     specific force (vehicle frame).
