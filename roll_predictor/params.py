@@ -28,6 +28,7 @@ replay, which configures the identical core from YAML with :func:`flat_parameter
 
 from __future__ import annotations
 
+import difflib
 import inspect
 import math
 import re
@@ -434,11 +435,32 @@ def checked_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
     return values
 
 
-def unknown_parameters(flat: Mapping[str, Any]) -> list[str]:
-    """Names under this node's prefixes that are not in the table (likely typos)."""
+def unknown_parameters(flat: Iterable[str]) -> list[str]:
+    """Names (keys of ``flat``) meant for this node that are not in the table (likely typos).
+
+    That is a name under one of its prefixes (``vehicle.masss``) or one close to one of its
+    names (``vehicle_presett``, see :func:`closest_parameter`); other names (``use_sim_time``,
+    other nodes' parameters in a shared ``/**`` file) are not this node's concern.
+    """
     table = parameter_table()
     prefixes = {name.split(".")[0] for name in table if "." in name}
-    return sorted(k for k in flat if k not in table and k.split(".")[0] in prefixes)
+    return sorted(k for k in flat if k not in table
+                  and (k.split(".")[0] in prefixes or closest_parameter(k) is not None))
+
+
+def closest_parameter(name: str) -> str | None:
+    """Return the parameter closest in spelling to ``name``, None if none is close."""
+    matches = difflib.get_close_matches(name, list(parameter_table()), n=1, cutoff=0.8)
+    return matches[0] if matches else None
+
+
+def unknown_parameters_text(names: Iterable[str]) -> str:
+    """``"vehicle.masss (did you mean vehicle.mass?), filter.foo"``: names with suggestions."""
+    out = []
+    for name in names:
+        match = closest_parameter(name)
+        out.append(f"{name} (did you mean {match}?)" if match else name)
+    return ", ".join(out)
 
 
 def configs_from_parameters(flat: Mapping[str, Any]

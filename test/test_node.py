@@ -488,7 +488,7 @@ def test_diagnostics_timer_runs_on_ros_time(make_harness):
         h.clock_pub.publish(Clock(clock=cv.seconds_stamp(T0 + 0.5 * k)))
         h.spin_until(lambda: len(h.out["diag"]) >= k, what="periodic diagnostics")
     names = {s.name for s in h.out["diag"][-1].status}
-    assert names == {"roll_predictor: imu input", "roll_predictor: steering input",
-                     "roll_predictor: speed input", "roll_predictor: filter",
-                     "roll_predictor: load estimation"}
+    assert names == {"/roll_predictor: imu input", "/roll_predictor: steering input",
+                     "/roll_predictor: speed input", "/roll_predictor: filter",
+                     "/roll_predictor: load estimation"}
     assert cv.stamp_seconds(h.out["diag"][-1].header.stamp) >= T0 + 0.5

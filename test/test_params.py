@@ -175,8 +175,12 @@ def test_integers_are_accepted_for_doubles_offline():
 
 
 def test_unknown_parameters_flags_typos_only():
-    flat = {"vehicle.mas": 1.0, "use_sim_time": True, "filter.min_sped": 2.0, "max_gap": 0.2}
-    assert params.unknown_parameters(flat) == ["filter.min_sped", "vehicle.mas"]
+    flat = {"vehicle.mas": 1.0, "use_sim_time": True, "filter.min_sped": 2.0, "max_gap": 0.2,
+            "vehicle_presett": "paper_loaded", "qos_overrides./diagnostics.publisher.depth": 5}
+    assert params.unknown_parameters(flat) == ["filter.min_sped", "vehicle.mas",
+                                               "vehicle_presett"]
+    assert params.unknown_parameters_text(["vehicle.masss", "filter.foo"]) == \
+        "vehicle.masss (did you mean vehicle.mass?), filter.foo"
 
 
 def test_flat_parameters_from_yaml_later_files_win(tmp_path):

@@ -90,7 +90,8 @@ def load_parameters(paths: Sequence[str | Path] = ()) -> dict[str, Any]:
     flat = params.flat_parameters_from_yaml(paths)
     unknown = params.unknown_parameters(flat)
     if unknown:
-        raise ValueError(f"unknown parameters {unknown} in {[str(p) for p in paths]}")
+        raise ValueError(f"unknown parameters {params.unknown_parameters_text(unknown)} in "
+                         f"{[str(p) for p in paths]}")
     values = params.checked_parameters(flat)
     params.configs_from_parameters(values)  # cross-field rules
     return values

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import sys
 import time
 from collections import Counter
 from typing import Any, Callable
@@ -28,13 +29,14 @@ from rclpy.clock import ClockChange, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..pipeline import INPUTS, RollPipeline, StepResult
-from . import conversions
+from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
 
@@ -91,7 +93,8 @@ class RollPredictorNode(Node):
         self.joint_name = str(values["steering.joint_name"])
         self._create_publishers()
         self._create_subscriptions(str(values["steering.type"]), str(values["speed.type"]))
-        self._diagnostics = DiagnosticsReporter(self.get_name(), hardware_id=self.get_name())
+        name = self.get_fully_qualified_name()  # /truck1/roll_predictor: distinct per node
+        self._diagnostics = DiagnosticsReporter(name, hardware_id=name)
         self._diag_timer = self.create_timer(float(values["diagnostics_period"]),
                                              self.publish_diagnostics)
         threshold = JumpThreshold(
@@ -272,9 +275,31 @@ class RollPredictorNode(Node):
         self.get_logger().info(f"parameters applied ({', '.join(sorted(groups))})")
 
 
+def _init(args: list[str] | None) -> str | None:
+    """``rclpy.init``; the one-line reason when the command line cannot work, else None."""
+    try:
+        startup.check_params_files(sys.argv if args is None else args)
+        rclpy.init(args=args)
+    except startup.StartupError as exc:
+        return str(exc)
+    except _rclpy.UnknownROSArgsError as exc:
+        return f"unknown ROS arguments {exc}"
+    except RuntimeError as exc:  # rcl's RCLError: a -p rule or params file it rejects
+        return startup.error_text(exc)
+    return None
+
+
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run roll_predictor roll_predictor_node``."""
-    rclpy.init(args=args)
+    """Entry point of ``ros2 run roll_predictor roll_predictor_node``.
+
+    Exit status 1, after one FATAL log line, when the command line (``--params-file``, ``-p``)
+    or the parameters are invalid.
+    """
+    logger = rclpy.logging.get_logger(NODE_NAME)
+    problem = _init(args)
+    if problem is not None:
+        logger.fatal(problem)
+        return 1
     node = None
     try:
         node = RollPredictorNode()
@@ -282,7 +307,7 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
+        logger.fatal(f"invalid parameters: {exc}")
         return 1
     finally:
         if node is not None:

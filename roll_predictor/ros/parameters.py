@@ -83,6 +83,7 @@ class ParameterHandler:
         self.table = core.parameter_table(preset if preset in core.PRESETS
                                           else core.DEFAULT_PRESET)
         self._declare(spec for name, spec in self.table.items() if name != "vehicle_preset")
+        self._check_overrides()
         self.values = {name: _plain(node.get_parameter(name).value) for name in self.table}
         self.configs = core.pipeline_configs(self.values)  # ValueError: bad start-up
         node.add_on_set_parameters_callback(self._validate)
@@ -91,6 +92,26 @@ class ParameterHandler:
     def _declare(self, specs: Iterable[core.ParamSpec]) -> None:
         for spec in specs:
             self._node.declare_parameter(spec.name, _default(spec), descriptor(spec))
+
+    def _check_overrides(self) -> None:
+        """Start-up values (params files, ``-p``) for parameters the node does not have.
+
+        rclpy ignores them silently. Names meant for this node
+        (:func:`roll_predictor.params.unknown_parameters`: ``vehicle.masss``) raise
+        ``ValueError``, as ``roll-predictor replay`` rejects them; the rest (another node's
+        parameters in a shared ``/**`` file) are named in a warning.
+        """
+        # rclpy keeps the overrides that apply to this node only in this attribute.
+        overrides = getattr(self._node, "_parameter_overrides", {})
+        undeclared = sorted(n for n in overrides if not self._node.has_parameter(n))
+        typos = core.unknown_parameters(undeclared)
+        if typos:
+            raise ValueError(f"unknown parameter(s) {core.unknown_parameters_text(typos)}; "
+                             "`ros2 param list` shows the node's parameters")
+        if undeclared:
+            self._node.get_logger().warning(
+                f"ignoring start-up value(s) of parameter(s) this node does not have: "
+                f"{', '.join(undeclared)}")
 
     def _validate(self, parameters: list[Parameter]) -> SetParametersResult:
         """On-set callback: accept only values that give valid configurations."""
