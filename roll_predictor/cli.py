@@ -15,7 +15,7 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import yaml
 
@@ -34,6 +34,10 @@ PROG = "roll-predictor"
 
 #: Exit status for invalid user input (as argparse uses for usage errors).
 EXIT_USAGE = 2
+
+#: Exit status of ``identify`` when no parameter could be identified (without
+#: ``--allow-unidentified``).
+EXIT_NOT_IDENTIFIED = 1
 
 #: Forward speed default [m/s]: 120 km/h, the paper's simulation speed.
 DEFAULT_SPEED = 33.333
@@ -225,6 +229,22 @@ def _add_identify_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the identified vehicle as a ROS params YAML")
     parser.add_argument("--plot", type=Path, metavar="FILE.png",
                         help="write measured against fitted yaw rate, a_y and roll rate")
+    parser.add_argument("--allow-unidentified", action="store_true",
+                        help="exit 0 and write -o even when no parameter could be identified "
+                        "(the output is then the base vehicle)")
+
+
+def _not_identified(result: Any) -> str:
+    """One line: which fitted parameters could not be identified, why, and what to do."""
+    reasons: dict[str, list[str]] = {}
+    for p in result.parameters:
+        reasons.setdefault(p.reason or "not identifiable", []).append(p.name)
+    if not reasons:
+        return ("nothing to fit: every --fit parameter is given with --fix; pass "
+                "--allow-unidentified to write the base vehicle with them")
+    why = "; ".join(f"{', '.join(names)}: {reason}" for reason, names in reasons.items())
+    return (f"nothing identified ({why}); record turns or lane changes, or pass "
+            "--allow-unidentified to write the base vehicle")
 
 
 def _run_identify(args: argparse.Namespace) -> int:
@@ -238,6 +258,10 @@ def _run_identify(args: argparse.Namespace) -> int:
     result = identify(recordings, base, config, fixed)
     print(f"base vehicle: {source}")
     print(result.format_table())
+    if not any(p.identifiable for p in result.parameters) and not args.allow_unidentified:
+        print(f"{PROG} identify: error: {_not_identified(result)}; nothing written",
+              file=sys.stderr)
+        return EXIT_NOT_IDENTIFIED
     if args.output is not None:
         save_yaml(result.vehicle, args.output)
         print(f"wrote {args.output}")

@@ -192,9 +192,15 @@ def unique_names(bags: Sequence[str | Path]) -> list[str]:
 def jobs_for(bags: Sequence[str | Path], flat: Mapping[str, Any], remaps: Sequence[str],
              out_dir: str | Path, fast: bool = False, truth_csv: str | None = None
              ) -> list[EvalJob]:
-    """One :class:`EvalJob` per bag, each in its own ROS domain."""
+    """One :class:`EvalJob` per bag, each in its own ROS domain.
+
+    Every bag is opened and matched first (:func:`.plan.make_plan`), so an unreadable bag or
+    a missing input stops the run before any replay (``ValueError``).
+    """
     if truth_csv and len(bags) != 1:
         raise ValueError("--truth takes one bag")
+    for bag in bags:
+        make_plan(bag, flat, remaps)
     base = int(os.environ.get("ROS_DOMAIN_ID", os.getpid() % 100))
     return [EvalJob(str(bag), name, dict(flat), tuple(remaps), str(out_dir), fast, truth_csv,
                     (base + 1 + i) % 101)

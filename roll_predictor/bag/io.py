@@ -23,13 +23,19 @@ steering and speed signals keep their own rates and offsets (CAN-like) and ``ros
 
 from __future__ import annotations
 
+import sqlite3
+import struct
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Iterable, Iterator, Mapping
 
 import numpy as np
-from rosbags.highlevel import AnyReader
+from rosbags.highlevel import AnyReader, AnyReaderError
+from rosbags.rosbag1 import ReaderError as Rosbag1ReaderError
+from rosbags.rosbag2 import ReaderError as Rosbag2ReaderError
 from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.serde import SerdeError
 from rosbags.typesys import Stores, get_typestore
 
 #: Storage plugins by the name used on the command line.
@@ -216,11 +222,28 @@ class BagInfo:
         return (self.end - self.start) * 1e-9
 
 
-def _reader(path: str | Path) -> AnyReader:
+class BagReadError(ValueError):
+    """A bag that exists but cannot be read: corrupt, truncated or not a rosbag."""
+
+
+#: What rosbags (and sqlite3, struct under it) raise on a bag it cannot parse.
+READ_ERRORS = (AnyReaderError, Rosbag1ReaderError, Rosbag2ReaderError, SerdeError,
+               sqlite3.DatabaseError, struct.error, EOFError)
+
+
+@contextmanager
+def _reader(path: str | Path) -> Iterator[AnyReader]:
+    """Open reader of a bag; a corrupt one raises :class:`BagReadError` (one line)."""
     path = Path(path)
     if not path.exists():
         raise ValueError(f"bag {path} does not exist")
-    return AnyReader([path], default_typestore=typestore())
+    try:
+        with AnyReader([path], default_typestore=typestore()) as reader:
+            yield reader
+    except READ_ERRORS as exc:
+        reason = " ".join(str(exc).split()) or type(exc).__name__
+        raise BagReadError(f"bag {path} cannot be read ({type(exc).__name__}): {reason}"
+                           ) from exc
 
 
 def bag_info(path: str | Path) -> BagInfo:
