@@ -4,6 +4,9 @@ rclpy is imported lazily inside the fixtures so that the core tests run without 
 """
 
 import os
+import subprocess
+import sys
+from pathlib import Path
 
 # Keep concurrent test runs (and any other ROS graph on the machine) apart: one DDS domain per
 # run, discovery limited to this host.  Set before rclpy is first imported or initialised.
@@ -12,6 +15,8 @@ if 'ROS_DOMAIN_ID' not in os.environ:
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 
 import pytest  # noqa: E402
+
+REPO = Path(__file__).resolve().parents[1]
 
 
 def pytest_configure(config):
@@ -45,3 +50,24 @@ def executor(ros_context):
         yield ex
     finally:
         ex.shutdown()
+
+
+@pytest.fixture(scope='session')
+def install_dir(tmp_path_factory):
+    """Run ``colcon build`` of the repo (out of tree, once per run); return the install prefix.
+
+    Used by test_packaging.py (layout) and test_ros2cli.py (``ros2 run`` / ``ros2 launch``).
+    """
+    tmp = tmp_path_factory.mktemp('colcon')
+    env = dict(os.environ)
+    env['COLCON_HOME'] = str(tmp / 'colcon_home')  # ignore any user defaults.yaml
+    env.pop('COLCON_DEFAULTS_FILE', None)
+    cmd = [
+        sys.executable, '-m', 'colcon', '--log-base', str(tmp / 'log'),
+        'build', '--base-paths', str(REPO), '--packages-select', 'roll_predictor',
+        '--build-base', str(tmp / 'build'), '--install-base', str(tmp / 'install'),
+        '--merge-install', '--event-handlers', 'console_direct-',
+    ]
+    proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, f'colcon build failed:\n{proc.stdout}\n{proc.stderr}'
+    return tmp / 'install'

@@ -22,24 +22,6 @@ EXEC_DEPENDS = [
 pytestmark = pytest.mark.packaging
 
 
-@pytest.fixture(scope='module')
-def install_dir(tmp_path_factory):
-    """Run ``colcon build`` of the repo (out of tree) and return the install prefix."""
-    tmp = tmp_path_factory.mktemp('colcon')
-    env = dict(os.environ)
-    env['COLCON_HOME'] = str(tmp / 'colcon_home')  # ignore any user defaults.yaml
-    env.pop('COLCON_DEFAULTS_FILE', None)
-    cmd = [
-        sys.executable, '-m', 'colcon', '--log-base', str(tmp / 'log'),
-        'build', '--base-paths', str(REPO), '--packages-select', PKG,
-        '--build-base', str(tmp / 'build'), '--install-base', str(tmp / 'install'),
-        '--merge-install', '--event-handlers', 'console_direct-',
-    ]
-    proc = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, f'colcon build failed:\n{proc.stdout}\n{proc.stderr}'
-    return tmp / 'install'
-
-
 def test_build_leaves_repo_clean(install_dir):
     for name in ('build', 'install', 'log'):
         assert not (REPO / name).exists(), f'colcon wrote {name}/ into the repo'

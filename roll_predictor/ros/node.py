@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import copy
 import math
+import signal
 import sys
 import time
 from collections import Counter
@@ -310,10 +311,24 @@ def main(args: list[str] | None = None) -> int:
         logger.fatal(f"invalid parameters: {exc}")
         return 1
     finally:
+        _clean_up(node)
+    return 0
+
+
+def _clean_up(node: RollPredictorNode | None) -> None:
+    """Destroy the node and shut rclpy down, deaf to further Ctrl-C meanwhile.
+
+    A Ctrl-C on ``ros2 launch`` reaches the node twice (from the terminal, then forwarded by
+    launch); the second must not interrupt the clean-up (a KeyboardInterrupt traceback and exit
+    status -2). The default SIGINT handler is back afterwards.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 if __name__ == "__main__":
