@@ -106,8 +106,10 @@ class DiagnosticsReporter:
     """Builds ``DiagnosticArray`` messages from the pipeline and the node's counters.
 
     Args:
-        node_name: prefix of the status names (``roll_predictor: imu input`` ...).
-        hardware_id: ``hardware_id`` of every status.
+        node_name: prefix of the status names; the node passes its fully qualified name
+            (``/truck1/roll_predictor: imu input`` ...), so that several nodes on the global
+            ``/diagnostics`` stay apart.
+        hardware_id: ``hardware_id`` of every status (the node: its fully qualified name).
     """
 
     def __init__(self, node_name: str, hardware_id: str = "") -> None:
