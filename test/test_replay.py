@@ -176,3 +176,24 @@ def test_params_applied_in_order(bag, node_rows, tmp_path):
     bad.write_text("/**:\n  ros__parameters:\n    prediction:\n      horizn: 1.0\n")
     with pytest.raises(ValueError, match="prediction.horizn"):
         load_parameters([bad])
+
+
+ROS_MODULES = ("rclpy", "std_msgs", "nav_msgs", "geometry_msgs", "sensor_msgs",
+               "builtin_interfaces", "diagnostic_msgs", "roll_predictor.ros")
+
+
+def test_fast_path_and_identify_import_no_ros(bag):
+    """``--fast``, ``evaluate --fast`` and ``identify`` run without the ROS message packages."""
+    import subprocess
+    import sys
+    code = ("import sys\n"
+            "from roll_predictor import cli, identify\n"
+            "from roll_predictor.bag import evaluate\n"
+            "from roll_predictor.bag.fast import run_fast\n"
+            "from roll_predictor.bag.plan import load_parameters, make_plan\n"
+            f"rows, _ = run_fast(make_plan({str(bag)!r}, load_parameters()))\n"
+            "assert rows\n"
+            f"print(sorted(m for m in sys.modules if m.startswith({ROS_MODULES!r})))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == "[]", out

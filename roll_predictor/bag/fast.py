@@ -13,9 +13,9 @@ from __future__ import annotations
 import time
 from typing import Any, Callable, Iterator
 
+from .. import message_values as cv
 from ..offline import feed
 from ..pipeline import StepResult
-from ..ros import conversions as cv
 from . import cdr, io
 from .csvout import Row, make_row, roll_moment_arm_cells
 from .plan import ReplayPlan

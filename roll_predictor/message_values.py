@@ -1,0 +1,213 @@
+"""Values of the node's messages without the message classes: pure functions, no ROS imports.
+
+Reads the fields of input messages (duck-typed: a ``sensor_msgs/Imu``, ``JointState``,
+``Odometry`` or ``TwistStamped`` from rclpy or from rosbags' deserialiser alike) into seconds
+and numpy vectors for :class:`roll_predictor.pipeline.RollPipeline`, and turns a
+:class:`roll_predictor.pipeline.StepResult` into the values the output messages carry. The
+node's message building (:mod:`roll_predictor.ros.conversions`) and the no-ROS paths (replay
+``--fast``, ``evaluate --fast``, the survey, ``identify``) share these, so both give the same
+numbers. Conventions (REP-103, REP-145, MODEL.md): x forward, y left, z up; roll ``phi > 0`` is
+right side down, i.e. a positive rotation about +x.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .pipeline import StepResult
+
+UNKNOWN_VARIANCE = 1.0e6
+
+#: Fields of ``~/prediction`` (Float64MultiArray), in order; also ``layout.dim[0].label``.
+PREDICTION_FIELDS: tuple[str, ...] = (
+    "stamp", "ltr", "ltr_peak_predicted", "t_peak", "time_to_rollover",
+    "exceedance_probability", "warning_level", "active")
+PREDICTION_LABEL = ",".join(PREDICTION_FIELDS)
+
+#: Fields of ``~/roll_moment_arm`` (Float64MultiArray, published only with load estimation
+#: enabled), in order; also ``layout.dim[0].label``. Metres for h_s, load fraction 0..1.
+ROLL_MOMENT_ARM_FIELDS: tuple[str, ...] = (
+    "stamp", "roll_moment_arm", "roll_moment_arm_std", "load_fraction", "load_fraction_std")
+ROLL_MOMENT_ARM_LABEL = ",".join(ROLL_MOMENT_ARM_FIELDS)
+
+#: Parent frame of ``~/state`` (the twist and roll are given in ``child_frame_id``).
+_VX, _VY, _VZ, _WX, _WY, _WZ = range(6)
+_BETA, _R, _PHI_DOT, _PHI = range(4)
+
+
+# --------------------------------------------------------------------------- time
+def stamp_seconds(stamp: Any) -> float:
+    """``builtin_interfaces/Time`` → seconds (float)."""
+    return float(stamp.sec) + 1e-9 * float(stamp.nanosec)
+
+
+def is_zero_stamp(stamp: Any) -> bool:
+    """Whether a header stamp was left unset (0 s); the node then uses its clock."""
+    return stamp.sec == 0 and stamp.nanosec == 0
+
+
+# --------------------------------------------------------------------------- inputs
+def imu_vectors(msg: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Angular velocity [rad/s] and linear acceleration [m/s²] of a ``sensor_msgs/Imu``."""
+    w, a = msg.angular_velocity, msg.linear_acceleration
+    return np.array([w.x, w.y, w.z], dtype=float), np.array([a.x, a.y, a.z], dtype=float)
+
+
+def covariance_known(cov: Sequence[float]) -> bool:
+    """Whether an Imu 3x3 covariance is given: not ``-1`` first, not all zeros, all finite."""
+    values = list(map(float, cov))  # plain floats: this runs on every IMU message
+    if len(values) != 9 or values[0] == -1.0 or not all(map(math.isfinite, values)):
+        return False
+    return any(values)  # a finite float is false only for +-0.0
+
+
+def imu_std(msg: Any, rotation: np.ndarray) -> dict[str, float]:
+    """Per-channel standard deviations from an Imu message's covariances, in vehicle axes.
+
+    Each 3x3 covariance is rotated like its vector (``R C Rᵀ``, ``rotation`` from IMU to vehicle
+    frame). Unknown covariances (see :func:`covariance_known`) and non-positive variances are
+    left out, so the filter's ``filter.*_std`` parameters apply to those channels.
+    """
+    out: dict[str, float] = {}
+    pairs = ((msg.angular_velocity_covariance, {"roll_rate": 0, "yaw_rate": 2}),
+             (msg.linear_acceleration_covariance, {"lateral_accel": 1}))
+    for cov, channels in pairs:
+        if not covariance_known(cov):
+            continue
+        c = rotation @ np.asarray(cov, dtype=float).reshape(3, 3) @ rotation.T
+        for name, i in channels.items():
+            if c[i, i] > 0.0:
+                out[name] = math.sqrt(c[i, i])
+    return out
+
+
+def joint_position(msg: Any, joint_name: str) -> float:
+    """Position of ``joint_name`` in a ``sensor_msgs/JointState``; ``LookupError`` if absent."""
+    names = list(msg.name)
+    if joint_name not in names:
+        raise LookupError(f"joint {joint_name!r} not in JointState (has {names})")
+    i = names.index(joint_name)
+    if i >= len(msg.position):
+        raise LookupError(f"joint {joint_name!r} has no position")
+    return float(msg.position[i])
+
+
+def odometry_speed(msg: Any) -> float:
+    """Forward speed [m/s] of a ``nav_msgs/Odometry``: ``twist.twist.linear.x`` (child frame)."""
+    return float(msg.twist.twist.linear.x)
+
+
+def twist_speed(msg: Any) -> float:
+    """Forward speed [m/s] of a ``geometry_msgs/TwistStamped``: ``twist.linear.x``."""
+    return float(msg.twist.linear.x)
+
+
+# --------------------------------------------------------------------------- outputs
+def roll_quaternion(phi: float) -> tuple[float, float, float, float]:
+    """Quaternion (x, y, z, w) of a rotation by ``phi`` about +x (roll only)."""
+    return math.sin(0.5 * phi), 0.0, 0.0, math.cos(0.5 * phi)
+
+
+def unknown_covariance() -> np.ndarray:
+    return np.diag(np.full(6, UNKNOWN_VARIANCE))
+
+
+def twist_covariance(state: np.ndarray, cov: np.ndarray, speed: float) -> np.ndarray:
+    """6x6 twist covariance: ``v_y = V tan(beta)``, ``w_x = phi_dot``, ``w_z = r``.
+
+    ``beta`` is mapped through ``d(V tan beta)/d beta = V / cos² beta``; ``v_x`` (the measured
+    speed), ``v_z`` and ``w_y`` are not estimated and get :data:`UNKNOWN_VARIANCE`.
+    """
+    jac = np.zeros((6, 4))
+    jac[_VY, _BETA] = speed / math.cos(state[_BETA]) ** 2
+    jac[_WX, _PHI_DOT] = 1.0
+    jac[_WZ, _R] = 1.0
+    out = jac @ cov @ jac.T
+    for i in (_VX, _VZ, _WY):
+        out[i, i] = UNKNOWN_VARIANCE
+    return out
+
+
+def pose_covariance(cov: np.ndarray) -> np.ndarray:
+    """6x6 pose covariance: roll variance from the filter, the rest unknown."""
+    out = unknown_covariance()
+    out[3, 3] = cov[_PHI, _PHI]
+    return out
+
+
+@dataclass(frozen=True)
+class StateFields:
+    """The values ``~/state`` carries for an estimate (what goes on the wire).
+
+    ``speed = V`` [m/s] (``twist.linear.x``), ``lateral_velocity = V tan(beta)`` [m/s]
+    (``twist.linear.y``), ``roll_rate`` and ``yaw_rate`` [rad/s] (``twist.angular.x/z``),
+    ``quaternion`` (x, y, z, w) of the roll ``phi`` (``pose.pose.orientation``).
+    """
+
+    speed: float
+    lateral_velocity: float
+    roll_rate: float
+    yaw_rate: float
+    quaternion: tuple[float, float, float, float]
+
+    @classmethod
+    def of(cls, result: StepResult) -> StateFields:
+        """Return the fields of an (active) step's estimate."""
+        beta, r, phi_dot, phi = (float(v) for v in result.state)
+        speed = float(result.speed)
+        return cls(speed, speed * math.tan(beta), phi_dot, r, roll_quaternion(phi))
+
+    def decoded(self) -> dict[str, float]:
+        """``beta, r, phi_dot, phi`` and ``speed`` as a reader of ``~/state`` recovers them."""
+        qx, _, _, qw = self.quaternion
+        speed = self.speed
+        return {"beta": math.atan2(self.lateral_velocity, speed) if speed else 0.0,
+                "r": self.yaw_rate, "phi_dot": self.roll_rate,
+                "phi": 2.0 * math.atan2(qx, qw), "speed": speed}
+
+
+def prediction_values(result: StepResult) -> list[float]:
+    """Values of :data:`PREDICTION_FIELDS` (NaN where there is no estimate or no crossing)."""
+    pred = result.prediction
+    nan = math.nan
+    if pred is None:
+        ltr, peak, t_peak, ttr, prob = nan, nan, nan, nan, nan
+    else:
+        ltr, peak, t_peak = pred.ltr_now, pred.ltr_peak, pred.t_peak
+        ttr = nan if pred.time_to_rollover is None else pred.time_to_rollover
+        prob = pred.exceedance_probability
+    return [float(result.t), float(ltr), float(peak), float(t_peak), float(ttr), float(prob),
+            float(result.warning_level), 1.0 if result.active else 0.0]
+
+
+def parse_prediction(msg: Any) -> dict[str, float]:
+    """Inverse of :func:`prediction_message`: ``{field: value}`` using the layout label."""
+    return _parse_labelled(msg, PREDICTION_FIELDS)
+
+
+def _parse_labelled(msg: Any, default: Sequence[str]) -> dict[str, float]:
+    labels = msg.layout.dim[0].label.split(",") if msg.layout.dim else list(default)
+    return dict(zip(labels, (float(v) for v in msg.data)))
+
+
+def roll_moment_arm_values(result: StepResult) -> list[float]:
+    """Values of :data:`ROLL_MOMENT_ARM_FIELDS` of one step (NaN where not estimated)."""
+    return [float(result.t), float(result.roll_moment_arm), float(result.roll_moment_arm_std),
+            float(result.load_fraction), float(result.load_fraction_std)]
+
+
+def parse_roll_moment_arm(msg: Any) -> dict[str, float]:
+    """Inverse of :func:`roll_moment_arm_message`: ``{field: value}``."""
+    return _parse_labelled(msg, ROLL_MOMENT_ARM_FIELDS)
+
+
+def state_from_message(msg: Any) -> Mapping[str, float]:
+    """``beta, r, phi_dot, phi`` and ``speed`` back from ``~/state`` (for tests and tools)."""
+    q = msg.pose.pose.orientation
+    tw = msg.twist.twist
+    return StateFields(tw.linear.x, tw.linear.y, tw.angular.x, tw.angular.z,
+                       (q.x, q.y, q.z, q.w)).decoded()
