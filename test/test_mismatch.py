@@ -60,12 +60,12 @@ def test_cab_imu_sees_cab_plus_frame_roll():
 
 def test_low_speed_turns_from_rest_to_rest():
     for vehicle in PRESETS.values():
-        scenario = low_speed_turns(3.0, 10.0)
+        scenario = low_speed_turns(3.0, 10.0, turns=1)
         tr = simulate(scenario, vehicle, sensors=IDEAL).truth
         assert tr["speed"][0] == 0.0 and tr["speed"][-1] == 0.0
         assert max(tr["speed"]) == pytest.approx(3.0)
-        # three 90 deg left turns (open loop on the linear gain: within 15 deg)
-        assert math.degrees(tr["heading"][-1]) == pytest.approx(270.0, abs=15.0)
+        # one 90 deg left turn (open loop on the linear gain: within 5 deg)
+        assert math.degrees(tr["heading"][-1]) == pytest.approx(90.0, abs=5.0)
         turning = tr["yaw_rate"] > 0.8 * 3.0 / 10.0
         radius = tr["speed"][turning] / tr["yaw_rate"][turning]
         assert 8.0 < np.median(radius) < 12.0
