@@ -15,7 +15,7 @@ import json
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import yaml
 
@@ -112,6 +112,12 @@ def _add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     parser.add_argument("--start-time", type=float, default=START_TIME, metavar="S",
                         help=f"bag time [s] of the first sample (default {START_TIME})")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="normal_driving only: length [s] of the random driving "
+                        "(default 60)")
+    parser.add_argument("--near-limit", type=int, default=0, metavar="N",
+                        help="normal_driving only: N of its curves near the rollover limit "
+                        "(80-100 %% of the linear lift a_y; default 0)")
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -127,7 +133,7 @@ def _run_simulate(args: argparse.Namespace) -> int:
     from .bag.io import write_simulation
 
     vehicle, source = vehicle_from_args(args)
-    result = simulate(args.scenario, vehicle, seed=args.seed)
+    result = simulate(_scenario_from_args(args), vehicle, seed=args.seed)
     path = write_simulation(result, args.output, args.storage, args.start_time)
     info = summarize(result)
     print(f"wrote {path} ({args.storage}): {args.scenario} on {source}, seed {args.seed}, "
@@ -135,6 +141,18 @@ def _run_simulate(args: argparse.Namespace) -> int:
           f"{'yes' if info['wheel_lift'] else 'no'}, rolled over "
           f"{'yes' if info['rolled_over'] else 'no'}")
     return 0
+
+
+def _scenario_from_args(args: argparse.Namespace) -> Any:
+    """Return the scenario name, or normal driving of ``--duration`` and ``--near-limit``."""
+    if args.duration is None and not args.near_limit:
+        return args.scenario
+    if args.scenario != "normal_driving":
+        raise ValueError("--duration and --near-limit apply to normal_driving only")
+    from .plant.scenarios import random_normal_driving
+
+    return random_normal_driving(60.0 if args.duration is None else args.duration,
+                                 near_limit=args.near_limit)
 
 
 def _add_replay_input_arguments(parser: argparse.ArgumentParser) -> None:
@@ -191,6 +209,17 @@ def _add_evaluate_arguments(parser: argparse.ArgumentParser) -> None:
                         help="truth CSV (one bag) instead of the bag's /truth/state")
     parser.add_argument("--jobs", type=int, metavar="N",
                         help="parallel processes (default: the CPU count)")
+    _add_dask_arguments(parser, "instead of --jobs processes")
+
+
+def _add_dask_arguments(parser: argparse.ArgumentParser, note: str = "") -> None:
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument("--workers", type=int, metavar="N",
+                       help=f"Dask LocalCluster of N single-threaded worker processes {note}"
+                       .rstrip())
+    group.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the existing Dask cluster of this scheduler "
+                       "(tcp://HOST:8786; its workers need roll_predictor installed)")
 
 
 def _run_evaluate(args: argparse.Namespace) -> int:
@@ -200,12 +229,63 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     flat = load_parameters(args.params)
     jobs = jobs_for(args.bags, flat, args.remap, args.out, args.fast,
                     args.truth and str(args.truth))
-    summaries = evaluate_bags(jobs, args.jobs)
+    if args.workers is not None or args.scheduler is not None:
+        if args.jobs is not None:
+            raise ValueError("--jobs (processes) and --workers / --scheduler (Dask) exclude "
+                             "each other")
+        from .survey.distribute import evaluate_on_dask
+
+        summaries = evaluate_on_dask(jobs, args.workers, args.scheduler)
+    else:
+        summaries = evaluate_bags(jobs, args.jobs)
     print(format_table(summaries))
     for path in write_summary(summaries, args.out):
         print(f"wrote {path}")
     for summary in summaries:
         print(f"wrote {summary['csv']} and {summary['plot']}")
+    return 0
+
+
+def _add_survey_arguments(parser: argparse.ArgumentParser) -> None:
+    from .survey.summary import SurveyConfig
+
+    defaults = SurveyConfig()
+    parser.add_argument("inputs", nargs="+", type=Path, metavar="BAG_OR_DIR",
+                        help="rosbag2 directories, or folders searched for them recursively")
+    parser.add_argument("--params", action="append", default=[], type=Path,
+                        metavar="FILE.yaml", help="ROS params YAML for the node, repeatable "
+                        "(applied in order)")
+    parser.add_argument("--remap", action="append", default=[], metavar="FROM:=TO",
+                        help="read bag topic FROM as TO (repeatable)")
+    _add_dask_arguments(parser, "(default: one per core)")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR",
+                        help="output directory; a rerun into it skips the bags done")
+    parser.add_argument("--top", type=int, default=defaults.top, metavar="N",
+                        help=f"riskiest manoeuvres plotted (default {defaults.top})")
+    parser.add_argument("--manoeuvre-ay", type=float, default=defaults.manoeuvre_ay,
+                        metavar="M_PER_S2", help="a manoeuvre is where the estimated |a_y| is "
+                        f"at least this (default {defaults.manoeuvre_ay})")
+
+
+def _run_survey(args: argparse.Namespace) -> int:
+    from .bag.plan import load_parameters
+    from .survey.runner import survey
+    from .survey.summary import SurveyConfig
+
+    config = SurveyConfig(top=args.top, manoeuvre_ay=args.manoeuvre_ay)
+    outcome = survey(args.inputs, load_parameters(args.params), args.out, args.remap, config,
+                     args.workers, args.scheduler)
+    total = outcome.fleet["totals"]
+    print(f"surveyed {len(outcome.surveyed)} bags, skipped {len(outcome.skipped)} done "
+          f"earlier; {total['bags_ok']} of {total['bags']} complete: "
+          f"{total['driving_time'] / 3600:.2f} truck-hours, {total['distance'] / 1000:.1f} km "
+          f"in {outcome.wall_time:.1f} s")
+    for rate in outcome.fleet["rates"]:
+        print(f"{rate['name']} warnings: {rate['events']} ({rate['per_1000km']:.2f} per "
+              f"1000 km, {rate['per_hour']:.3f} per hour)")
+    for failed in outcome.fleet["failed"]:
+        print(f"failed {failed['bag']} ({failed['path']}): {failed['reason']}")
+    print(f"wrote {args.out / 'index.html'} and the tables beside it")
     return 0
 
 
@@ -261,6 +341,9 @@ COMMANDS: list[Command] = [
             "CSV row per filter step", _add_replay_arguments, _run_replay),
     Command("evaluate", "replay rosbag2s and score estimates and warnings against the truth",
             _add_evaluate_arguments, _run_evaluate),
+    Command("survey", "replay a fleet's rosbag2s through the core on Dask: per-bag results, "
+            "warning rates, riskiest manoeuvres, tables and an HTML report",
+            _add_survey_arguments, _run_survey),
     Command("identify", "fit cornering and roll stiffness (and what else the data identify) "
             "from recorded driving; write a vehicle params YAML", _add_identify_arguments,
             _run_identify),

@@ -208,7 +208,7 @@ def write_paper_figures(vehicle: VehicleParams, speed: float, directory: str | P
 
 # --------------------------------------------------------------------------- replay evaluation
 #: Panels of :func:`evaluation_figure`: (label, CSV column, truth field, scale to the unit).
-EVALUATION_PANELS = (("steer delta [deg]", None, "steer", math.degrees(1.0)),
+EVALUATION_PANELS = (("steer delta [deg]", "steer", "steer", math.degrees(1.0)),
                      ("yaw rate r [deg/s]", "yaw_rate", "yaw_rate", math.degrees(1.0)),
                      ("roll phi [deg]", "roll", "roll", math.degrees(1.0)),
                      ("a_y [m/s^2]", "ay", "ay", 1.0),
@@ -228,23 +228,25 @@ def _shade_warnings(axes: Sequence, t: np.ndarray, level: np.ndarray) -> None:
 
 
 def evaluation_figure(rows: dict, truth: dict, path: Path, title: str = "",
-                      ltr_limit: float = 0.9) -> Path:
+                      ltr_limit: float = 0.9, t0: float | None = None) -> Path:
     """Estimate against truth over a replay, in the style of the paper's Figs. 10-11.
 
     Stacked panels: steer, yaw rate, roll, a_y and LTR (the predicted LTR peak dotted), the
-    estimate solid and the truth dashed, warnings shaded; time [s] from the first step.
-    ``rows`` are the replay CSV columns, ``truth`` the truth arrays (``t`` [s], SI, rad).
+    estimate solid and the truth dashed, warnings shaded; time [s] from ``t0`` (default: the
+    first step). ``rows`` are the replay CSV columns (and ``steer`` [rad], the road-wheel
+    angle the filter used, where known), ``truth`` the truth arrays (``t`` [s], SI, rad;
+    ``{"t": []}`` for none).
     """
-    t0 = rows["t"][0]
-    t, tt = rows["t"] - t0, truth["t"] - t0
+    t0 = rows["t"][0] if t0 is None else t0
+    t, tt = rows["t"] - t0, np.asarray(truth["t"]) - t0
     keep = (tt >= t[0] - 0.5) & (tt <= t[-1] + 0.5)
-    panels = [p for p in EVALUATION_PANELS if p[2] in truth or p[1] is not None]
+    panels = [p for p in EVALUATION_PANELS if p[2] in truth or p[1] in rows]
     fig, axes = plt.subplots(len(panels), 1, figsize=(9, 2.0 * len(panels) + 1), sharex=True)
     _shade_warnings(axes, t, rows["warning_level"].astype(int))
     for ax, (label, column, field, scale) in zip(axes, panels):
         if field in truth:
             ax.plot(tt[keep], scale * truth[field][keep], "k--", lw=1.2, label="truth")
-        if column is not None:
+        if column in rows:
             ax.plot(t, scale * rows[column], "b-", lw=1.2, label="estimate")
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
@@ -265,6 +267,31 @@ def evaluation_figure(rows: dict, truth: dict, path: Path, title: str = "",
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title or "replay: estimate against truth")
     fig.tight_layout(rect=(0.0, 0.0, 1.0, 0.95))
+    return _save(fig, Path(path))
+
+
+def ltr_distribution_figure(peaks: Sequence[float], path: str | Path, ltr_limit: float = 0.9,
+                            title: str = "") -> Path:
+    """Histogram (log count) and exceedance curve of per-manoeuvre peak |LTR| over a fleet."""
+    peaks = np.asarray(peaks, dtype=float)
+    fig, (hist_ax, tail_ax) = plt.subplots(1, 2, figsize=(11, 4))
+    edges = np.linspace(0.0, max(1.2, float(peaks.max()) if peaks.size else 1.2), 49)
+    hist_ax.hist(peaks, bins=edges, color="C0", edgecolor="white", lw=0.3)
+    hist_ax.set_yscale("log")
+    hist_ax.set_xlabel("peak |LTR| of the manoeuvre [-]")
+    hist_ax.set_ylabel("manoeuvres")
+    ranked = np.sort(peaks)[::-1]
+    tail_ax.step(ranked, np.arange(1, ranked.size + 1), where="post", color="C0")
+    tail_ax.set_yscale("log")
+    tail_ax.set_xlabel("peak |LTR| [-]")
+    tail_ax.set_ylabel("manoeuvres with at least this peak")
+    for ax in (hist_ax, tail_ax):
+        ax.axvline(ltr_limit, color="r", lw=0.8, ls="-.", label=f"|LTR| = {ltr_limit:g}")
+        ax.axvline(1.0, color="k", lw=0.8, ls=":", label="wheel lift")
+        ax.grid(True, alpha=0.3)
+    hist_ax.legend(fontsize=8)
+    fig.suptitle(title or f"per-manoeuvre peak |LTR| ({peaks.size} manoeuvres)")
+    fig.tight_layout()
     return _save(fig, Path(path))
 
 

@@ -83,13 +83,23 @@ def step_row(result: StepResult, configured_arm: float, load_estimation: bool) -
     return make_row(prediction, cv.StateFields.of(result).decoded(), float(result.ay), arm)
 
 
+def replay_steps(plan: ReplayPlan, progress: ProgressCallback | None = None
+                 ) -> tuple[RollPipeline, Iterator[tuple[StepResult, Row]]]:
+    """Return the pipeline ``plan`` configures and a lazy iterator over its steps and rows.
+
+    The pipeline's input health (``health``, ``resets``) is complete once the iterator is.
+    """
+    pipeline = RollPipeline(*plan.configs)
+    arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
+    inputs = samples(plan, pipeline.rotation, progress)
+    steps = (step for t, name, value in inputs
+             if (step := feed(pipeline, t, name, value)) is not None)
+    return pipeline, ((step, step_row(step, arm, enabled)) for step in steps)
+
+
 def run_fast(plan: ReplayPlan, progress: ProgressCallback | None = None
              ) -> tuple[list[Row], float]:
     """Replay ``plan`` through the core; returns the rows and the wall time [s] taken."""
     start = time.perf_counter()
-    pipeline = RollPipeline(*plan.configs)
-    arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
-    inputs = samples(plan, pipeline.rotation, progress)
-    rows = [step_row(step, arm, enabled) for t, name, value in inputs
-            if (step := feed(pipeline, t, name, value)) is not None]
+    rows = [row for _, row in replay_steps(plan, progress)[1]]
     return rows, time.perf_counter() - start

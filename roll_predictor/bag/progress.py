@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from typing import TextIO
+from typing import Iterable, TextIO
 
 
 class Progress:
@@ -20,6 +20,11 @@ class Progress:
         self.width, self.step = width, step
         self.tasks: dict[str, tuple[int, int]] = {}
         self._printed: dict[str, float] = {}
+
+    def register(self, names: Iterable[str], total: int = 1) -> None:
+        """Count tasks not started yet (0 of ``total`` done) in the bar, without output."""
+        for name in names:
+            self.tasks.setdefault(name, (0, max(total, 1)))
 
     def update(self, name: str, done: int, total: int) -> None:
         """Record that task ``name`` has done ``done`` of ``total`` messages."""

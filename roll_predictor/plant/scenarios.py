@@ -38,7 +38,7 @@ import numpy as np
 
 from ..vehicle import VehicleParams
 from .dynamics import AUX_INDEX, BankFn, Plant, PlantConfig, SpeedFn, SteerFn
-from .linear import steady_state_gains
+from .linear import lift_lateral_acceleration, steady_state_gains
 
 KMH = 1.0 / 3.6
 
@@ -461,8 +461,29 @@ def _ramp_steer(vehicle: VehicleParams, seed: int = 0,
                            "ltr_limit": ltr_limit, "ramp": ramp})
 
 
+#: Near-limit curves of :func:`random_normal_driving`: steady |a_y| as a fraction of the
+#: linear model's wheel-lift lateral acceleration (:func:`.linear.lift_lateral_acceleration`).
+NEAR_LIMIT_FRACTION = (0.8, 1.0)
+
+
+def _near_limit_knots(vehicle: VehicleParams, seed: int, ay: np.ndarray, count: int) -> None:
+    """Put ``count`` isolated near-limit curves (random side and severity) into ``ay`` knots.
+
+    A generator of its own, so the ordinary driving of a seed is the same with or without them.
+    """
+    slots = np.arange(2, ay.size - 2, 3)  # a knot at 0 before and after each curve
+    if count > slots.size:
+        raise ValueError(f"near_limit = {count} curves do not fit: at most {slots.size} in "
+                         f"{ay.size} a_y knots")
+    rng = np.random.default_rng([int(seed), 0x5CE7B])
+    lift = lift_lateral_acceleration(vehicle)
+    for k in rng.choice(slots, size=count, replace=False):
+        ay[k - 1] = ay[k + 1] = 0.0
+        ay[k] = rng.choice((-1.0, 1.0)) * rng.uniform(*NEAR_LIMIT_FRACTION) * lift
+
+
 def _normal_driving_manoeuvre(vehicle: VehicleParams, seed: int, duration: float,
-                              name: str) -> Manoeuvre:
+                              name: str, near_limit: int = 0) -> Manoeuvre:
     rng = _driving_rng(seed)
     v_lo, v_hi, v_step = 40.0 * KMH, 90.0 * KMH, 10.0
     speeds = [rng.uniform(50.0, 80.0) * KMH]
@@ -471,9 +492,12 @@ def _normal_driving_manoeuvre(vehicle: VehicleParams, seed: int, duration: float
     ay_step = 4.0
     ay = np.clip(rng.normal(0.0, 0.8, int(duration / ay_step) + 2), -1.5, 1.5)
     ay[0] = 0.0
+    if near_limit:
+        _near_limit_knots(vehicle, seed, ay, near_limit)
     driver = LateralAccelerationDriver(vehicle, Knots(ay_step, ay))
     return Manoeuvre(name, duration, Knots(v_step, speeds), driver, constant(0.0),
-                     info={"speed_knots": speeds, "ay_knots": ay.tolist()})
+                     info={"speed_knots": speeds, "ay_knots": ay.tolist(),
+                           "near_limit": near_limit})
 
 
 def _normal_driving(vehicle: VehicleParams, seed: int = 0,
@@ -481,22 +505,29 @@ def _normal_driving(vehicle: VehicleParams, seed: int = 0,
     return _normal_driving_manoeuvre(vehicle, seed, 60.0, "normal_driving")
 
 
-def random_normal_driving(duration_s: float, seed: Optional[int] = None) -> Scenario:
+def random_normal_driving(duration_s: float, seed: Optional[int] = None,
+                          near_limit: int = 0) -> Scenario:
     """Make a normal-driving scenario of any length (e.g. 1800 s soaks).
 
-    ``seed`` fixes the driving; if None the simulation seed is used.
+    ``seed`` fixes the driving; if None the simulation seed is used. ``near_limit`` curves
+    (at most one per 12 s) replace ordinary ones: each asks for a steady |a_y| of 80-100 % of
+    the linear model's wheel-lift value, entered and left over 4 s (an over-speed curve).
     """
     if not 1.0 <= duration_s <= 86400.0:
         raise ValueError(f"duration_s = {duration_s} is outside [1, 86400] s")
+    if near_limit < 0:
+        raise ValueError(f"near_limit = {near_limit} must be >= 0")
 
     def build(vehicle: VehicleParams, sim_seed: int = 0,
               config: PlantConfig = PlantConfig()) -> Manoeuvre:
         return _normal_driving_manoeuvre(vehicle, sim_seed if seed is None else seed,
-                                         float(duration_s), "random_normal_driving")
+                                         float(duration_s), "random_normal_driving",
+                                         near_limit)
 
+    extra = f", {near_limit} near-limit curves" if near_limit else ""
     return Scenario("random_normal_driving",
-                    f"{duration_s:.0f} s of normal driving, 40-90 km/h, |a_y| <= 1.5 m/s^2",
-                    build)
+                    f"{duration_s:.0f} s of normal driving, 40-90 km/h, |a_y| <= 1.5 m/s^2"
+                    + extra, build)
 
 
 def _straight(vehicle: VehicleParams, seed: int = 0,
