@@ -229,3 +229,20 @@ def test_cli_survey_on_its_own_local_cluster_prints_rates_and_failures(fleet, tm
     assert "failed broken__no_steering" in text
     assert cli.main(["survey", str(tmp_path / "nothing"), "--out", str(tmp_path)]) == 2
     assert cli.main(["survey", str(fleet), "--workers", "0", "--out", str(tmp_path)]) == 2
+
+
+def test_evaluate_on_dask_gives_the_in_process_metrics(fleet, cluster, tmp_path, capsys):
+    bags = [str(fleet / "truck00" / "day000"), str(fleet / "truck01" / "day001")]
+    local, remote = tmp_path / "local", tmp_path / "dask"
+    assert cli.main(["evaluate", *bags, "--fast", "--jobs", "1", "--out", str(local)]) == 0
+    assert cli.main(["evaluate", *bags, "--fast", "--scheduler", cluster,
+                     "--out", str(remote)]) == 0
+    capsys.readouterr()
+    timing = {"wall_time", "realtime_factor", "csv", "plot"}
+    expected = json.loads((local / "summary.json").read_text())["bags"]
+    got = json.loads((remote / "summary.json").read_text())["bags"]
+    assert [{k: v for k, v in s.items() if k not in timing} for s in got] == \
+        [{k: v for k, v in s.items() if k not in timing} for s in expected]
+    assert (remote / "day001.csv").read_bytes() == (local / "day001.csv").read_bytes()
+    assert cli.main(["evaluate", *bags, "--fast", "--jobs", "2", "--workers", "2",
+                     "--out", str(remote)]) == 2

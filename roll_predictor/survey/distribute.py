@@ -42,16 +42,22 @@ def dask_client(workers: int | None = None, scheduler: str | None = None) -> Ite
 
 
 def run_all(client: Any, fn: Callable[[Job], Any], jobs: Sequence[Job],
-            on_result: Callable[[Job, Any], None]) -> None:
+            on_result: Callable[[Job, Any], None],
+            on_error: Callable[[Job, BaseException], None] | None = None) -> None:
     """Run ``fn(job)`` for every job on ``client``; ``on_result(job, result)`` as each ends.
 
-    A task that raises re-raises here (after the results that ended before it were handed on).
+    A task that raises (or whose worker died) goes to ``on_error(job, exception)`` and the
+    others go on; without ``on_error`` it re-raises here, after the results that ended before.
     """
     from distributed import as_completed
 
     futures = {client.submit(fn, job, pure=False): job for job in jobs}
     for future in as_completed(futures):
-        on_result(futures[future], future.result())
+        job = futures[future]
+        if future.status == "error" and on_error is not None:
+            on_error(job, future.exception())
+        else:
+            on_result(job, future.result())
 
 
 def map_ordered(client: Any, fn: Callable[[Job], Any], jobs: Sequence[Job],

@@ -81,14 +81,20 @@ def _reason(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
 
 
+def failed(job: SurveyJob, exc: BaseException) -> dict[str, Any]:
+    """Return the result of a bag whose survey raised ``exc`` (or whose worker died)."""
+    return {"name": job.name, "bag": job.bag, "fingerprint": job.fingerprint,
+            "status": "failed", "reason": _reason(exc)}
+
+
 def survey_one(job: SurveyJob) -> dict[str, Any]:
     """Replay ``job.bag`` through the core and summarise it; a failure is reported, not raised.
 
     Returns the :func:`.summary.summarize` fields plus ``name``, ``bag``, ``fingerprint``,
-    ``status`` (``ok`` / ``failed``), ``reason`` (empty when ok), ``wall_time`` [s] and
-    ``host``.
+    ``status`` (``ok`` / ``failed``), ``reason`` (empty when ok), ``wall_time`` and
+    ``cpu_time`` [s] (of the worker process) and ``host``.
     """
-    start = time.perf_counter()
+    start, cpu = time.perf_counter(), time.process_time()
     head = {"name": job.name, "bag": job.bag, "fingerprint": job.fingerprint,
             "host": socket.gethostname()}
     try:
@@ -100,5 +106,6 @@ def survey_one(job: SurveyJob) -> dict[str, Any]:
         result = {"status": "failed", "reason": _reason(exc)}
     else:
         result.update(status="ok", reason="")
-    result.update(head, wall_time=time.perf_counter() - start)
+    result.update(head, wall_time=time.perf_counter() - start,
+                  cpu_time=time.process_time() - cpu)
     return result

@@ -33,7 +33,7 @@ BAG_COLUMNS: tuple[str, ...] = (
     *(f"time_{name}" for name in LEVEL_NAMES), "warnings_caution", "warnings_critical",
     "manoeuvres", "steps", "active_fraction", *(f"received_{name}" for name in INPUTS),
     *(f"dropped_{name}" for name in INPUTS), "resets", "nis_mean", "nis_p95", "wall_time",
-    "host")
+    "cpu_time", "host")
 RATE_COLUMNS = ("level", "name", "events", "per_1000km", "per_hour")
 RISKIEST_COLUMNS = ("rank", "bag", *MANOEUVRE_COLUMNS, "plot")
 

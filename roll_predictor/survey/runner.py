@@ -16,7 +16,7 @@ from .. import __version__
 from ..bag.progress import Progress
 from .aggregate import fleet_summary
 from .discover import find_bags, fingerprint
-from .job import SurveyJob, survey_one
+from .job import SurveyJob, failed, survey_one
 from .report import write_report
 from .store import read_result, write_result
 from .summary import SurveyConfig
@@ -92,7 +92,8 @@ def survey(inputs: Sequence[str | Path], flat: Mapping[str, Any], out: str | Pat
         from .distribute import dask_client, run_all
 
         with dask_client(workers, scheduler) as client:
-            run_all(client, survey_one, jobs, arrived)
+            run_all(client, survey_one, jobs, arrived,
+                    lambda job, exc: arrived(job, failed(job, exc)))
     progress.close()
     ordered = [results[name] for name, _ in bags]
     fleet = fleet_summary(ordered, config.top)

@@ -1,0 +1,126 @@
+"""Fleet survey throughput: a simulated fleet surveyed on a local Dask cluster.
+
+Builds (once, cached under ``--root``) a fleet of ``--bags`` bags of ``--minutes`` of random
+driving of the loaded paper truck (``simulate normal_driving --duration``; the first
+``--near-limit-bags`` with two near-limit curves each), plus a copy of one bag with its storage
+cut in half (corrupt) and one without the steering topic. Then:
+
+1. surveys the whole fleet with ``--workers`` (default 2) local workers: bags and
+   truck-hours per wall-hour, the failures it reports;
+2. surveys the first ``--scaling-bags`` bags with 1 and with 2 workers (fresh output each,
+   cluster start-up and report included): the 2-worker speed-up and its efficiency
+   T1 / (2 T2);
+3. prints what 64 such workers would take for 1000 truck-hours at the measured per-worker
+   rate (arithmetic, assuming the measured efficiency holds).
+
+Run with ``nice -n 10 .venv/bin/python benchmarks/bench_survey.py`` (the machine is shared);
+the load average before and after each measurement is printed with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import sys
+import time
+from pathlib import Path
+
+from roll_predictor.bag.plan import load_parameters
+from roll_predictor.bag.progress import Progress
+from roll_predictor.survey import simfleet
+from roll_predictor.survey.distribute import dask_client
+from roll_predictor.survey.runner import survey
+
+
+def build_fleet(root: Path, bags: int, minutes: float, near_limit_bags: int) -> Path:
+    """Return the cached fleet under ``root/fleet`` (rebuilt when the plan differs)."""
+    fleet, stamp = root / "fleet", root / "fleet.json"
+    plan = {"bags": bags, "minutes": minutes, "near_limit_bags": near_limit_bags}
+    if stamp.exists() and json.loads(stamp.read_text()) == plan:
+        return fleet
+    shutil.rmtree(fleet, ignore_errors=True)
+    stamp.unlink(missing_ok=True)
+    days = simfleet.fleet_plan(fleet, bags, 60.0 * minutes, near_limit_bags, near_limit=2)
+    start = time.perf_counter()
+    with dask_client(2) as client:
+        paths = client.gather(client.map(simfleet.write_bag, days, pure=False))
+    simfleet.corrupt_copy(paths[0], fleet / "broken" / "corrupt")
+    simfleet.copy_without(paths[1], fleet / "broken" / "no_steering",
+                          ["/vehicle/steering_angle"])
+    print(f"built {bags} bags of {minutes:g} min in {time.perf_counter() - start:.0f} s")
+    stamp.write_text(json.dumps(plan))
+    return fleet
+
+
+def load() -> str:
+    """Return the 1-minute load average (the machine is shared)."""
+    return f"{os.getloadavg()[0]:.1f}"
+
+
+def timed_survey(inputs: list[Path], out: Path, workers: int) -> tuple[float, dict, list]:
+    """Survey ``inputs`` into a fresh ``out``: wall time [s], fleet totals, results."""
+    shutil.rmtree(out, ignore_errors=True)
+    before = load()
+    outcome = survey(inputs, load_parameters(), out, workers=workers,
+                     progress=Progress(open(os.devnull, "w")))
+    print(f"  {workers} worker(s): {len(inputs)} inputs in {outcome.wall_time:.1f} s "
+          f"(load average {before} before, {load()} after)")
+    return outcome.wall_time, outcome.fleet, outcome.results
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--root", type=Path, default=Path("out/bench_survey"))
+    parser.add_argument("--bags", type=int, default=40)
+    parser.add_argument("--minutes", type=float, default=10.0)
+    parser.add_argument("--near-limit-bags", type=int, default=4)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--scaling-bags", type=int, default=6)
+    parser.add_argument("--skip-fleet", action="store_true",
+                        help="only the 1- and 2-worker scaling runs")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    print(f"machine: {os.cpu_count()} cores, load average {load()}; nice "
+          f"{os.nice(0)}")
+    fleet = build_fleet(args.root, args.bags, args.minutes, args.near_limit_bags)
+
+    if not args.skip_fleet:
+        print(f"fleet survey ({args.bags} bags + 2 broken):")
+        wall, fleet_summary, results = timed_survey([fleet], args.root / "out", args.workers)
+        total = fleet_summary["totals"]
+        hours = total["driving_time"] / 3600.0
+        cpu = sum(r["cpu_time"] for r in results)
+        print(f"  {total['bags_ok']} of {total['bags']} bags complete, {hours:.2f} truck-hours, "
+              f"{total['distance'] / 1000:.0f} km; failed: "
+              + "; ".join(f"{f['bag']} ({f['reason'][:60]})" for f in fleet_summary["failed"]))
+        print(f"  {total['bags'] / (wall / 3600):.0f} bags per wall-hour, "
+              f"{hours / (wall / 3600):.1f} truck-hours per wall-hour with {args.workers} "
+              f"workers; worker CPU {cpu:.0f} s = {hours * 3600 / cpu:.1f} x real time per "
+              "busy core")
+        for rate in fleet_summary["rates"]:
+            print(f"  {rate['name']}: {rate['events']} events, {rate['per_1000km']:.2f} per "
+                  f"1000 km, {rate['per_hour']:.3f} per hour")
+        print("  riskiest peak |LTR|: "
+              + ", ".join(f"{e['ltr_peak']:.2f}" for e in fleet_summary["riskiest"][:5]))
+
+    subset = sorted(p for p in (fleet).glob("truck*/day*"))[:args.scaling_bags]
+    print(f"scaling over {len(subset)} bags:")
+    t1, summary1, _ = timed_survey(subset, args.root / "scale1", 1)
+    t2, summary2, _ = timed_survey(subset, args.root / "scale2", 2)
+    hours = summary1["totals"]["driving_time"] / 3600.0
+    assert summary2["totals"]["driving_time"] == summary1["totals"]["driving_time"]
+    efficiency = t1 / (2.0 * t2)
+    per_worker = hours / (t1 / 3600.0)  # truck-hours per wall-hour of one worker
+    print(f"  speed-up {t1 / t2:.2f}, efficiency T1/(2 T2) = {efficiency:.2f} "
+          f"({'met' if efficiency >= 0.8 else 'NOT met'}: >= 0.8)")
+    print(f"  per-worker rate {per_worker:.1f} truck-hours per wall-hour (1-worker run)")
+    need = 1000.0 / (64 * per_worker * efficiency)
+    print(f"  64 workers, 1000 truck-hours: 1000 / (64 x {per_worker:.1f} x {efficiency:.2f}) "
+          f"= {need:.2f} h = {need * 60:.0f} min")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
