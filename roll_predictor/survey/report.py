@@ -118,7 +118,7 @@ _STYLE = """body{font-family:sans-serif;margin:1.5em;max-width:1300px}
 table{border-collapse:collapse;font-size:12px;margin-bottom:1em}
 th,td{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}
 td:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}
-.failed{color:#a00}"""
+.failed{color:#a00}.risky img{width:49%;margin:0 0.5% 0.5em 0}"""
 
 
 def write_html(out: Path, results: Sequence[Mapping[str, Any]], fleet: Mapping[str, Any],
@@ -130,8 +130,8 @@ def write_html(out: Path, results: Sequence[Mapping[str, Any]], fleet: Mapping[s
     failed = "".join(f'<li class="failed">{html.escape(f["bag"])}: {html.escape(f["reason"])}'
                      "</li>" for f in fleet["failed"]) or "<li>none</li>"
     risky = "".join(
-        f'<h3>#{e["rank"]} {html.escape(e["bag"])} at {e["start"]:.1f} s</h3>'
-        f'<img src="{html.escape(e["plot"])}" alt="manoeuvre {e["rank"]}">'
+        f'<a href="{html.escape(e["plot"])}"><img src="{html.escape(e["plot"])}" '
+        f'alt="#{e["rank"]} {html.escape(e["bag"])} at {e["start"]:.1f} s"></a>'
         for e in fleet["riskiest"] if e.get("plot"))
     overview = (f"{total['bags']} bags ({total['bags_ok']} surveyed, {total['bags_failed']} "
                 f"failed); {total['driving_time'] / 3600:.2f} truck-hours, "
@@ -150,7 +150,7 @@ def write_html(out: Path, results: Sequence[Mapping[str, Any]], fleet: Mapping[s
 <h2>Per-manoeuvre peak |LTR|</h2><img src="ltr_distribution.png" alt="peak LTR distribution">
 <h2>Riskiest manoeuvres</h2>
 {html_table(tables["riskiest"], RISKIEST_COLUMNS)}
-{risky}
+<div class="risky">{risky}</div>
 <h2>Driving profile</h2>{html_table(_profile_rows(total), ("profile", "bin", "hours"))}
 <h2>Bags</h2>{html_table(tables["bags"], BAG_COLUMNS, limit=500)}
 <h2>Warning events</h2>{html_table(tables["events"], ("bag", *EVENT_COLUMNS), limit=500)}
