@@ -65,9 +65,14 @@ def timed_survey(inputs: list[Path], out: Path, workers: int) -> tuple[float, di
     before = load()
     outcome = survey(inputs, load_parameters(), out, workers=workers,
                      progress=Progress(open(os.devnull, "w")))
-    print(f"  {workers} worker(s): {len(inputs)} inputs in {outcome.wall_time:.1f} s "
-          f"(load average {before} before, {load()} after)")
-    return outcome.wall_time, outcome.fleet, outcome.results
+    wall, results = outcome.wall_time, outcome.results
+    busy = sum(r.get("wall_time", 0.0) for r in results)
+    cpu = sum(r["cpu_time"] for r in results if "cpu_time" in r)
+    print(f"  {workers} worker(s): {len(results)} bags in {wall:.1f} s (load average {before} "
+          f"before, {load()} after); in bag tasks {busy / (workers * wall):.0%} of the "
+          f"workers' time, CPU {cpu:.0f} s = {cpu / busy:.0%} of the task time (the rest: "
+          "waiting for a core)")
+    return wall, outcome.fleet, results
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -91,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
         wall, fleet_summary, results = timed_survey([fleet], args.root / "out", args.workers)
         total = fleet_summary["totals"]
         hours = total["driving_time"] / 3600.0
-        cpu = sum(r["cpu_time"] for r in results)
+        cpu = sum(r["cpu_time"] for r in results if "cpu_time" in r)
         print(f"  {total['bags_ok']} of {total['bags']} bags complete, {hours:.2f} truck-hours, "
               f"{total['distance'] / 1000:.0f} km; failed: "
               + "; ".join(f"{f['bag']} ({f['reason'][:60]})" for f in fleet_summary["failed"]))

@@ -89,7 +89,7 @@ def replay_steps(plan: ReplayPlan, progress: ProgressCallback | None = None
 
     The pipeline's input health (``health``, ``resets``) is complete once the iterator is.
     """
-    pipeline = RollPipeline(*plan.configs)
+    pipeline = plan.configs.pipeline()
     arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
     inputs = samples(plan, pipeline.rotation, progress)
     steps = (step for t, name, value in inputs

@@ -25,12 +25,12 @@ after which the filter re-initialises) counts for no time and no distance.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any, Mapping
 
 import numpy as np
 
-from ..ranges import check_number
+from ..ranges import check_settings, setting
 from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs
 
 #: Columns of the step table (see the module docstring); ``steer`` is the road-wheel angle the
@@ -70,36 +70,28 @@ WINDOW_COLUMNS: tuple[str, ...] = ("t", "steer", "yaw_rate", "roll", "ay", "ltr"
 
 @dataclass(frozen=True)
 class SurveyConfig:
-    """How a bag is summarised (all times in s, accelerations in m/s²).
+    """How a bag is summarised (``survey.*``, not node parameters; SI units)."""
 
-    Attributes:
-        manoeuvre_ay: a manoeuvre is where the estimated |a_y| is at least this.
-        manoeuvre_gap: manoeuvres closer than this merge into one.
-        min_manoeuvre: shorter manoeuvres are left out.
-        max_step: a step longer than this (an IMU gap) counts for no time or distance.
-        window: plotted time either side of an event's peak.
-        top: riskiest manoeuvres kept with a window per bag, and shown for the fleet.
-        ltr_limit: the |LTR| drawn as the limit in the plots.
-    """
+    PREFIX = "survey"
 
-    manoeuvre_ay: float = 1.0
-    manoeuvre_gap: float = 2.0
-    min_manoeuvre: float = 1.0
-    max_step: float = 0.5
-    window: float = 10.0
-    top: int = 10
-    ltr_limit: float = 0.9
+    manoeuvre_ay: float = setting("a manoeuvre is where the estimated |a_y| is at least this",
+                                  "m/s^2", 0.05, 20.0, ros=False, default=1.0)
+    manoeuvre_gap: float = setting("manoeuvres closer than this merge into one", "s", 0.0, 60.0,
+                                   ros=False, default=2.0)
+    min_manoeuvre: float = setting("shorter manoeuvres are left out", "s", 0.0, 60.0, ros=False,
+                                   default=1.0)
+    max_step: float = setting("a step longer than this (an IMU gap) counts for no time or "
+                              "distance", "s", 1e-3, 10.0, ros=False, default=0.5)
+    window: float = setting("plotted time either side of an event's peak", "s", 1.0, 120.0,
+                            ros=False, default=10.0)
+    top: int = setting("riskiest manoeuvres kept with a window per bag and shown for the fleet",
+                       "", 0, 1000, ros=False, default=10)
+    ltr_limit: float = setting("the |LTR| drawn as the limit in the plots", "", 0.1, 2.0,
+                               ros=False, default=0.9)
 
     def __post_init__(self) -> None:
-        """Validate ranges; ``ValueError`` names the field."""
-        ranges = {"manoeuvre_ay": (0.05, 20.0, "m/s^2"), "manoeuvre_gap": (0.0, 60.0, "s"),
-                  "min_manoeuvre": (0.0, 60.0, "s"), "max_step": (1e-3, 10.0, "s"),
-                  "window": (1.0, 120.0, "s"), "top": (0, 1000, ""),
-                  "ltr_limit": (0.1, 2.0, "")}
-        for f in fields(self):
-            check_number("survey", f.name, getattr(self, f.name), *ranges[f.name])
-        if not isinstance(self.top, int):
-            raise ValueError(f"survey.top = {self.top!r} must be an integer")
+        """Validate ranges; ``ValueError`` names ``survey.<field>`` and its range."""
+        check_settings(self)
 
 
 def step_durations(t: np.ndarray, max_step: float) -> np.ndarray:
