@@ -112,7 +112,7 @@ def main(argv: list[str] | None = None) -> int:
 
     subset = sorted(p for p in (fleet).glob("truck*/day*"))[:args.scaling_bags]
     print(f"scaling over {len(subset)} bags:")
-    t1, summary1, _ = timed_survey(subset, args.root / "scale1", 1)
+    t1, summary1, results1 = timed_survey(subset, args.root / "scale1", 1)
     t2, summary2, _ = timed_survey(subset, args.root / "scale2", 2)
     hours = summary1["totals"]["driving_time"] / 3600.0
     assert summary2["totals"]["driving_time"] == summary1["totals"]["driving_time"]
@@ -123,7 +123,10 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  per-worker rate {per_worker:.1f} truck-hours per wall-hour (1-worker run)")
     need = 1000.0 / (64 * per_worker * efficiency)
     print(f"  64 workers, 1000 truck-hours: 1000 / (64 x {per_worker:.1f} x {efficiency:.2f}) "
-          f"= {need:.2f} h = {need * 60:.0f} min")
+          f"= {need:.2f} h = {need * 60:.0f} min (at this machine's measured wall-clock rate)")
+    per_core = hours / (sum(r["cpu_time"] for r in results1) / 3600.0)
+    print(f"  per busy core {per_core:.1f} truck-hours per CPU-hour; 64 workers with a core "
+          f"each: 1000 / (64 x {per_core:.1f}) = {1000.0 / (64 * per_core):.2f} h")
     return 0
 
 

@@ -16,6 +16,7 @@ from the disk (relative links, no script, no server).
 
 from __future__ import annotations
 
+import csv
 import html
 import json
 import math
@@ -51,8 +52,6 @@ def _cell(value: Any) -> Any:
 def write_table(out: Path, name: str, rows: Sequence[Mapping[str, Any]],
                 columns: Sequence[str]) -> tuple[Path, Path]:
     """Write ``name.csv`` and ``name.parquet`` with ``columns`` (missing cells empty)."""
-    import csv
-
     import pyarrow as pa
     import pyarrow.parquet as pq
 
