@@ -90,6 +90,8 @@
       gate_threshold: 30.0
       # after this many rejections in a row a channel is accepted again, so a persistent change is followed instead of ignored; [1, 100000]
       max_consecutive_rejections: 25
+      # filter steps per second; the IMU samples between two steps are averaged (0: one filter step per IMU sample); [0, 1000] Hz
+      rate: 0.0
     prediction:
       # prediction horizon; [0.05, 60] s
       horizon: 3.0
@@ -132,8 +134,6 @@
       probability_hysteresis: 0.1
       # a level drops only after its keep condition was false this long; [0, 60] s
       hold_time: 1.0
-      # a step back in message time larger than this resets the logic; [0, 1e+06] s
-      backward_jump: 1.0
     steering:
       # message type on vehicle/steering_angle: std_msgs/Float64 or sensor_msgs/JointState; float64 | joint_state (read-only)
       type: float64
@@ -150,6 +150,21 @@
     input_timeout: 0.5
     # an IMU gap longer than this re-initialises the filter; [0.001, 60] s
     max_gap: 0.5
+    # a stamp this much before the previous one of the same input is a time jump (filter and warning logic reset, also on the node clock), a smaller step back is an out-of-order sample (dropped); [0, 3600] s
+    backward_jump: 1.0
+    plausibility:
+      # largest road-wheel angle magnitude (after steering.ratio); [0.05, 10] rad
+      max_steering_angle: 1.0
+      # largest road-wheel angle rate between two samples; [0.05, 1000] rad/s
+      max_steering_rate: 3.0
+      # largest yaw rate (IMU z, vehicle frame); [0.05, 100] rad/s
+      max_yaw_rate: 2.0
+      # largest roll rate (IMU x, vehicle frame); [0.05, 100] rad/s
+      max_roll_rate: 2.0
+      # largest lateral specific force (IMU y, vehicle frame); [1, 1000] m/s^2
+      max_specific_force: 30.0
+      # largest forward speed magnitude; [1, 1000] m/s
+      max_speed: 50.0
     load_estimation:
       # learn the load online (off: the configured vehicle is used as is) (read-only)
       enabled: false

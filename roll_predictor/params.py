@@ -12,6 +12,8 @@ descriptions are taken from the core dataclasses wherever they carry them:
 ``prediction.*``          :class:`~roll_predictor.prediction.PredictionConfig` (``_RANGES``)
 ``warning.*``             :class:`~roll_predictor.warning.WarningConfig` (``warning._RANGES``)
 ``steering.*``, ...       :class:`~roll_predictor.pipeline.InputConfig` (defaults, docs)
+``plausibility.*``        :class:`~roll_predictor.plausibility.PlausibilityConfig`
+                          (defaults, docs, ``PLAUSIBILITY_RANGES``)
 ``load_estimation.*``     :class:`~roll_predictor.load_estimation.LoadEstimationConfig`
                           (defaults, docs, ``load_estimation._RANGES``)
 ========================  ===============================================================
@@ -42,7 +44,8 @@ from . import warning as warning_module
 from .estimator import ESTIMATOR_RANGES, EstimatorConfig, FilterNoise
 from .load_estimation import LoadEstimationConfig, make_estimator
 from .measurement import LEVER_ARM_RANGE, ImuMounting, Mounting
-from .pipeline import INPUT_RANGES, InputConfig
+from .pipeline import INPUT_RANGES, InputConfig, check_min_speeds
+from .plausibility import PLAUSIBILITY_RANGES, PlausibilityConfig
 from .prediction import PredictionConfig
 from .vehicle import DEFAULT_PRESET, FIELD_NAMES, FIELD_SPECS, PRESETS, VehicleParams
 from .vehicle import from_overrides as vehicle_from_overrides
@@ -230,7 +233,9 @@ INPUT_PARAMETERS: dict[str, tuple[str, str, float, float]] = {
     for field, (name, unit) in {"steering_ratio": ("steering.ratio", ""),
                                 "steering_offset": ("steering.offset", ""),
                                 "input_timeout": ("input_timeout", "s"),
-                                "max_gap": ("max_gap", "s")}.items()}
+                                "max_gap": ("max_gap", "s"),
+                                "backward_jump": ("backward_jump", "s"),
+                                "filter_rate": ("filter.rate", "Hz")}.items()}
 
 
 def _vehicle_specs(preset_name: str) -> list[ParamSpec]:
@@ -299,7 +304,16 @@ def _filter_specs() -> list[ParamSpec]:
         text = _clean(docs[name])
         out.append(ParamSpec(f"filter.{name}", kind, cast(default), text, unit, cast(low),
                              cast(high), group="estimator"))
+    out.append(_input_spec("filter_rate"))
     return out
+
+
+def _input_spec(field_name: str) -> ParamSpec:
+    """The parameter of :class:`InputConfig` field ``field_name`` (:data:`INPUT_PARAMETERS`)."""
+    name, unit, low, high = INPUT_PARAMETERS[field_name]
+    text = _clean(attribute_docs(InputConfig)[field_name])
+    return ParamSpec(name, "double", float(_field_default(InputConfig, field_name)), text, unit,
+                     low, high, group="inputs")
 
 
 def _prediction_specs() -> list[ParamSpec]:
@@ -331,10 +345,7 @@ def _warning_specs() -> list[ParamSpec]:
 
 
 def _input_specs() -> list[ParamSpec]:
-    docs = attribute_docs(InputConfig)
-    derived = {name: ParamSpec(name, "double", float(_field_default(InputConfig, field_name)),
-                               _clean(docs[field_name]), unit, low, high, group="inputs")
-               for field_name, (name, unit, low, high) in INPUT_PARAMETERS.items()}
+    derived = {INPUT_PARAMETERS[f][0]: _input_spec(f) for f in INPUT_PARAMETERS}
     return [
         ParamSpec("steering.type", "string", "float64",
                   "message type on vehicle/steering_angle: std_msgs/Float64 or "
@@ -351,7 +362,16 @@ def _input_specs() -> list[ParamSpec]:
                   choices=SPEED_TYPES, read_only=True, group="node"),
         derived["input_timeout"],
         derived["max_gap"],
+        derived["backward_jump"],
     ]
+
+
+def _plausibility_specs() -> list[ParamSpec]:
+    docs = attribute_docs(PlausibilityConfig)
+    return [ParamSpec(f"plausibility.{f.name}", "double", float(f.default), _clean(docs[f.name]),
+                      PLAUSIBILITY_RANGES[f.name][2], *PLAUSIBILITY_RANGES[f.name][:2],
+                      group="inputs")
+            for f in fields(PlausibilityConfig)]
 
 
 #: LoadEstimationConfig fields fixed at start-up: the method and load model, and what the
@@ -402,7 +422,8 @@ def parameter_table(preset_name: str = DEFAULT_PRESET) -> dict[str, ParamSpec]:
     """Every node parameter, in declaration order; ``vehicle.*`` defaults from the preset."""
     specs: Iterable[ParamSpec] = [
         *_vehicle_specs(preset_name), *_imu_specs(), *_filter_specs(), *_prediction_specs(),
-        *_warning_specs(), *_input_specs(), *_load_estimation_specs(), *_node_specs()]
+        *_warning_specs(), *_input_specs(), *_plausibility_specs(), *_load_estimation_specs(),
+        *_node_specs()]
     return {s.name: s for s in specs}
 
 
@@ -489,7 +510,10 @@ def pipeline_configs(flat: Mapping[str, Any]) -> tuple[VehicleParams, EstimatorC
     prediction = PredictionConfig(**{f.name: p[f"prediction.{f.name}"]
                                      for f in fields(PredictionConfig)})
     warning = WarningConfig(**{f.name: p[f"warning.{f.name}"] for f in fields(WarningConfig)})
-    inputs = InputConfig(imu_rotation=tuple(p["imu.rotation"]),
+    check_min_speeds(estimator, prediction)
+    plausibility = PlausibilityConfig(**{f.name: p[f"plausibility.{f.name}"]
+                                         for f in fields(PlausibilityConfig)})
+    inputs = InputConfig(imu_rotation=tuple(p["imu.rotation"]), plausibility=plausibility,
                          **{k: p[name] for k, (name, *_) in INPUT_PARAMETERS.items()})
     if load.enabled:
         make_estimator(load, vehicle, mounting)  # bounds valid on the load model

@@ -4,11 +4,18 @@
 it takes timestamped steering, speed and IMU samples (message time, seconds), keeps the latest
 steering and speed (zero-order hold), and on each IMU sample predicts the filter over the step
 since the previous IMU sample, updates it, propagates the prediction horizon and updates the
-warning level. Bad input never reaches the filter: non-finite values, duplicate and out-of-order
-stamps are dropped and counted per input; a backward jump larger than ``backward_jump`` (a bag
-that loops) and a forward gap beyond ``max_gap`` re-initialise the filter (keeping learned sensor
-biases); steering or speed older than ``input_timeout`` in message time make the estimate inactive
-instead of propagating on stale data.
+warning level. Bad input never reaches the filter: non-finite values, values outside the
+physical plausibility ranges (:mod:`roll_predictor.plausibility`), duplicate and out-of-order
+stamps are dropped and counted per input (an IMU channel alone when only it is bad); a backward
+jump larger than ``backward_jump`` (a bag that loops) and a forward gap beyond ``max_gap``
+re-initialise the filter (keeping learned sensor biases); steering or speed older than
+``input_timeout`` in message time make the estimate inactive instead of propagating on stale
+data. Missing IMU samples are counted from the stamps (gaps against the observed period). A
+filter that diverges anyway (:mod:`roll_predictor.divergence`) is reset and the reset named.
+
+With ``filter_rate`` > 0 the IMU samples are averaged between filter steps (boxcar mean of each
+channel over the interval, an anti-aliasing filter) and the filter steps at that rate, on the
+stamp of the last sample of the interval: a 1 kHz IMU then costs one filter step per interval.
 
 IMU vectors are given in the IMU frame and rotated into the vehicle frame (x forward, y left,
 z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame).
@@ -24,6 +31,8 @@ from typing import Mapping
 
 import numpy as np
 
+from .discrete import LowSpeedError
+from .divergence import BIAS_RESET_WINDOW, DivergenceGuard
 from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
 from .load_estimation import (
     FilterHistory,
@@ -33,6 +42,7 @@ from .load_estimation import (
     make_estimator,
     relative_change,
 )
+from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
@@ -55,7 +65,12 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 INPUT_RANGES: dict[str, tuple[float, float]] = {
     "steering_ratio": (0.05, 100.0), "steering_offset": (-10.0, 10.0),
     "input_timeout": (0.001, 60.0), "max_gap": (0.001, 60.0),
-    "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0)}
+    "backward_jump": (0.0, 3600.0), "steer_rate_time_constant": (0.0, 10.0),
+    "filter_rate": (0.0, 1000.0)}
+
+#: Observed IMU period: EMA weight of one step, and the step [x period] beyond which a gap
+#: counts missing samples.
+_PERIOD_WEIGHT, _GAP = 0.02, 1.5
 
 
 @dataclass(frozen=True)
@@ -69,9 +84,13 @@ class InputConfig:
         imu_rotation: (roll, pitch, yaw) [rad] of the IMU frame in the vehicle frame.
         input_timeout: steering or speed older than this [s] (message time) is stale.
         max_gap: an IMU gap longer than this [s] re-initialises the filter.
-        backward_jump: an IMU stamp this much [s] before the previous one is a time jump
-            (reset), a smaller step back is an out-of-order sample (dropped).
+        backward_jump: a stamp this much [s] before the previous one of the same input is a
+            time jump (filter and warning logic reset, also on the node clock), a smaller step
+            back is an out-of-order sample (dropped).
         steer_rate_time_constant: low-pass time constant [s] of the steering-rate estimate.
+        filter_rate: filter steps per second [Hz]; the IMU samples between two steps are
+            averaged (0: one filter step per IMU sample).
+        plausibility: physical plausibility ranges of the inputs.
     """
 
     steering_ratio: float = 1.0
@@ -81,6 +100,8 @@ class InputConfig:
     max_gap: float = 0.5
     backward_jump: float = 1.0
     steer_rate_time_constant: float = 0.1
+    filter_rate: float = 0.0
+    plausibility: PlausibilityConfig = PlausibilityConfig()
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the parameter."""
@@ -91,6 +112,20 @@ class InputConfig:
         if len(self.imu_rotation) != 3 or not all(
                 math.isfinite(a) and abs(a) <= math.pi for a in self.imu_rotation):
             raise ValueError("imu.rotation must be three finite angles in [-pi, pi] rad")
+
+
+def check_min_speeds(estimator: EstimatorConfig, prediction: PredictionConfig) -> None:
+    """Raise ``ValueError`` unless ``prediction.min_speed <= filter.min_speed``.
+
+    The pipeline asks the predictor for the current LTR and the horizon whenever the filter is
+    active, i.e. down to ``filter.min_speed``; a predictor that is not valid there would leave
+    active estimates without a prediction.
+    """
+    if prediction.min_speed > estimator.min_speed:
+        raise ValueError(
+            f"prediction.min_speed = {prediction.min_speed} m/s must not exceed "
+            f"filter.min_speed = {estimator.min_speed} m/s (the prediction must be valid "
+            f"wherever the estimate is active)")
 
 
 @dataclass
@@ -137,11 +172,63 @@ class _Held:
 
 @dataclass
 class InputHealth:
-    """Per-input counters for diagnostics."""
+    """Per-input counters for diagnostics.
+
+    ``last_drop`` says why the latest dropped sample was dropped (with its value), stamped
+    ``last_drop_stamp`` [s]. For the IMU also: ``period`` [s], the observed sample period,
+    ``missing``, samples missing from the stamps (gaps of more than 1.5 periods), and
+    ``ahead`` [s], how far the newest stamp was ahead of the receive time (when given).
+    """
 
     received: int = 0
     last_stamp: float = math.nan
     dropped: Counter = field(default_factory=Counter)
+    last_drop: str = ""
+    last_drop_stamp: float = math.nan
+    period: float = math.nan
+    missing: int = 0
+    ahead: float = math.nan
+
+    def drop(self, key: str, t: float, detail: str = "") -> None:
+        """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
+        self.dropped[key] += 1
+        self.last_drop, self.last_drop_stamp = detail or key, t
+
+    def observe_step(self, dt: float) -> None:
+        """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples."""
+        period = self.period
+        if not math.isfinite(period):
+            self.period = dt
+        elif dt <= _GAP * period:
+            self.period = period + _PERIOD_WEIGHT * (dt - period)
+        else:
+            self.missing += round(dt / period) - 1
+
+
+@dataclass
+class _Average:
+    """IMU channels accumulated since the last filter step (``filter_rate`` > 0)."""
+
+    sums: dict = field(default_factory=dict)
+    counts: Counter = field(default_factory=Counter)
+    variances: dict = field(default_factory=dict)
+
+    def add(self, z: Mapping[str, float], std: Mapping[str, float] | None) -> None:
+        for name, value in z.items():
+            self.sums[name] = self.sums.get(name, 0.0) + value
+            self.counts[name] += 1
+        for name, s in (std or {}).items():
+            self.variances[name] = self.variances.get(name, 0.0) + s * s
+
+    def mean(self, default_std) -> tuple[dict[str, float], dict[str, float]]:
+        """Channel means and their standard deviations (white sample noise: std / sqrt(n))."""
+        z = {name: total / self.counts[name] for name, total in self.sums.items()}
+        std = {}
+        for name, n in self.counts.items():
+            var = self.variances.get(name)
+            var = default_std(name) ** 2 * n if var is None else var
+            std[name] = math.sqrt(var) / n
+        return z, std
 
 
 class RollPipeline:
@@ -152,16 +239,23 @@ class RollPipeline:
                  warning: WarningConfig = WarningConfig(),
                  inputs: InputConfig = InputConfig(),
                  load_estimation: LoadEstimationConfig = LoadEstimationConfig()) -> None:
+        check_min_speeds(estimator, prediction)
         self.vehicle = vehicle
         self.inputs = inputs
         self.estimator = RollEstimator(vehicle, estimator)
         self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
-        self.warning = WarningLogic(warning)
+        self.warning = WarningLogic(warning, inputs.backward_jump)
         self._rotation = rotation_matrix(*inputs.imu_rotation)
+        self._guard = DivergenceGuard(vehicle, inputs.plausibility, self.estimator.n)
         self._steer = _Held()
         self._speed = _Held()
         self._steer_rate = 0.0
         self._last_imu = math.nan
+        self._last_step = math.nan  # time of the last filter step
+        self._average = _Average()
+        self.sample_dropped = False  # whether estimate() dropped its sample
+        self.last_reset = ""  # why the filter was last reset, with the detail
+        self._bias_kept_reset = -math.inf  # time of the last divergence reset keeping biases
         self._prediction: tuple[float, Prediction] | None = None
         self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
@@ -195,6 +289,7 @@ class RollPipeline:
         run-time ones of :data:`roll_predictor.params.LOAD_ESTIMATION_READ_ONLY`'s complement);
         it is ignored while load estimation is disabled.
         """
+        check_min_speeds(estimator or self.estimator.config, prediction or self.predictor.config)
         if vehicle is not None or estimator is not None:
             self.rebuild = None  # built for the previous vehicle (_feed_back starts anew)
             old = self.estimator
@@ -208,31 +303,36 @@ class RollPipeline:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
             self._prediction = None
-        if warning is not None:
-            self.warning = WarningLogic(warning)
-        if inputs is not None:
-            self.inputs = inputs
-            self._rotation = rotation_matrix(*inputs.imu_rotation)
+        if warning is not None or inputs is not None:
+            self.inputs = inputs or self.inputs
+            self.warning = WarningLogic(warning or self.warning.config, self.inputs.backward_jump)
+            self._rotation = rotation_matrix(*self.inputs.imu_rotation)
+        self._guard = DivergenceGuard(self.vehicle, self.inputs.plausibility, self.estimator.n)
         if load_estimation is not None and self.load is not None:
             self.load.config = load_estimation
 
-    def reset(self, reason: str, now: float | None = None) -> None:
+    def reset(self, reason: str, now: float | None = None, detail: str = "",
+              keep_biases: bool = True) -> None:
         """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
 
         ``now`` [s], after a jump back in time: held steering or speed stamped later than it
         are dropped, else they would look fresh until their stamps are reached again.
+        ``detail`` is added to the reason in :attr:`last_reset` and the inactive reason;
+        ``keep_biases = False`` also forgets the learned sensor biases.
         """
         self.resets[reason] += 1
-        self.estimator.reset(keep_biases=True)
+        self.last_reset = f"{reason}: {detail}" if detail else reason
+        self.estimator.reset(keep_biases=keep_biases)
         self.warning.reset()
-        self._last_imu = math.nan
+        self._last_imu = self._last_step = math.nan
+        self._average = _Average()
         self._prediction = None
         if now is not None:
             if self._steer.t > now:
                 self._steer, self._steer_rate = _Held(), 0.0
             if self._speed.t > now:
                 self._speed = _Held()
-        self.inactive_reason = f"reset: {reason}"
+        self.inactive_reason = f"reset: {self.last_reset}"
         if self.load is not None:
             self.load.restart()
             self.rebuild = None
@@ -242,15 +342,14 @@ class RollPipeline:
         health = self.health[name]
         health.received += 1
         if not (math.isfinite(t) and math.isfinite(value)):
-            health.dropped["non-finite"] += 1
+            health.drop("non-finite", t)
             return False
         if math.isfinite(held.t) and t <= held.t:
             if t < held.t - self.inputs.backward_jump:
                 held.t = math.nan  # time jump: start this input afresh
             else:
-                health.dropped["duplicate" if t == held.t else "out-of-order"] += 1
+                health.drop("duplicate" if t == held.t else "out-of-order", t)
                 return False
-        health.last_stamp = t
         return True
 
     def on_steering(self, t: float, raw: float) -> bool:
@@ -258,6 +357,12 @@ class RollPipeline:
         if not self._accept_held("steering", self._steer, t, raw):
             return False
         delta = (raw - self.inputs.steering_offset) / self.inputs.steering_ratio
+        implausible = self.inputs.plausibility.steering(delta, self._steer.value,
+                                                        t - self._steer.t)
+        if implausible:
+            self.health["steering"].drop("out-of-range", t, implausible)
+            return False
+        self.health["steering"].last_stamp = t
         if math.isfinite(self._steer.t):
             dt = t - self._steer.t
             rate = (delta - self._steer.value) / dt
@@ -270,9 +375,11 @@ class RollPipeline:
         """Forward speed sample [m/s] at message time ``t`` [s]; returns whether it was used."""
         if not self._accept_held("speed", self._speed, t, speed):
             return False
-        if abs(speed) > 100.0:
-            self.health["speed"].dropped["out-of-range"] += 1
+        implausible = self.inputs.plausibility.speed(speed)
+        if implausible:
+            self.health["speed"].drop("out-of-range", t, implausible)
             return False
+        self.health["speed"].last_stamp = t
         self._speed = _Held(t, speed)
         return True
 
@@ -283,54 +390,96 @@ class RollPipeline:
 
     # ----------------------------------------------------------------------- IMU step
     def on_imu(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
-               std: Mapping[str, float] | None = None) -> StepResult | None:
+               std: Mapping[str, float] | None = None, received: float = math.nan
+               ) -> StepResult | None:
         """One filter step on an IMU sample (vectors in the IMU frame, rad/s and m/s²).
 
-        Returns None when the sample is dropped (bad stamp), else the step's result. The same
-        as :meth:`estimate` followed by :meth:`finish` (the node publishes the estimate in
-        between, so its latency does not include the prediction).
+        Returns None when the sample is dropped (bad stamp) or, with ``filter_rate`` > 0, only
+        accumulated for the next step; else the step's result. The same as :meth:`estimate`
+        followed by :meth:`finish` (the node publishes the estimate in between, so its latency
+        does not include the prediction). ``received`` [s] is the receive time on the clock
+        the stamps should follow (the node clock), NaN if unknown: stamps ahead of it are
+        named as the cause when steering or speed look stale against them.
         """
-        step = self.estimate(t, angular_velocity, linear_acceleration, std)
+        step = self.estimate(t, angular_velocity, linear_acceleration, std, received)
         return None if step is None else self.finish(step)
 
     def estimate(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
-                 std: Mapping[str, float] | None = None) -> StepResult | None:
+                 std: Mapping[str, float] | None = None, received: float = math.nan
+                 ) -> StepResult | None:
         """Run the filter part of :meth:`on_imu`: state and a_y; no LTR or prediction yet.
 
         Must be followed by :meth:`finish` with the returned step before the next sample.
+        :attr:`sample_dropped` tells a dropped sample from an accumulated one (both None).
         """
         health = self.health["imu"]
         health.received += 1
+        self.sample_dropped = True
         if not math.isfinite(t):
-            health.dropped["non-finite stamp"] += 1
+            health.drop("non-finite stamp", t)
             return None
         dt = t - self._last_imu if math.isfinite(self._last_imu) else math.nan
         if dt <= 0.0:
             if dt < -self.inputs.backward_jump:
                 self.reset("time jump backwards", now=t)
-                dt = math.nan
             else:
-                health.dropped["duplicate" if dt == 0.0 else "out-of-order"] += 1
+                health.drop("duplicate" if dt == 0.0 else "out-of-order", t)
                 return None
-        elif dt > self.inputs.max_gap:
-            self.reset("gap")
-            dt = math.nan
+        elif dt > 0.0:
+            health.observe_step(dt)
+            if dt > self.inputs.max_gap:
+                self.reset("gap")
+        self.sample_dropped = False
         health.last_stamp = t
+        health.ahead = t - received
         self._last_imu = t
-        z = self._channels(angular_velocity, linear_acceleration)
-        active = math.isfinite(dt) and self._propagate(t, dt)
-        report = self.estimator.update(z, std) if active else None
-        self._pending = (dt, z, std)
+        z = self._channels(t, angular_velocity, linear_acceleration)
+        step_dt = t - self._last_step if math.isfinite(self._last_step) else math.nan
+        if self.inputs.filter_rate > 0.0 and math.isfinite(step_dt):
+            self._average.add(z, std)
+            half_sample = 0.5 * health.period if math.isfinite(health.period) else 0.0
+            if step_dt < 1.0 / self.inputs.filter_rate - half_sample:
+                return None
+            z, std = self._average.mean(self.estimator.config.noise.measurement_std)
+            self._average = _Average()
+        self._last_step = t
+        active, report = self._filter_step(t, step_dt, z, std)
+        self._pending = (step_dt, z, std)
         return self._result(t, active, report)
+
+    def _filter_step(self, t: float, dt: float, z: dict[str, float],
+                     std: Mapping[str, float] | None) -> tuple[bool, object]:
+        """Predict over ``dt`` and update with ``z``; reset instead when the filter diverges."""
+        if not math.isfinite(dt):
+            return False, None
+        try:
+            if not self._propagate(t, dt):
+                return False, None
+            report = self.estimator.update(z, std)
+            est = self.estimator
+            kind, detail, biases = self._guard.check(est.x, est.P, report.nis, report.dof)
+        except np.linalg.LinAlgError as exc:
+            kind, detail, biases = "linear algebra", str(exc), False
+        if not kind:
+            return True, report
+        again = t - self._bias_kept_reset < BIAS_RESET_WINDOW
+        keep = not (biases or again)
+        self.reset(f"divergence ({kind})", detail=detail, keep_biases=keep)
+        self._bias_kept_reset = t if keep else -math.inf
+        return False, None
 
     def finish(self, step: StepResult) -> StepResult:
         """Complete a step from :meth:`estimate`: prediction, warning level, load learning."""
         if step.active:
             x, p = self.estimator.dynamic_state
             speed = self.estimator.model.speed
-            now = self.predictor.ltr_now(x, p, speed, step.steer)
-            step.ltr = now[0]
-            step.prediction = self._predict(step.t, x, p, speed, step.steer, now)
+            try:
+                now = self.predictor.ltr_now(x, p, speed, step.steer)
+            except LowSpeedError:  # below prediction.min_speed: no LTR, no prediction
+                now = None
+            if now is not None:
+                step.ltr = now[0]
+                step.prediction = self._predict(step.t, x, p, speed, step.steer, now)
         step.warning_level = self.warning.update(step.t, step.prediction)
         self._learn_load(step.t, *self._pending, step)
         return step
@@ -418,21 +567,47 @@ class RollPipeline:
             live.x, live.P = shadow.x, shadow.P
             self.rebuild = None
 
-    def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
+    def _channels(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
-        omega = self._rotation @ np.asarray(angular_velocity, dtype=float)
-        acc = self._rotation @ np.asarray(linear_acceleration, dtype=float)
-        z = {"yaw_rate": omega[2], "roll_rate": omega[0], "lateral_accel": acc[1]}
-        bad = [k for k, v in z.items() if not math.isfinite(v)]
-        if bad:
-            self.health["imu"].dropped["non-finite channel"] += 1
-        return {k: float(v) for k, v in z.items() if k not in bad}
+        """The filter's channels in the vehicle frame, the non-finite and implausible left out.
+
+        A non-finite IMU component spoils only the channels the rotation mixes it into (a NaN
+        in ``angular_velocity.y`` leaves yaw and roll rate of an upright IMU intact).
+        """
+        vectors = (np.asarray(angular_velocity, dtype=float),
+                   np.asarray(linear_acceleration, dtype=float))
+        omega, acc = (self._rotation @ v for v in vectors)
+        z = {"yaw_rate": float(omega[2]), "roll_rate": float(omega[0]),
+             "lateral_accel": float(acc[1])}
+        health = self.health["imu"]
+        for name, value in list(z.items()):
+            if not math.isfinite(value):
+                value = self._finite_part(name, vectors)
+                if value is None:
+                    del z[name]
+                    health.drop("non-finite channel", t, f"{name} not finite")
+                    continue
+                z[name] = value
+            implausible = self.inputs.plausibility.channel(name, value)
+            if implausible:
+                del z[name]
+                health.drop(f"out-of-range {name}", t, implausible)
+        return z
+
+    def _finite_part(self, name: str, vectors: tuple[np.ndarray, np.ndarray]) -> float | None:
+        """Channel ``name`` from the components the rotation uses, None if one is not finite."""
+        vector, row = {"yaw_rate": (0, 2), "roll_rate": (0, 0), "lateral_accel": (1, 1)}[name]
+        weights, v = self._rotation[row], vectors[vector]
+        used = weights != 0.0
+        if not np.isfinite(v[used]).all():
+            return None
+        return float(weights[used] @ v[used])
 
     def _propagate(self, t: float, dt: float) -> bool:
         timeout = self.inputs.input_timeout
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
-                self.inactive_reason = f"{name} missing or stale"
+                self.inactive_reason = self._stale_reason(name, t)
                 self.estimator.active = False
                 return False
         if not self.estimator.predict(dt, self._speed.value, self._steer.value):
@@ -442,6 +617,18 @@ class RollPipeline:
             self._roll_moment_noise(self.estimator, dt)
         self.inactive_reason = ""
         return True
+
+    def _stale_reason(self, name: str, t: float) -> str:
+        """Why held input ``name`` is stale at IMU time ``t`` [s], the real cause first."""
+        ahead = self.health["imu"].ahead
+        age = self.input_age(name, t)
+        if ahead > self.inputs.input_timeout:
+            return (f"IMU stamps {ahead:.3g} s ahead of the clock ({name} {age:.3g} s older "
+                    f"than the IMU)")
+        health = self.health[name]
+        if health.last_drop_stamp > t - age:  # dropped since the newest sample used
+            return f"{name} rejected ({health.last_drop})"
+        return f"{name} missing or stale"
 
     def _roll_moment_noise(self, est: RollEstimator, dt: float) -> None:
         """Widen filter ``est`` for the uncertain roll moment over the last step ``dt`` [s].

@@ -11,7 +11,8 @@ make the level chatter.
 
 Time is the message time ``t`` [s] given to :meth:`WarningLogic.update`, never the wall clock,
 so replaying a bag at any rate gives the same levels. A step back in time larger than
-``backward_jump`` (a looping bag) resets the logic first.
+``backward_jump`` (a looping bag; the pipeline passes the ``backward_jump`` parameter, the one
+rule for time jumps of all inputs) resets the logic first.
 """
 
 from __future__ import annotations
@@ -43,7 +44,6 @@ _RANGES = {
     "time_hysteresis": (0.0, 10.0, "s"),
     "probability_hysteresis": (0.0, 1.0, ""),
     "hold_time": (0.0, 60.0, "s"),
-    "backward_jump": (0.0, 1.0e6, "s"),
 }
 
 
@@ -61,7 +61,6 @@ class WarningConfig:
         probability_hysteresis: a level is kept while the probability is >= its threshold
             minus this.
         hold_time: a level drops only after its keep condition was false this long [s].
-        backward_jump: a step back in message time larger than this [s] resets the logic.
     """
 
     caution_time: float = 2.0
@@ -71,7 +70,6 @@ class WarningConfig:
     time_hysteresis: float = 0.3
     probability_hysteresis: float = 0.1
     hold_time: float = 1.0
-    backward_jump: float = 1.0
 
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""
@@ -105,10 +103,15 @@ def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: flo
 
 
 class WarningLogic:
-    """Warning level state machine; feed it one prediction per filter step."""
+    """Warning level state machine; feed it one prediction per filter step.
 
-    def __init__(self, config: WarningConfig = WarningConfig()) -> None:
+    ``backward_jump`` [s]: a step back in message time larger than this resets the logic.
+    """
+
+    def __init__(self, config: WarningConfig = WarningConfig(), backward_jump: float = 1.0
+                 ) -> None:
         self.config = config
+        self.backward_jump = float(backward_jump)
         self.level = NONE
         self._last_t = math.nan
         self._last_kept: dict[int, float] = {}
@@ -137,7 +140,7 @@ class WarningLogic:
         """
         if not math.isfinite(t):
             raise ValueError(f"warning update needs a finite message time, got t={t}")
-        if math.isfinite(self._last_t) and t < self._last_t - self.config.backward_jump:
+        if math.isfinite(self._last_t) and t < self._last_t - self.backward_jump:
             self.reset()
         now = t if not math.isfinite(self._last_t) else max(t, self._last_t)
         self._last_t = now

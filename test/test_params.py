@@ -14,6 +14,7 @@ from roll_predictor.estimator import EstimatorConfig, FilterNoise
 from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.measurement import ImuMounting
 from roll_predictor.pipeline import InputConfig
+from roll_predictor.plausibility import PlausibilityConfig
 from roll_predictor.prediction import PredictionConfig
 from roll_predictor.vehicle import FIELD_NAMES, PRESETS, ros_parameters
 from roll_predictor.warning import WarningConfig
@@ -33,7 +34,9 @@ def test_every_dataclass_field_has_a_parameter():
                 + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.rotation",
                    "imu.use_roll_rate", "steering.type", "steering.joint_name",
                    "steering.ratio", "steering.offset", "speed.type", "input_timeout",
-                   "max_gap", "diagnostics_period", "frame_id"])
+                   "max_gap", "backward_jump", "filter.rate", "diagnostics_period",
+                   "frame_id"]
+                + [f"plausibility.{f.name}" for f in fields(PlausibilityConfig)])
     assert sorted(table) == sorted(expected)
     for spec in table.values():
         assert spec.type in params.TYPES and spec.group in params.GROUPS

@@ -176,11 +176,12 @@ class RollPredictorNode(Node):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
         std = conversions.imu_std(msg, self.pipeline.rotation)
-        result = self.pipeline.estimate(t, omega, acc, std)
+        result = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
         if result is None:
-            self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
-                       "stamp); see /diagnostics")
-            return
+            if self.pipeline.sample_dropped:
+                self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
+                           "stamp); see /diagnostics")
+            return  # else averaged into the next filter step (filter.rate)
         self.publish_estimate(result, stamp)  # first, so its latency excludes the prediction
         self.pipeline.finish(result)
         self.publish_step(result, stamp)
@@ -198,7 +199,8 @@ class RollPredictorNode(Node):
 
     def _steering(self, t: float, raw: float) -> None:
         if not self.pipeline.on_steering(t, raw):
-            self._warn("steering:bad", "steering sample dropped (non-finite or bad stamp)")
+            self._warn("steering:bad", "steering sample dropped: "
+                       f"{self.pipeline.health['steering'].last_drop}")
 
     def _on_speed_float(self, msg: Float64) -> None:
         self._speed(self.now_seconds(), float(msg.data))
@@ -211,8 +213,8 @@ class RollPredictorNode(Node):
 
     def _speed(self, t: float, speed: float) -> None:
         if not self.pipeline.on_speed(t, speed):
-            self._warn("speed:bad", "speed sample dropped (non-finite, out of range or bad "
-                       "stamp)")
+            self._warn("speed:bad", "speed sample dropped: "
+                       f"{self.pipeline.health['speed'].last_drop}")
 
     # ------------------------------------------------------------------ outputs
     def publish_estimate(self, result: StepResult, stamp: Any) -> None:
