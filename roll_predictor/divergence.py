@@ -13,36 +13,56 @@ kinds of sign (units SI, radians):
   shows 9.8) or a gyro bias beyond 0.5 rad/s; or any state not finite;
 * **covariance**: not finite, a negative variance, or a standard deviation beyond the same
   bound (the filter no longer knows anything the bounds do not);
-* **NIS**: an accepted update whose normalised innovation squared per channel exceeds
-  :data:`NIS_LIMIT`. The innovation gate (``filter.gate_threshold``, 30 by default) keeps every
-  accepted channel below its threshold except when it re-admits a channel after
-  ``filter.max_consecutive_rejections``; clean runs on plants mismatched with the
-  configuration (wrong load, friction 0.6, IMU 1.5 m above the roll axis, 0.5 m/s² and
-  0.02 rad/s biases) stay below NIS 7 per channel, so a re-admission at 100 means the
-  measurement and the filter disagree by ten standard deviations: one of them is broken.
+* **NIS**: a channel the innovation gate re-admits after ``filter.max_consecutive_rejections``
+  rejections in a row (its measurement and the filter have disagreed by more than the gate for
+  that long: one of them is broken, and updating with it, what the re-admission alone would
+  do, makes the filter follow a broken roll gyro into a 20 deg roll), or an update whose joint
+  NIS per accepted channel exceeds :data:`NIS_LIMIT` (the gate disabled). Clean runs of seven
+  manoeuvres on plants mismatched with the configuration (the other load case, friction 0.4
+  and 0.6, IMU 1.5 m above the roll axis or 3 m ahead of the CG, 0.5 m/s² and 0.02 rad/s
+  biases) never re-admit a channel and stay below NIS 7 per channel.
 
 ``LinAlgError`` from the filter's matrix algebra is the fourth cause (the pipeline catches it).
 
-Biases: a reset keeps the learned sensor biases unless they are implicated, i.e. a bias state
-or its covariance is what is out of bounds, or the filter diverged again within
-:data:`BIAS_RESET_WINDOW` of message time after a reset that kept them (then what the biases
-learnt during the fault is the likely cause).
+The reset (:meth:`roll_predictor.estimator.RollEstimator.restart`) restarts the dynamic states
+and keeps what the filter learnt over minutes, the road bank and the sensor biases, unless
+they are implicated: a bank or bias state or its variance out of bounds is forgotten at once;
+the bias of a re-admitted channel is forgotten once that channel has kept diverging for
+:data:`BIAS_PERSISTENCE` (divergences less than :data:`BIAS_RESET_WINDOW` apart): a
+persistent offset, such as an IMU knocked askew, is then learnt afresh instead of the channel
+being rejected for ever. A shorter fault leaves the biases alone: the lateral accelerometer
+bias in particular is told apart from the roll angle and the bank only over minutes of
+driving, so forgetting it would leave a roll error for minutes, more than the fault did.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from .estimator import BANK, BANK_RATE, BIAS_AY, BIAS_GX, BIAS_GZ, DIST_F, DIST_M
+from .estimator import (
+    BANK,
+    BANK_RATE,
+    BIAS_AY,
+    BIAS_GX,
+    BIAS_GZ,
+    BIAS_OF,
+    DIST_F,
+    DIST_M,
+    UpdateReport,
+)
 from .plausibility import PlausibilityConfig
 from .vehicle import GRAVITY, VehicleParams
 
 #: NIS per accepted channel above which an update is a divergence (see the module docstring).
 NIS_LIMIT = 100.0
-#: A second divergence within this time [s] after one also resets the sensor biases.
+#: A channel diverging for this long [s] has its sensor bias forgotten ...
+BIAS_PERSISTENCE = 5.0
+#: ... counting divergences of the channel less than this [s] apart as one episode.
 BIAS_RESET_WINDOW = 10.0
-#: First index of the bias states (bounds beyond it implicate the biases).
-_FIRST_BIAS = BIAS_AY
+#: First of the slow states (bank, biases) the reset keeps unless they are out of bounds.
+_FIRST_SLOW = BANK
 _NAMES = ("side slip", "yaw rate", "roll rate", "roll angle", "lateral force disturbance",
           "yaw moment disturbance", "road bank", "road bank rate", "lateral accelerometer bias",
           "yaw gyro bias", "roll gyro bias")
@@ -60,6 +80,22 @@ def state_bounds(vehicle: VehicleParams, limits: PlausibilityConfig, n: int) -> 
     return bounds[:n]
 
 
+@dataclass(frozen=True)
+class Divergence:
+    """A sign of divergence.
+
+    Its ``kind`` (state, covariance, NIS, linear algebra), what was seen (``detail``), the bank
+    and bias states to ``forget`` at once, those under ``suspect`` (forgotten when it
+    persists) and, for a re-admission, the ``channels`` that disagree with the filter.
+    """
+
+    kind: str
+    detail: str
+    forget: tuple[int, ...] = ()
+    suspect: tuple[int, ...] = ()
+    channels: tuple[str, ...] = ()
+
+
 class DivergenceGuard:
     """Checks a filter against :func:`state_bounds` and :data:`NIS_LIMIT`."""
 
@@ -67,27 +103,29 @@ class DivergenceGuard:
         self.bounds = state_bounds(vehicle, limits, n)
         self.variance_bounds = np.square(self.bounds)
 
-    def check(self, x: np.ndarray, p: np.ndarray, nis: float, dof: int
-              ) -> tuple[str, str, bool]:
-        """``(kind, detail, biases implicated)`` of the first sign of divergence, or ``('', '',
-        False)``.
+    def check(self, x: np.ndarray, p: np.ndarray, report: UpdateReport) -> Divergence | None:
+        """Return the first sign of divergence, None if there is none.
 
-        ``x``, ``p``: the filter's full state and covariance; ``nis`` and ``dof`` of the last
-        update (``dof = 0``: no update).
+        ``x`` and ``p`` are the filter's full state and covariance after the update ``report``.
         """
         bad = ~(np.abs(x) <= self.bounds)  # NaN fails the comparison too
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
-            return ("state", f"{_NAMES[i]} {x[i]:.3g} outside ±{self.bounds[i]:.3g}",
-                    i >= _FIRST_BIAS)
+            return Divergence("state", f"{_NAMES[i]} {x[i]:.3g} outside ±{self.bounds[i]:.3g}",
+                              forget=(i,) if i >= _FIRST_SLOW else ())
         var = p.diagonal()
         bad = ~((var >= 0.0) & (var <= self.variance_bounds))
         if bad.any() or not np.isfinite(p).all():
             i = int(np.flatnonzero(bad)[0]) if bad.any() else 0
-            return ("covariance", f"{_NAMES[i]} variance {var[i]:.3g} (std bound "
-                    f"{self.bounds[i]:.3g})", i >= _FIRST_BIAS)
-        if dof and not nis <= NIS_LIMIT * dof:
-            return ("NIS", f"NIS {nis:.3g} over {dof} channel(s) (limit {NIS_LIMIT:g} per "
-                    f"channel)", False)
-        return "", "", False
+            return Divergence("covariance", f"{_NAMES[i]} variance {var[i]:.3g} (std bound "
+                              f"{self.bounds[i]:.3g})", forget=(i,) if i >= _FIRST_SLOW else ())
+        if report.readmitted:
+            names = tuple(name for name, _ in report.readmitted)
+            detail = ", ".join(f"{name} (NIS {nis:.3g})" for name, nis in report.readmitted)
+            return Divergence("NIS", f"{detail} rejected by the gate too often in a row",
+                              suspect=tuple(BIAS_OF[name] for name in names), channels=names)
+        if report.dof and not report.nis <= NIS_LIMIT * report.dof:
+            return Divergence("NIS", f"NIS {report.nis:.3g} over {report.dof} channel(s) "
+                              f"(limit {NIS_LIMIT:g} per channel)")
+        return None
 

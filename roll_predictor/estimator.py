@@ -58,7 +58,8 @@ DT_RESOLUTION = 1e-4
 _BIASES = BIAS_AY
 #: How the tyre-force disturbances evolve: Gauss-Markov decay (the filter), or held constant.
 DISTURBANCE_MODES: tuple[str, ...] = ("decay", "hold")
-_BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
+#: Channel -> index of its sensor bias state.
+BIAS_OF = {"lateral_accel": BIAS_AY, "yaw_rate": BIAS_GZ, "roll_rate": BIAS_GX}
 
 
 def _positive(obj: object, prefix: str, allow_zero: tuple[str, ...] = ()) -> None:
@@ -128,7 +129,8 @@ class EstimatorConfig:
         gate_threshold: per-channel chi-square (1 dof) gate on the normalised innovation
             squared; 0 disables gating.
         max_consecutive_rejections: after this many rejections in a row a channel is accepted
-            again, so a persistent change is followed instead of ignored.
+            again (the pipeline restarts the filter instead, see roll_predictor.divergence), so
+            a persistent change is followed instead of ignored.
         initial_std: initial standard deviations of beta [rad], r [rad/s], phi_dot [rad/s],
             phi [rad].
         initial_bias_std: initial standard deviations of b_ay [m/s²], b_gz, b_gx [rad/s].
@@ -171,12 +173,16 @@ class UpdateReport:
         rejected: channels refused by the innovation gate.
         nis: normalised innovation squared of the accepted channels jointly (nan when none).
         dof: number of accepted channels.
+        readmitted: ``(channel, its own normalised innovation squared)`` of the accepted
+            channels the gate let through only because they had been rejected
+            ``max_consecutive_rejections`` times in a row.
     """
 
     accepted: tuple[str, ...]
     rejected: tuple[str, ...]
     nis: float
     dof: int
+    readmitted: tuple[tuple[str, float], ...] = ()
 
 
 def dynamic_model(vehicle: VehicleParams, speed: float, noise: FilterNoise,
@@ -317,21 +323,43 @@ class RollEstimator:
         twin._models = self._models
         return twin
 
+    def _initial_variances(self) -> np.ndarray:
+        cfg, noise = self.config, self.config.noise
+        return np.square(np.r_[
+            cfg.initial_std, noise.disturbance_force_std, noise.disturbance_moment_std,
+            cfg.initial_bank_std, cfg.initial_bias_std[: self.n - _BIASES]])
+
     def reset(self, keep_biases: bool = False) -> None:
         """Straight-ahead, level-road state with the initial covariance; optionally keep biases."""
-        cfg = self.config
         biases, bias_cov = self.x[_BIASES:].copy(), self.P[_BIASES:, _BIASES:].copy()
-        noise = cfg.noise
         self.x = np.zeros(self.n)
-        self.P = np.diag(np.square(np.r_[
-            cfg.initial_std, noise.disturbance_force_std, noise.disturbance_moment_std,
-            cfg.initial_bank_std, cfg.initial_bias_std[: self.n - _BIASES]]))
+        self.P = np.diag(self._initial_variances())
         if keep_biases:
             self.x[_BIASES:], self.P[_BIASES:, _BIASES:] = biases, bias_cov
         self.active = False
         self.model = None
         for name in self._rejections:
             self._rejections[name] = 0
+
+    def restart(self, forget: Sequence[int] = ()) -> None:
+        """Restart the dynamic states in place, keeping road bank and sensor biases.
+
+        ``[beta, r, phi_dot, phi, d_F, d_M]`` return to straight ahead with their initial
+        covariance (no correlation with the rest), as do the states ``forget`` (indices); the
+        others, learnt over minutes, are kept. The filter stays active.
+        """
+        self.forget([*range(N_DYNAMIC), *forget])
+        for name in self._rejections:
+            self._rejections[name] = 0
+
+    def forget(self, indices: Sequence[int]) -> None:
+        """States ``indices`` back to zero with their initial variance, uncorrelated."""
+        fresh = np.zeros(self.n, dtype=bool)
+        fresh[list(indices)] = True
+        self.x[fresh] = 0.0
+        self.P[fresh, :] = 0.0
+        self.P[:, fresh] = 0.0
+        self.P[fresh, fresh] = self._initial_variances()[fresh]
 
     def predict(self, dt: float, speed: float, delta: float) -> bool:
         """Propagate over ``dt`` [s] at ``speed`` [m/s] with steer ``delta`` [rad] held.
@@ -402,7 +430,7 @@ class RollEstimator:
         layout = self._layouts.get(names)
         if layout is None:
             noise = self.config.noise
-            layout = (np.arange(len(names)), np.array([_BIAS_OF[n] for n in names]),
+            layout = (np.arange(len(names)), np.array([BIAS_OF[n] for n in names]),
                       np.square([noise.measurement_std(n) for n in names]))
             self._layouts[names] = layout
         return layout
@@ -427,7 +455,7 @@ class RollEstimator:
         pht = self.P @ h.T
         s = h @ pht
         s.flat[::len(names) + 1] += var
-        keep = self._gate(names, y.tolist(), s.diagonal().tolist())
+        keep, readmitted = self._gate(names, y.tolist(), s.diagonal().tolist())
         accepted = tuple(n for n, k in zip(names, keep) if k)
         rejected = tuple(n for n, k in zip(names, keep) if not k)
         if not accepted:
@@ -437,7 +465,7 @@ class RollEstimator:
             h, y, var = h[kept], y[kept], var[kept]
             pht, s = pht[:, kept], s[np.ix_(kept, kept)]
         nis = self._joseph_update(h, y, var, pht, s)
-        return UpdateReport(accepted, rejected, nis, len(accepted))
+        return UpdateReport(accepted, rejected, nis, len(accepted), readmitted)
 
     def _joseph_update(self, h: np.ndarray, y: np.ndarray, var: np.ndarray, pht: np.ndarray,
                        s: np.ndarray) -> float:
@@ -454,21 +482,29 @@ class RollEstimator:
         self.P = 0.5 * (p + p.T)
         return float(y @ si @ y)
 
-    def _gate(self, names: list[str], y: list[float], s_diag: list[float]) -> list[bool]:
-        """Per channel: kept (innovation within the χ² gate, or rejected too often in a row)."""
+    def _gate(self, names: list[str], y: list[float], s_diag: list[float]
+              ) -> tuple[list[bool], tuple[tuple[str, float], ...]]:
+        """Per channel: kept (innovation within the χ² gate, or rejected too often in a row).
+
+        Also returns the channels kept only for the second reason, with their normalised
+        innovation squared.
+        """
         keep = [True] * len(names)
         threshold = self.config.gate_threshold
         if threshold <= 0:
-            return keep
+            return keep, ()
+        readmitted = []
         for i, name in enumerate(names):
-            if y[i] * y[i] / s_diag[i] <= threshold:
+            nis = y[i] * y[i] / s_diag[i]
+            if nis <= threshold:
                 self._rejections[name] = 0
             elif self._rejections[name] < self.config.max_consecutive_rejections:
                 self._rejections[name] += 1
                 keep[i] = False
             else:
                 self._rejections[name] = 0
-        return keep
+                readmitted.append((name, nis))
+        return keep, tuple(readmitted)
 
     # ----------------------------------------------------------------------- outputs
     @property

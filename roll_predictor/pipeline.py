@@ -32,7 +32,7 @@ from typing import Mapping
 import numpy as np
 
 from .discrete import LowSpeedError
-from .divergence import BIAS_RESET_WINDOW, DivergenceGuard
+from .divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
 from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
 from .load_estimation import (
     FilterHistory,
@@ -255,7 +255,8 @@ class RollPipeline:
         self._average = _Average()
         self.sample_dropped = False  # whether estimate() dropped its sample
         self.last_reset = ""  # why the filter was last reset, with the detail
-        self._bias_kept_reset = -math.inf  # time of the last divergence reset keeping biases
+        # bias state -> (first, last) time of the current episode of divergences implicating it
+        self._suspects: dict[int, tuple[float, float]] = {}
         self._prediction: tuple[float, Prediction] | None = None
         self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
@@ -311,27 +312,29 @@ class RollPipeline:
         if load_estimation is not None and self.load is not None:
             self.load.config = load_estimation
 
-    def reset(self, reason: str, now: float | None = None, detail: str = "",
-              keep_biases: bool = True) -> None:
+    def reset(self, reason: str, now: float | None = None, detail: str = "") -> None:
         """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
 
         ``now`` [s], after a jump back in time: held steering or speed stamped later than it
         are dropped, else they would look fresh until their stamps are reached again.
-        ``detail`` is added to the reason in :attr:`last_reset` and the inactive reason;
-        ``keep_biases = False`` also forgets the learned sensor biases.
+        ``detail`` is added to the reason in :attr:`last_reset` and the inactive reason.
         """
-        self.resets[reason] += 1
-        self.last_reset = f"{reason}: {detail}" if detail else reason
-        self.estimator.reset(keep_biases=keep_biases)
-        self.warning.reset()
+        self._restart(reason, detail)
+        self.estimator.reset(keep_biases=True)
         self._last_imu = self._last_step = math.nan
         self._average = _Average()
-        self._prediction = None
         if now is not None:
             if self._steer.t > now:
                 self._steer, self._steer_rate = _Held(), 0.0
             if self._speed.t > now:
                 self._speed = _Held()
+
+    def _restart(self, reason: str, detail: str) -> None:
+        """Count a reset and restart what follows the filter (warning, prediction, load)."""
+        self.resets[reason] += 1
+        self.last_reset = f"{reason}: {detail}" if detail else reason
+        self.warning.reset()
+        self._prediction = None
         self.inactive_reason = f"reset: {self.last_reset}"
         if self.load is not None:
             self.load.restart()
@@ -449,24 +452,52 @@ class RollPipeline:
 
     def _filter_step(self, t: float, dt: float, z: dict[str, float],
                      std: Mapping[str, float] | None) -> tuple[bool, object]:
-        """Predict over ``dt`` and update with ``z``; reset instead when the filter diverges."""
+        """Predict over ``dt`` and update with ``z``, guarded (:mod:`roll_predictor.divergence`).
+
+        A diverged update is undone (the update replaces the filter's arrays, so the predicted
+        ones are still at hand): what it would have taught the filter is not kept. When the
+        divergence is channels the gate re-admitted while others agree with the filter, those
+        channels are dropped from the step (counted and named as IMU drops) and the update is
+        redone without them; otherwise the filter restarts (a named reset).
+        """
         if not math.isfinite(dt):
             return False, None
+        est = self.estimator
+        forget: list[int] = []
         try:
             if not self._propagate(t, dt):
                 return False, None
-            report = self.estimator.update(z, std)
-            est = self.estimator
-            kind, detail, biases = self._guard.check(est.x, est.P, report.nis, report.dof)
+            predicted = est.x, est.P
+            report = est.update(z, std)
+            fault = self._guard.check(est.x, est.P, report)
+            if fault is not None:
+                est.x, est.P = predicted
+                forget = self._implicated(t, fault)
+                if fault.channels and set(report.accepted) - set(fault.channels):
+                    self.health["imu"].drop("inconsistent channel", t, fault.detail)
+                    est.forget(forget)
+                    report = est.update({k: v for k, v in z.items()
+                                         if k not in fault.channels}, std)
+                    fault = self._guard.check(est.x, est.P, report)
         except np.linalg.LinAlgError as exc:
-            kind, detail, biases = "linear algebra", str(exc), False
-        if not kind:
+            fault = Divergence("linear algebra", str(exc))
+        if fault is None:
             return True, report
-        again = t - self._bias_kept_reset < BIAS_RESET_WINDOW
-        keep = not (biases or again)
-        self.reset(f"divergence ({kind})", detail=detail, keep_biases=keep)
-        self._bias_kept_reset = t if keep else -math.inf
+        self._restart(f"divergence ({fault.kind})", fault.detail)
+        est.restart(forget + list(fault.forget))
         return False, None
+
+    def _implicated(self, t: float, fault: Divergence) -> list[int]:
+        """Bias states to forget at time ``t`` [s] for ``fault``: those suspected for long."""
+        forget = list(fault.forget)
+        for i in fault.suspect:
+            first, last = self._suspects.get(i, (t, -math.inf))
+            first = first if t - last < BIAS_RESET_WINDOW else t
+            self._suspects[i] = (first, t)
+            if t - first >= BIAS_PERSISTENCE:
+                forget.append(i)
+                del self._suspects[i]
+        return forget
 
     def finish(self, step: StepResult) -> StepResult:
         """Complete a step from :meth:`estimate`: prediction, warning level, load learning."""

@@ -10,8 +10,11 @@ stamps, never wall time. Levels:
 ========  ==================================================================================
 OK        input: arriving and fresh; filter: active and consistent, or inactive only because
           the vehicle is slow
-WARN      input: samples dropped in the period; filter: inactive for a missing or stale
-          input, resets, gate rejections (> 10 % of steps) or NIS per dof > ``NIS_WARN``
+WARN      input: samples dropped in the period (the latest reason named, e.g. the implausible
+          value), IMU samples missing from the stamps (> ``MISSING_WARN`` of the period's),
+          stamps ahead of the node clock by more than ``input_timeout``; filter: inactive for a
+          missing, stale or rejected input, resets (the latest named, e.g. a divergence), gate
+          rejections (> 10 % of steps) or NIS per dof > ``NIS_WARN``
 ERROR     callback errors (exceptions caught) in the period
 STALE     input: never received or older than ``input_timeout``; filter: no IMU step in the
           period
@@ -41,6 +44,9 @@ NIS_WARN = 5.0
 
 #: Share of active steps with a gate rejection above which the filter status is WARN.
 REJECTION_WARN = 0.1
+
+#: Share of IMU samples missing from the stamps in a period above which the input is WARN.
+MISSING_WARN = 0.01
 
 #: Inactive reasons that are a normal driving condition, not a fault.
 NORMAL_INACTIVE = ("speed below minimum",)
@@ -81,6 +87,7 @@ class _Previous:
     dropped: dict[str, int] = field(default_factory=dict)
     resets: int = 0
     errors: int = 0
+    missing: dict[str, int] = field(default_factory=dict)
 
 
 def _kv(values: Mapping[str, Any]) -> list[KeyValue]:
@@ -143,20 +150,38 @@ class DiagnosticsReporter:
         new_received = received - self._prev.received.get(name, 0)
         new_dropped = total_dropped - self._prev.dropped.get(name, 0)
         self._prev.received[name], self._prev.dropped[name] = received, total_dropped
+        new_missing = health.missing - self._prev.missing.get(name, 0)
+        self._prev.missing[name] = health.missing
         rate = new_received / period if period > 0 else math.nan
         age = now - health.last_stamp if math.isfinite(health.last_stamp) else math.inf
         values = {"rate [Hz]": rate, "age [s]": age, "received": received,
                   "dropped": total_dropped, "dropped in period": new_dropped}
         values.update({f"dropped: {reason}": n for reason, n in sorted(dropped.items())})
+        if health.last_drop:
+            values["last dropped"] = health.last_drop
+        if math.isfinite(health.period):
+            values.update({"observed rate [Hz]": 1.0 / health.period,
+                           "missing (stamp gaps)": health.missing,
+                           "missing in period": new_missing})
+        drops = (f"{new_dropped} dropped in the last period ({', '.join(sorted(dropped))}; "
+                 f"latest: {health.last_drop})")
         if received == 0:
             level, message = STALE, "no message received"
         elif not math.isfinite(health.last_stamp):
-            level, message = STALE, "no valid message received"
+            level, message = STALE, ("no valid message received" if new_dropped == 0
+                                     else f"no valid message received; {drops}")
         elif age > timeout:
             level, message = STALE, f"stale: newest sample {age:.3g} s old (limit {timeout:g} s)"
+            if new_dropped > 0:
+                message += f"; {drops}"
+        elif age < -timeout:
+            level, message = WARN, (f"stamps {-age:.3g} s ahead of the node clock (clocks not "
+                                    f"synchronised?)")
         elif new_dropped > 0:
-            reasons = ", ".join(sorted(dropped))
-            level, message = WARN, f"{new_dropped} dropped in the last period ({reasons})"
+            level, message = WARN, drops
+        elif new_missing > MISSING_WARN * (new_received + new_missing):
+            level, message = WARN, (f"{new_missing} sample(s) missing in the last period (gaps "
+                                    f"in the stamps at {1.0 / health.period:.4g} Hz)")
         else:
             level, message = OK, "ok" if math.isnan(rate) else f"ok, {rate:.4g} Hz"
         return status(f"{self.node_name}: {name} input", level, message, values,
@@ -178,7 +203,10 @@ class DiagnosticsReporter:
                   "resets": resets, "callback errors": total_errors}
         values.update({f"resets: {r}": n for r, n in sorted(pipeline.resets.items())})
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
-        level, message = self._filter_level(stats, reason, nis, new_resets, new_errors)
+        if pipeline.last_reset:
+            values["last reset"] = pipeline.last_reset
+        level, message = self._filter_level(stats, reason, nis, new_resets, new_errors,
+                                            pipeline.last_reset)
         return status(f"{self.node_name}: filter", level, message, values, self.hardware_id)
 
     # ------------------------------------------------------------------ load estimation
@@ -199,7 +227,7 @@ class DiagnosticsReporter:
 
     @staticmethod
     def _filter_level(stats: FilterStats, reason: str, nis: float, new_resets: int,
-                      new_errors: int) -> tuple[bytes, str]:
+                      new_errors: int, last_reset: str = "") -> tuple[bytes, str]:
         if new_errors > 0:
             return ERROR, f"{new_errors} callback error(s) in the last period (see the log)"
         if stats.steps == 0:
@@ -209,7 +237,7 @@ class DiagnosticsReporter:
                 return OK, f"inactive: {reason}"
             return WARN, f"inactive: {reason or 'starting'}"
         if new_resets > 0:
-            return WARN, f"active; {new_resets} reset(s) in the last period"
+            return WARN, f"active; {new_resets} reset(s) in the last period ({last_reset})"
         if math.isfinite(nis) and nis > NIS_WARN:
             return WARN, f"active; innovations too large (NIS per dof {nis:.3g} > {NIS_WARN:g})"
         if stats.rejected > REJECTION_WARN * stats.active_steps:

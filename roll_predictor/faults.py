@@ -1,0 +1,142 @@
+"""Sensor fault classes injected into a recorded run, and recovery measured against the clean run.
+
+The fault classes of issue 15 (a hostile tester's) plus in-range variants that the plausibility
+ranges let through, so that the innovation gate and the divergence guard are exercised too.
+:func:`inject` corrupts the samples of a run (:func:`roll_predictor.offline.events`) over
+``[start, start + duration]``; :func:`recovery` compares the steps of the faulted run with those of
+the clean run, step by step (same IMU stamps), both against the truth of the plant:
+
+* a step *deviates* when the clean run has an active estimate and the faulted one has none, or
+  its roll angle error exceeds the clean run's by more than :data:`ROLL_TOLERANCE`, its LTR
+  error the clean run's by more than :data:`LTR_TOLERANCE`, or its warning level differs
+  from the clean run's;
+* **recovery time**: from the end of the fault to the end of the last deviating step (0 if
+  none after the fault; infinite if the run ends deviating);
+* **outputs lost**: steps from the start of the fault on without an estimate where the clean
+  run has one;
+* **false warning steps**: steps with a higher warning level than the clean run.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Iterable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+#: Tolerances of a recovered output (against the clean run).
+ROLL_TOLERANCE = math.radians(0.5)  # rad
+LTR_TOLERANCE = 0.05
+
+#: IMU field -> (vector: 0 angular velocity, 1 linear acceleration; component).
+IMU_FIELDS = {"gyro_x": (0, 0), "gyro_y": (0, 1), "gyro_z": (0, 2),
+              "acc_x": (1, 0), "acc_y": (1, 1), "acc_z": (1, 2)}
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One fault class: ``fields`` of ``input`` set to ``value`` for ``duration`` [s].
+
+    ``input`` is ``'imu'`` (fields from :data:`IMU_FIELDS`) or ``'steering'`` (road-wheel
+    angle, field ``'angle'``); ``duration = 0`` corrupts the first sample at or after the
+    start only; ``alternate`` flips the sign of ``value`` from one corrupted sample to the next.
+    """
+
+    name: str
+    input: str
+    fields: tuple[str, ...]
+    value: float
+    duration: float
+    alternate: bool = False
+
+
+#: The fault classes of the benchmark and the tests (issue 15's, then in-range ones).
+FAULTS: tuple[Fault, ...] = (
+    Fault("steering 1e12 rad, one sample", "steering", ("angle",), 1e12, 0.0),
+    Fault("steering ±3 rad, 2 s", "steering", ("angle",), 3.0, 2.0, alternate=True),
+    Fault("yaw rate 10 rad/s, 1 s", "imu", ("gyro_z",), 10.0, 1.0),
+    Fault("acc_y 100 m/s², 1 s", "imu", ("acc_y",), 100.0, 1.0),
+    Fault("gyro z 1e12, 0.5 s", "imu", ("gyro_z",), 1e12, 0.5),
+    Fault("gyro x 1e12, 0.5 s", "imu", ("gyro_x",), 1e12, 0.5),
+    Fault("acc_y 1e12, 0.5 s", "imu", ("acc_y",), 1e12, 0.5),
+    Fault("NaN in gyro y, acc x, acc z, 1 s", "imu", ("gyro_y", "acc_x", "acc_z"), math.nan,
+          1.0),
+    Fault("in range: yaw rate 1.5 rad/s, 1 s", "imu", ("gyro_z",), 1.5, 1.0),
+    Fault("in range: roll rate 1.5 rad/s, 1 s", "imu", ("gyro_x",), 1.5, 1.0),
+    Fault("in range: acc_y 25 m/s², 1 s", "imu", ("acc_y",), 25.0, 1.0),
+    Fault("in range: steering 0.8 rad, 2 s", "steering", ("angle",), 0.8, 2.0),
+)
+
+
+def inject(events: Iterable[tuple[float, str, Any]], fault: Fault, start: float
+           ) -> Iterator[tuple[float, str, Any]]:
+    """Yield ``events`` with ``fault`` applied from ``start`` [s] on (the others unchanged)."""
+    end = start + fault.duration
+    sign, done = 1.0, False
+    for t, name, value in events:
+        if name == fault.input and t >= start and (t <= end if fault.duration else not done):
+            value, done = _corrupt(name, value, fault, sign * fault.value), True
+            sign = -sign if fault.alternate else sign
+        yield t, name, value
+
+
+def _corrupt(name: str, value: Any, fault: Fault, bad: float) -> Any:
+    if name != "imu":
+        return bad
+    vectors = [np.array(v, dtype=float) for v in value[:2]]
+    for f in fault.fields:
+        vector, component = IMU_FIELDS[f]
+        vectors[vector][component] = bad
+    return (*vectors, *value[2:])
+
+
+@dataclass(frozen=True)
+class Recovery:
+    """Figures of one faulted run against the clean run (see the module docstring)."""
+
+    recovery_time: float  # s after the fault ends; inf: not recovered by the end of the run
+    outputs_lost: int
+    false_warning_steps: int
+    max_roll_error: float  # rad, the largest excess roll error after the fault ended
+    steps: int  # steps compared from the start of the fault on
+
+
+def recovery(clean: Sequence[Any], faulted: Sequence[Any], start: float, end: float,
+             truth: Mapping[str, np.ndarray]) -> Recovery:
+    """Compare step results (:class:`roll_predictor.pipeline.StepResult`) matched by stamp.
+
+    ``start`` and ``end`` [s] bound the fault; only steps from ``start`` on count. ``truth``
+    has arrays ``t`` [s], ``roll`` [rad] and ``ltr`` of the plant.
+    """
+    stamps = np.array([ref.t for ref in clean])
+    true_roll = np.interp(stamps, truth["t"], truth["roll"])
+    true_ltr = np.interp(stamps, truth["t"], truth["ltr"])
+    by_t = {step.t: step for step in faulted}
+    last_bad, lost, false_warnings, worst, n = -math.inf, 0, 0, 0.0, 0
+    for ref, roll, ltr in zip(clean, true_roll, true_ltr):
+        if ref.t < start:
+            continue
+        n += 1
+        step = by_t.get(ref.t)
+        level = step.warning_level if step is not None else 0
+        false_warnings += level > ref.warning_level
+        if not ref.active:
+            continue
+        if step is None or not step.active:
+            lost += 1
+            last_bad = ref.t
+            continue
+        roll_error = abs(step.state[3] - roll) - abs(ref.state[3] - roll)
+        ltr_error = abs(step.ltr - ltr) - abs(ref.ltr - ltr)
+        if ref.t > end:
+            worst = max(worst, roll_error)
+        if (not roll_error <= ROLL_TOLERANCE or ltr_error > LTR_TOLERANCE
+                or level != ref.warning_level):
+            last_bad = ref.t
+    final = clean[-1].t
+    if last_bad >= final:
+        time = math.inf
+    else:
+        time = max(0.0, last_bad - end) if math.isfinite(last_bad) else 0.0
+    return Recovery(time, lost, false_warnings, worst, n)
