@@ -88,7 +88,7 @@
       speed_hysteresis: 0.5
       # per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables gating; [0, 1e+06]
       gate_threshold: 30.0
-      # after this many rejections in a row a channel is accepted again, so a persistent change is followed instead of ignored; [1, 100000]
+      # after this many rejections in a row a channel is accepted again (the pipeline restarts the filter instead, see roll_predictor.divergence), so a persistent change is followed instead of ignored; [1, 100000]
       max_consecutive_rejections: 25
       # filter steps per second; the IMU samples between two steps are averaged (0: one filter step per IMU sample); [0, 1000] Hz
       rate: 0.0

@@ -112,13 +112,13 @@ class DivergenceGuard:
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
             return Divergence("state", f"{_NAMES[i]} {x[i]:.3g} outside ±{self.bounds[i]:.3g}",
-                              forget=(i,) if i >= _FIRST_SLOW else ())
+                              forget=_slow(bad))
         var = p.diagonal()
-        bad = ~((var >= 0.0) & (var <= self.variance_bounds))
-        if bad.any() or not np.isfinite(p).all():
-            i = int(np.flatnonzero(bad)[0]) if bad.any() else 0
+        bad = ~((var >= 0.0) & (var <= self.variance_bounds)) | ~np.isfinite(p).all(axis=0)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
             return Divergence("covariance", f"{_NAMES[i]} variance {var[i]:.3g} (std bound "
-                              f"{self.bounds[i]:.3g})", forget=(i,) if i >= _FIRST_SLOW else ())
+                              f"{self.bounds[i]:.3g})", forget=_slow(bad))
         if report.readmitted:
             names = tuple(name for name, _ in report.readmitted)
             detail = ", ".join(f"{name} (NIS {nis:.3g})" for name, nis in report.readmitted)
@@ -129,3 +129,7 @@ class DivergenceGuard:
                               f"(limit {NIS_LIMIT:g} per channel)")
         return None
 
+
+def _slow(bad: np.ndarray) -> tuple[int, ...]:
+    """Indices of the slow states (bank, biases) flagged in ``bad``."""
+    return tuple(int(i) for i in np.flatnonzero(bad) if i >= _FIRST_SLOW)

@@ -309,7 +309,7 @@ def _filter_specs() -> list[ParamSpec]:
 
 
 def _input_spec(field_name: str) -> ParamSpec:
-    """The parameter of :class:`InputConfig` field ``field_name`` (:data:`INPUT_PARAMETERS`)."""
+    """Return the parameter of InputConfig field ``field_name`` (:data:`INPUT_PARAMETERS`)."""
     name, unit, low, high = INPUT_PARAMETERS[field_name]
     text = _clean(attribute_docs(InputConfig)[field_name])
     return ParamSpec(name, "double", float(_field_default(InputConfig, field_name)), text, unit,

@@ -600,7 +600,7 @@ class RollPipeline:
 
     def _channels(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
-        """The filter's channels in the vehicle frame, the non-finite and implausible left out.
+        """Return the filter's channels in the vehicle frame, without non-finite or implausible.
 
         A non-finite IMU component spoils only the channels the rotation mixes it into (a NaN
         in ``angular_velocity.y`` leaves yaw and roll rate of an upright IMU intact).

@@ -1,0 +1,227 @@
+"""Faults that must not poison the filter (issue 15), on the core pipeline.
+
+Plausibility ranges, the divergence guard, NaN in unused IMU axes, future IMU stamps, the
+min_speed rule, the one backward_jump, filter.rate averaging and missing-sample counting.
+Every fault class of :data:`roll_predictor.faults.FAULTS` is injected into a simulated drive of
+the nonlinear plant and the recovery measured against the clean run and the plant's truth.
+"""
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from roll_predictor import faults, params
+from roll_predictor.estimator import BIAS_AY, EstimatorConfig
+from roll_predictor.offline import events, feed
+from roll_predictor.pipeline import InputConfig, RollPipeline
+from roll_predictor.plant import simulate
+from roll_predictor.plant.sensors import SensorConfig
+from roll_predictor.prediction import PredictionConfig, Predictor
+from roll_predictor.vehicle import PRESETS
+
+LOADED = PRESETS["paper_loaded"]
+START = 12.0  # s, fault start in normal_driving, of which the first END seconds are used
+END = 20.0
+
+
+@lru_cache(maxsize=None)
+def _sim(scenario="normal_driving", imu_rate=100.0):
+    return simulate(scenario, LOADED, seed=0, sensors=SensorConfig(imu_rate_hz=imu_rate))
+
+
+def _run(samples, inputs=InputConfig()):
+    pipeline = RollPipeline(LOADED, inputs=inputs)
+    steps = [s for t, n, v in samples if (s := feed(pipeline, t, n, v)) is not None]
+    return steps, pipeline
+
+
+def _events(scenario="normal_driving", imu_rate=100.0):
+    end = END if scenario == "normal_driving" else math.inf
+    return [e for e in events(_sim(scenario, imu_rate)) if e[0] < end]
+
+
+@lru_cache(maxsize=None)
+def _clean(scenario="normal_driving"):
+    return _run(_events(scenario))[0]
+
+
+@pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
+def test_every_fault_class_recovers_within_2_s(fault):
+    sim = _sim()
+    steps, pipeline = _run(faults.inject(_events(), fault, START))
+    result = faults.recovery(_clean(), steps, START, START + fault.duration, sim.truth)
+    assert result.recovery_time <= 2.0, result
+    assert all(np.isfinite(s.state).all() and abs(s.ltr) < 2.0 for s in steps if s.active)
+    if "in range" not in fault.name:  # the plausibility ranges catch it: no false warning
+        assert result.false_warning_steps == 0, result
+    if fault.input == "imu" and "in range" not in fault.name:
+        assert result.outputs_lost == 0, result  # the other channels carry on
+
+
+@pytest.mark.parametrize("fault", [f for f in faults.FAULTS if f.input == "imu"],
+                         ids=lambda f: f.name)
+def test_imu_faults_in_a_fishhook_recover_within_2_s(fault):
+    sim = _sim("fishhook")
+    steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
+    result = faults.recovery(_clean("fishhook"), steps, 3.0, 3.0 + fault.duration, sim.truth)
+    assert result.recovery_time <= 2.0, result
+
+
+def test_one_absurd_steering_sample_has_no_effect():
+    fault = faults.FAULTS[0]
+    assert fault.value == 1e12 and fault.duration == 0.0
+    steps, pipeline = _run(faults.inject(_events(), fault, START))
+    for a, b in zip(steps, _clean(), strict=True):  # the previous sample held 20 ms longer
+        np.testing.assert_allclose(a.state, b.state, atol=1e-4)
+        assert a.warning_level == b.warning_level
+    health = pipeline.health["steering"]
+    assert health.dropped == {"out-of-range": 1}
+    assert "road-wheel angle 1e+12 rad outside ±1 rad" in health.last_drop
+
+
+def test_out_of_range_values_are_dropped_and_named():
+    p = RollPipeline(LOADED)
+    assert p.on_steering(0.0, 0.1) and not p.on_steering(0.02, -3.0)
+    assert not p.on_steering(0.04, 0.6)  # 0.5 rad in 40 ms: faster than 3 rad/s
+    assert p.on_steering(0.5, 0.6)  # the allowance grows with the time since
+    assert not p.on_speed(0.0, 80.0) and p.on_speed(0.5, 20.0)
+    assert "speed 80 m/s outside ±50 m/s" == p.health["speed"].last_drop
+    p.on_imu(0.51, (0.0, 0.0, 10.0), (0.0, 100.0, 9.81))
+    assert p.health["imu"].dropped == {"out-of-range yaw_rate": 1,
+                                       "out-of-range lateral_accel": 1}
+    step = p.on_imu(0.52, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    assert step.active and {"yaw_rate", "lateral_accel", "roll_rate"} == set(step.accepted)
+    # The ranges are parameters.
+    inputs = params.pipeline_configs({"plausibility.max_yaw_rate": 20.0})[4]
+    assert inputs.plausibility.max_yaw_rate == 20.0
+    with pytest.raises(ValueError, match="plausibility.max_speed"):
+        params.pipeline_configs({"plausibility.max_speed": 0.0})
+
+
+def test_nan_in_an_unused_axis_keeps_the_used_channels():
+    fault = next(f for f in faults.FAULTS if f.name.startswith("NaN"))
+    steps, pipeline = _run(faults.inject(_events(), fault, START))
+    for a, b in zip(steps, _clean(), strict=True):
+        np.testing.assert_array_equal(a.state, b.state)
+    assert not pipeline.health["imu"].dropped
+    # A rotated IMU mixes x into y: then (only) the lateral channel is spoilt.
+    p = RollPipeline(LOADED, inputs=InputConfig(imu_rotation=(0.0, 0.0, 0.1)))
+    p.on_steering(0.0, 0.0)
+    p.on_speed(0.0, 20.0)
+    p.on_imu(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    step = p.on_imu(0.01, (0.0, 0.0, 0.0), (math.nan, 0.0, 9.81))
+    assert step.active and set(step.accepted) == {"yaw_rate", "roll_rate"}
+    assert p.health["imu"].last_drop == "lateral_accel not finite"
+
+
+def _straight(p, t0, n, dt=0.01, acc_y=0.0, **imu):
+    steps = []
+    for i in range(n):
+        t = t0 + i * dt
+        p.on_steering(t, 0.0)
+        p.on_speed(t, 20.0)
+        steps.append(p.on_imu(t, (0.0, 0.0, 0.0), (0.0, acc_y, 9.81), **imu))
+    return steps
+
+
+def test_divergence_restarts_and_is_named():
+    p = RollPipeline(LOADED)
+    _straight(p, 0.0, 100)
+    p.estimator.x[3] = math.nan  # a corrupted state
+    step = _straight(p, 1.0, 1)[0]
+    assert not step.active and p.resets["divergence (state)"] == 1
+    assert "nan outside" in p.last_reset and "divergence" in p.inactive_reason
+    assert all(s.active for s in _straight(p, 1.01, 20))
+    assert abs(p.estimator.x[3]) < 1e-3
+
+    def singular(*args, **kwargs):
+        raise np.linalg.LinAlgError("Singular matrix")
+    p.estimator.update = singular
+    assert not _straight(p, 1.21, 1)[0].active
+    del p.estimator.update
+    assert p.resets["divergence (linear algebra)"] == 1 and "Singular" in p.last_reset
+    assert all(s.active for s in _straight(p, 1.22, 5))
+
+
+def test_a_persistent_accelerometer_step_is_followed_not_rejected_for_ever():
+    """A 5 m/s² step of the accelerometer: rejected by the gate at first, its re-admissions
+    dropped as inconsistent, then followed (bias and bank relearnt), all within 15 s."""
+    p = RollPipeline(LOADED)
+    _straight(p, 0.0, 1000)
+    steps = _straight(p, 10.0, 1500, acc_y=5.0)
+    assert "lateral_accel" in steps[0].rejected
+    assert p.health["imu"].dropped["inconsistent channel"] >= 1
+    assert sum(not s.active for s in steps) <= 3
+    assert all(s.active and "lateral_accel" in s.accepted for s in steps[-100:])
+    assert p.estimator.x[BIAS_AY] > 0.5
+
+
+def test_future_imu_stamps_are_named_as_the_cause():
+    p = RollPipeline(LOADED)
+    for i in range(50):
+        now = i * 0.01
+        p.on_steering(now, 0.0)
+        p.on_speed(now, 20.0)
+        step = p.on_imu(now + 3600.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81), received=now)
+    assert not step.active
+    assert p.inactive_reason.startswith("IMU stamps 3.6e+03 s ahead of the clock")
+
+
+def test_prediction_min_speed_must_not_exceed_filter_min_speed():
+    with pytest.raises(ValueError, match=r"prediction.min_speed = 4.0 m/s must not exceed "
+                                         r"filter.min_speed = 3.0 m/s"):
+        params.pipeline_configs({"prediction.min_speed": 4.0})
+    params.pipeline_configs({"prediction.min_speed": 4.0, "filter.min_speed": 4.0})
+    with pytest.raises(ValueError, match="prediction.min_speed"):
+        RollPipeline(LOADED, prediction=PredictionConfig(min_speed=4.0))
+    p = RollPipeline(LOADED)
+    with pytest.raises(ValueError, match="prediction.min_speed"):
+        p.configure(estimator=EstimatorConfig(min_speed=2.0),
+                    prediction=PredictionConfig(min_speed=2.5))
+    # Should a predictor be invalid where the filter is active, the step goes on without.
+    p.predictor = Predictor(LOADED, PredictionConfig(min_speed=25.0))
+    steps = _straight(p, 0.0, 20)
+    assert steps[-1].active and steps[-1].prediction is None and steps[-1].warning_level == 0
+
+
+def test_one_backward_jump_parameter_acts_on_inputs_and_warnings():
+    vehicle, _, _, _, inputs, _ = params.pipeline_configs({"backward_jump": 5.0})
+    p = RollPipeline(vehicle, inputs=inputs)
+    assert p.inputs.backward_jump == 5.0 and p.warning.backward_jump == 5.0
+    _straight(p, 100.0, 10)
+    assert p.on_imu(97.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)) is None  # 3 s back: out of order
+    assert p.health["imu"].dropped["out-of-order"] == 1 and not p.resets
+    p.on_imu(90.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    assert p.resets["time jump backwards"] == 1
+    assert params.unknown_parameters({"warning.backward_jump": 1.0}) == ["warning.backward_jump"]
+
+
+def test_missing_imu_samples_are_counted_from_the_stamps():
+    p = RollPipeline(LOADED)
+    kept = [i for i in range(1000) if i % 10 != 3]  # every tenth sample lost
+    for i in kept:
+        t = i * 0.001 + 1e-5 * math.sin(i)  # 1 kHz with 10 us jitter
+        p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    health = p.health["imu"]
+    assert health.missing == 100 - (kept[0] > 3)  # the first loss is before the period is known
+    assert health.period == pytest.approx(0.001, rel=0.01)
+
+
+def test_filter_rate_averages_a_fast_imu():
+    """500 Hz (the plant's 2 ms step allows no 1 kHz) averaged to 100 Hz filter steps."""
+    sim = _sim("lane_change_80", imu_rate=500.0)
+    per_sample, _ = _run(_events("lane_change_80", 500.0))
+    averaged, pipeline = _run(_events("lane_change_80", 500.0), InputConfig(filter_rate=100.0))
+    assert len(averaged) == pytest.approx(len(per_sample) / 5, rel=0.02)
+    assert np.diff([s.t for s in averaged[5:]]).max() == pytest.approx(0.01, abs=1e-6)
+
+    def roll_rmse(steps):
+        act = [s for s in steps if s.active]
+        t = np.array([s.t for s in act])
+        truth = np.interp(t, sim.truth["t"], sim.truth["roll"])
+        return math.degrees(math.sqrt(np.mean((np.array([s.state[3] for s in act]) - truth)
+                                              ** 2)))
+    assert roll_rmse(averaged) <= 1.2 * roll_rmse(per_sample) + 0.05
+    assert pipeline.health["imu"].received == len(sim.imu["t"])
