@@ -131,5 +131,5 @@ class DivergenceGuard:
 
 
 def _slow(bad: np.ndarray) -> tuple[int, ...]:
-    """Indices of the slow states (bank, biases) flagged in ``bad``."""
+    """Return the indices of the slow states (bank, biases) flagged in ``bad``."""
     return tuple(int(i) for i in np.flatnonzero(bad) if i >= _FIRST_SLOW)

@@ -146,8 +146,10 @@ def test_divergence_restarts_and_is_named():
 
 
 def test_a_persistent_accelerometer_step_is_followed_not_rejected_for_ever():
-    """A 5 m/s² step of the accelerometer: rejected by the gate at first, its re-admissions
-    dropped as inconsistent, then followed (bias and bank relearnt), all within 15 s."""
+    """A 5 m/s² step of the accelerometer, rejected at first, is followed within 15 s.
+
+    Its re-admissions are dropped as inconsistent until the bias is forgotten and relearnt.
+    """
     p = RollPipeline(LOADED)
     _straight(p, 0.0, 1000)
     steps = _straight(p, 10.0, 1500, acc_y=5.0)
