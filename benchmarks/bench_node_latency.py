@@ -2,6 +2,7 @@
 
     .venv/bin/python benchmarks/bench_node_latency.py                  # 10 min soak at 1 kHz
     .venv/bin/python benchmarks/bench_node_latency.py --soak-seconds 60
+    .venv/bin/python benchmarks/bench_node_latency.py --soak-seconds 0 --filter-rate 0 100
 
 The node under test runs in its own process (as ``ros2 run`` would start it), driven from this
 process: steering and speed (std_msgs/Float64) at 50 Hz and sensor_msgs/Imu at 100 Hz and
@@ -14,6 +15,14 @@ lost messages, the server process's CPU share (``time.process_time`` over wall t
 one core) and, for the node, RSS (``/proc/self/status`` VmRSS) at start and after the soak.
 Goals (issue "The ROS 2 node"): p50 ≤ 1.5 × the echo's, no message lost at 1 kHz, no RSS
 growth.
+
+``--filter-rate R ...`` runs the node once per value of ``filter.rate`` (0: a filter step per
+IMU sample; e.g. 100: the samples of each 10 ms averaged into one step, issue 15's headroom at
+1 kHz, goal: below half a core). For the node, "lost" is then counted on the node's side: IMU
+messages it never received (its ``received`` counter against those sent), and its
+``missing (stamp gaps)`` count, from the stamps alone, is printed next to it (the Imu stamps
+are nominal, start + i / rate, so a gap means a lost message); latency is measured on the
+outputs there are (one per filter step).
 """
 
 from __future__ import annotations
@@ -48,10 +57,16 @@ def _rss_kib() -> int:
     return -1
 
 
+_NODE = []  # the node under test, for its IMU counters
+
+
 def _report() -> None:
-    """Print process CPU time (all threads), monotonic time and RSS as one JSON line."""
-    print(json.dumps({"cpu": time.process_time(), "wall": time.monotonic(),
-                      "rss_kib": _rss_kib()}), flush=True)
+    """Print process CPU time (all threads), monotonic time, RSS and IMU counters (JSON)."""
+    status = {"cpu": time.process_time(), "wall": time.monotonic(), "rss_kib": _rss_kib()}
+    if _NODE:
+        health = _NODE[0].pipeline.health["imu"]
+        status.update(received=health.received, missing=health.missing)
+    print(json.dumps(status), flush=True)
 
 
 def _answer_stdin() -> None:
@@ -60,16 +75,19 @@ def _answer_stdin() -> None:
         _report()
 
 
-def serve(kind: str) -> None:
+def serve(kind: str, filter_rate: float = 0.0) -> None:
     """Run the node under test (``node``) or the echo node (``echo``) until SIGINT."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
     from rclpy.node import Node
+    from rclpy.parameter import Parameter
 
     rclpy.init()
     if kind == "node":
         from roll_predictor.ros.node import RollPredictorNode
-        node = RollPredictorNode()
+        node = RollPredictorNode(parameter_overrides=[Parameter("filter.rate",
+                                                                value=float(filter_rate))])
+        _NODE.append(node)
     else:
         from nav_msgs.msg import Odometry
         from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -100,8 +118,9 @@ def serve(kind: str) -> None:
 class Server:
     """A server process (``--serve kind``) with its JSON status lines."""
 
-    def __init__(self, kind: str) -> None:
-        self.proc = subprocess.Popen([sys.executable, __file__, "--serve", kind],
+    def __init__(self, kind: str, filter_rate: float = 0.0) -> None:
+        self.proc = subprocess.Popen([sys.executable, __file__, "--serve", kind,
+                                      "--filter-rate", str(filter_rate)],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      cwd=REPO)
         self.first = self._line()
@@ -181,6 +200,7 @@ class Driver:
         period_ns = int(1e9 / rate)
         input_every = max(1, round(rate / INPUT_RATE_HZ))
         start = time.monotonic_ns()
+        self._stamp0, self._period_ns = time.time_ns(), period_ns
         next_ns, n_sent, i = start, 0, 0
         end = start + int(seconds * 1e9)
         while next_ns < end:
@@ -191,7 +211,7 @@ class Driver:
                     self.speed_pub.publish(self._float(data=20.0))
                 # The first sample after the pause between runs is a gap (filter.max_gap): the
                 # node re-initialises on it and publishes no estimate, so it is not tracked.
-                self._publish_imu(track=i > 0)
+                self._publish_imu(i, track=i > 0)
                 n_sent += i > 0
                 i += 1
                 next_ns += period_ns
@@ -203,9 +223,9 @@ class Driver:
         lost = len(self.sent)
         return {"rate": rate, "sent": n_sent, "lost": lost, "latencies_ns": self.latencies_ns}
 
-    def _publish_imu(self, track: bool = True) -> None:
+    def _publish_imu(self, i: int, track: bool = True) -> None:
         msg = self._imu
-        wall = time.time_ns()
+        wall = self._stamp0 + i * self._period_ns  # nominal stamps: a gap is a lost sample
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(wall, 1_000_000_000)
         msg.angular_velocity.z = 0.01
         msg.linear_acceleration.y = 0.2
@@ -226,9 +246,10 @@ def _percentile(values: list[int], q: float) -> float:
     return ordered[min(len(ordered) - 1, int(q * len(ordered)))] * 1e-6
 
 
-def measure(kind: str, rates: list[float], seconds: float, soak: float) -> dict:
+def measure(kind: str, rates: list[float], seconds: float, soak: float,
+            filter_rate: float = 0.0) -> dict:
     """Latency per rate (and the soak, for the node) of one server kind."""
-    server = Server(kind)
+    server = Server(kind, filter_rate)
     topic = "/roll_predictor/state" if kind == "node" else "/imu_echo/state"
     driver = Driver(topic)
     out: dict = {"rss_start_kib": server.first["rss_kib"]}
@@ -240,9 +261,13 @@ def measure(kind: str, rates: list[float], seconds: float, soak: float) -> dict:
             res = driver.run(rate, seconds)
             after = server.status()
             cpu = (after["cpu"] - before["cpu"]) / (after["wall"] - before["wall"])
+            lost = res["lost"]
+            if "received" in after:  # the node: messages it never got, and its stamp count
+                lost = res["sent"] + 1 - (after["received"] - before["received"])
             out[rate] = {"p50_ms": _percentile(res["latencies_ns"], 0.5),
                          "p99_ms": _percentile(res["latencies_ns"], 0.99),
-                         "sent": res["sent"], "lost": res["lost"], "cpu_pct": 100 * cpu}
+                         "sent": res["sent"], "lost": lost, "cpu_pct": 100 * cpu,
+                         "missing": after.get("missing", 0) - before.get("missing", 0)}
         out["rss_before_soak_kib"] = server.status()["rss_kib"]
         if soak > 0:
             res = driver.run(1000.0, soak)
@@ -260,26 +285,32 @@ def main(argv: list[str] | None = None) -> int:
     """Parse arguments, run the echo and the node, print the table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--serve", choices=("node", "echo"), help=argparse.SUPPRESS)
+    parser.add_argument("--filter-rate", type=float, nargs="+", default=[0.0],
+                        help="filter.rate values of the node runs [Hz] (default 0)")
     parser.add_argument("--seconds", type=float, default=PHASE_S,
                         help="measurement time per rate [s] (default %(default)s)")
     parser.add_argument("--soak-seconds", type=float, default=600.0,
                         help="1 kHz soak of the node before the final RSS [s] (default 600)")
     args = parser.parse_args(argv)
     if args.serve:
-        serve(args.serve)
+        serve(args.serve, args.filter_rate[0])
         return 0
     rates = [100.0, 1000.0]
     echo = measure("echo", rates, args.seconds, soak=0.0)
-    node = measure("node", rates, args.seconds, soak=args.soak_seconds)
+    nodes = {f: measure("node", rates, args.seconds, soak=args.soak_seconds, filter_rate=f)
+             for f in args.filter_rate}
+    node = nodes[args.filter_rate[0]]
     print(f"End-to-end latency Imu in -> output out ({args.seconds:g} s per rate, "
           f"{os.cpu_count()} cores)")
-    print(f"{'server':8} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
-          f"{'CPU %':>6}")
-    for name, res in (("echo", echo), ("node", node)):
+    print(f"{'server':18} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
+          f"{'missing':>7} {'CPU %':>6}")
+    runs = [("echo", echo)] + [(f"node filter.rate={f:g}", res) for f, res in nodes.items()]
+    for name, res in runs:
         for rate in rates:
             r = res[rate]
-            print(f"{name:8} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} {r['sent']:7d} "
-                  f"{r['lost']:5d} {r['cpu_pct']:6.1f}")
+            print(f"{name:18} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
+                  f"{r['sent']:7d} {r['lost']:5d} {r.get('missing', 0):7d} "
+                  f"{r['cpu_pct']:6.1f}")
     ok = True
     for rate in rates:
         ratio = node[rate]["p50_ms"] / echo[rate]["p50_ms"]

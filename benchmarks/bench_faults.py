@@ -1,0 +1,119 @@
+"""Recovery from each sensor fault class of issue 15, through the core or the node.
+
+After the fault stops, how long until the outputs are normal again, and how many were lost.
+
+    .venv/bin/python benchmarks/bench_faults.py            # core pipeline, two drives
+    .venv/bin/python benchmarks/bench_faults.py --node     # through the real node (rclpy)
+
+The fault classes are :data:`roll_predictor.faults.FAULTS`, injected into simulated drives of the
+nonlinear plant (the paper's loaded truck): random ``normal_driving`` at ~24 m/s (fault at
+20 s, run until 35 s) and the ``fishhook`` (fault at 3 s, in the middle of the manoeuvre, run
+until its end at 7.4 s). The reference is the clean run of the same drive; figures are those
+of :func:`roll_predictor.faults.recovery` (roll error excess over the clean run's above 0.5 deg,
+LTR error excess above 0.05 or a different warning level count as not normal). ``--node``
+publishes the normal_driving window 7-12.5 s (fault at 9 s) to a ``RollPredictorNode`` in this
+process through real publishers and subscriptions (the harness of ``test/test_node.py``) and
+measures on its ``~/prediction`` and ``~/state`` messages.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from roll_predictor import faults  # noqa: E402
+from roll_predictor.offline import events, feed  # noqa: E402
+from roll_predictor.pipeline import RollPipeline  # noqa: E402
+from roll_predictor.plant import simulate  # noqa: E402
+from roll_predictor.vehicle import PRESETS  # noqa: E402
+
+VEHICLE = PRESETS["paper_loaded"]
+DRIVES = {"normal_driving": (20.0, 35.0), "fishhook": (3.0, math.inf)}  # fault start, run end
+
+
+def _run(samples):
+    pipeline = RollPipeline(VEHICLE)
+    return [s for t, n, v in samples if (s := feed(pipeline, t, n, v)) is not None], pipeline
+
+
+def _row(fault, result, extra=""):
+    time = "never" if math.isinf(result.recovery_time) else f"{result.recovery_time:.2f}"
+    return (f"| {fault.name} | {time} | {result.outputs_lost} | {result.false_warning_steps} | "
+            f"{math.degrees(result.max_roll_error):.2f} | {extra} |")
+
+
+HEADER = ("| fault | recovery after it stops [s] | outputs lost | false-warning steps | "
+          "max excess roll error after [deg] | what the node did |\n"
+          "| --- | --- | --- | --- | --- | --- |")
+
+
+def _actions(pipeline):
+    counts = {**pipeline.resets}
+    for name, health in pipeline.health.items():
+        counts.update({f"{name} {k}": v for k, v in health.dropped.items()})
+    return ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) or "-"
+
+
+def core() -> None:
+    """Every fault class on both drives through the core pipeline."""
+    for drive, (start, end) in DRIVES.items():
+        sim = simulate(drive, VEHICLE, seed=0)
+        samples = [e for e in events(sim) if e[0] < end]
+        clean, _ = _run(samples)
+        print(f"\n{drive}: fault at {start:g} s, {len(clean)} filter steps at 100 Hz (core)\n")
+        print(HEADER)
+        for fault in faults.FAULTS:
+            steps, pipeline = _run(faults.inject(samples, fault, start))
+            result = faults.recovery(clean, steps, start, start + fault.duration, sim.truth)
+            print(_row(fault, result, _actions(pipeline)))
+
+
+def node() -> None:
+    """Run the fault classes through the real node, in this process."""
+    sys.path.insert(0, str(REPO / "test"))
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 80))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import numpy as np
+    import rclpy
+    from rclpy.context import Context
+    from test_faults_node import START, _node_steps, _publish, _window_events
+    from test_node import T0, Harness
+
+    sim, samples = _window_events()
+    truth = {**sim.truth, "t": np.asarray(sim.truth["t"]) + T0}
+    clean, _ = _run(samples)
+    print(f"\nnormal_driving window, fault at {START:g} s, {len(clean)} IMU samples (node)\n")
+    print(HEADER)
+    for fault in faults.FAULTS:
+        ctx = Context()
+        rclpy.init(args=[], context=ctx)
+        h = Harness(ctx, steering="joint_state", speed="twist_stamped")
+        try:
+            _publish(h, list(faults.inject(samples, fault, T0 + START)))
+            result = faults.recovery(clean, _node_steps(h), T0 + START,
+                                     T0 + START + fault.duration, truth)
+            errors = sum(h.node.errors.values())
+            print(_row(fault, result, f"{_actions(h.node.pipeline)}; callback errors "
+                                      f"{errors}"), flush=True)
+        finally:
+            h.close()
+            ctx.try_shutdown()
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse arguments, print the tables."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--node", action="store_true", help="through the real node (rclpy)")
+    args = parser.parse_args(argv)
+    node() if args.node else core()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
