@@ -82,16 +82,16 @@
       bank_rate_time_constant: 2.0
       # time over which an estimated road bank relaxes to a level road without evidence; (0, 1e+06] s
       bank_time_constant: 300.0
+      # filter steps per second; the IMU samples between two steps are averaged (0: one filter step per IMU sample); [0, 1000] Hz
+      rate: 0.0
       # below this speed the model is not propagated; [0.5, 50] m/s
       min_speed: 3.0
       # re-entry needs min_speed + speed_hysteresis; [0, 20] m/s
       speed_hysteresis: 0.5
       # per-channel chi-square (1 dof) gate on the normalised innovation squared; 0 disables gating; [0, 1e+06]
       gate_threshold: 30.0
-      # after this many rejections in a row a channel is accepted again (the pipeline restarts the filter instead, see roll_predictor.divergence), so a persistent change is followed instead of ignored; [1, 100000]
+      # after this many rejections in a row a channel is accepted again (the pipeline then drops it as inconsistent or restarts the filter, see docs/faults.md), so a persistent change is followed instead of ignored; [1, 100000]
       max_consecutive_rejections: 25
-      # filter steps per second; the IMU samples between two steps are averaged (0: one filter step per IMU sample); [0, 1000] Hz
-      rate: 0.0
     prediction:
       # prediction horizon; [0.05, 60] s
       horizon: 3.0

@@ -25,23 +25,13 @@ real fast steering input is followed again within ``max_steering_angle / max_ste
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from .ranges import check_number
+from .ranges import check_settings, setting
 
 #: Change of the road-wheel angle [rad] always allowed between two samples (sensor noise and
 #: quantisation, which make the sample-to-sample rate of a fast steering sensor large).
 STEERING_RATE_SLACK = 0.02
-
-#: Ranges of the limits themselves: field -> (low, high, unit).
-PLAUSIBILITY_RANGES: dict[str, tuple[float, float, str]] = {
-    "max_steering_angle": (0.05, 10.0, "rad"),
-    "max_steering_rate": (0.05, 1000.0, "rad/s"),
-    "max_yaw_rate": (0.05, 100.0, "rad/s"),
-    "max_roll_rate": (0.05, 100.0, "rad/s"),
-    "max_specific_force": (1.0, 1000.0, "m/s^2"),
-    "max_speed": (1.0, 1000.0, "m/s"),
-}
 
 #: IMU channel -> the limit that applies to it.
 CHANNEL_LIMITS: dict[str, str] = {"yaw_rate": "max_yaw_rate", "roll_rate": "max_roll_rate",
@@ -50,29 +40,28 @@ CHANNEL_LIMITS: dict[str, str] = {"yaw_rate": "max_yaw_rate", "roll_rate": "max_
 
 @dataclass(frozen=True)
 class PlausibilityConfig:
-    """Largest magnitude each input can physically have (parameters ``plausibility.*``).
+    """Largest magnitude each input can physically have (parameters ``plausibility.*``)."""
 
-    Attributes:
-        max_steering_angle: largest road-wheel angle magnitude [rad] (after steering.ratio).
-        max_steering_rate: largest road-wheel angle rate [rad/s] between two samples.
-        max_yaw_rate: largest yaw rate [rad/s] (IMU z, vehicle frame).
-        max_roll_rate: largest roll rate [rad/s] (IMU x, vehicle frame).
-        max_specific_force: largest lateral specific force [m/s²] (IMU y, vehicle frame).
-        max_speed: largest forward speed magnitude [m/s].
-    """
+    PREFIX = "plausibility"
 
-    max_steering_angle: float = 1.0
-    max_steering_rate: float = 3.0
-    max_yaw_rate: float = 2.0
-    max_roll_rate: float = 2.0
-    max_specific_force: float = 30.0
-    max_speed: float = 50.0
+    max_steering_angle: float = setting(
+        "largest road-wheel angle magnitude (after steering.ratio)", "rad", 0.05, 10.0,
+        default=1.0)
+    max_steering_rate: float = setting(
+        "largest road-wheel angle rate between two samples", "rad/s", 0.05, 1000.0, default=3.0)
+    max_yaw_rate: float = setting(
+        "largest yaw rate (IMU z, vehicle frame)", "rad/s", 0.05, 100.0, default=2.0)
+    max_roll_rate: float = setting(
+        "largest roll rate (IMU x, vehicle frame)", "rad/s", 0.05, 100.0, default=2.0)
+    max_specific_force: float = setting(
+        "largest lateral specific force (IMU y, vehicle frame)", "m/s^2", 1.0, 1000.0,
+        default=30.0)
+    max_speed: float = setting(
+        "largest forward speed magnitude", "m/s", 1.0, 1000.0, default=50.0)
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the parameter."""
-        for f in fields(self):
-            check_number("plausibility", f.name, getattr(self, f.name),
-                         *PLAUSIBILITY_RANGES[f.name])
+        check_settings(self)
 
     def steering(self, delta: float, previous: float, dt: float) -> str:
         """Why road-wheel angle ``delta`` [rad] is implausible ('' if it is plausible).

@@ -11,19 +11,18 @@ make the level chatter.
 
 Time is the message time ``t`` [s] given to :meth:`WarningLogic.update`, never the wall clock,
 so replaying a bag at any rate gives the same levels. A step back in time larger than
-``backward_jump`` (a looping bag; the pipeline passes the ``backward_jump`` parameter, the one
-rule for time jumps of all inputs) resets the logic first.
+``backward_jump`` (a looping bag) resets the logic first.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
 
-from .ranges import check_number
+from .ranges import check_settings, setting
 
 NONE, CAUTION, CRITICAL = 0, 1, 2
 LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical")
@@ -36,45 +35,35 @@ class Risk(Protocol):
     exceedance_probability: float
 
 
-_RANGES = {
-    "caution_time": (0.0, 20.0, "s"),
-    "critical_time": (0.0, 20.0, "s"),
-    "caution_probability": (0.0, 1.0, ""),
-    "critical_probability": (0.0, 1.0, ""),
-    "time_hysteresis": (0.0, 10.0, "s"),
-    "probability_hysteresis": (0.0, 1.0, ""),
-    "hold_time": (0.0, 60.0, "s"),
-}
-
-
 @dataclass(frozen=True)
 class WarningConfig:
-    """Thresholds of the warning levels (parameters ``warning.*``).
+    """Thresholds of the warning levels (parameters ``warning.*``)."""
 
-    Attributes:
-        caution_time: caution when the time to rollover is <= this [s].
-        critical_time: critical when the time to rollover is <= this [s].
-        caution_probability: caution when the exceedance probability is >= this (1 disables).
-        critical_probability: critical when the exceedance probability is >= this (1 disables).
-        time_hysteresis: a level is kept while the time to rollover is <= its threshold plus
-            this [s].
-        probability_hysteresis: a level is kept while the probability is >= its threshold
-            minus this.
-        hold_time: a level drops only after its keep condition was false this long [s].
-    """
+    PREFIX = "warning"
 
-    caution_time: float = 2.0
-    critical_time: float = 1.2
-    caution_probability: float = 0.8
-    critical_probability: float = 0.95
-    time_hysteresis: float = 0.3
-    probability_hysteresis: float = 0.1
-    hold_time: float = 1.0
+    caution_time: float = setting(
+        "caution when the time to rollover is <= this", "s", 0.0, 20.0, default=2.0)
+    critical_time: float = setting(
+        "critical when the time to rollover is <= this", "s", 0.0, 20.0, default=1.2)
+    caution_probability: float = setting(
+        "caution when the exceedance probability is >= this (1 disables)", "", 0.0, 1.0,
+        default=0.8)
+    critical_probability: float = setting(
+        "critical when the exceedance probability is >= this (1 disables)", "", 0.0, 1.0,
+        default=0.95)
+    time_hysteresis: float = setting(
+        "a level is kept while the time to rollover is <= its threshold plus this", "s", 0.0, 10.0,
+        default=0.3)
+    probability_hysteresis: float = setting(
+        "a level is kept while the probability is >= its threshold minus this", "", 0.0, 1.0,
+        default=0.1)
+    hold_time: float = setting(
+        "a level drops only after its keep condition was false this long", "s", 0.0, 60.0,
+        default=1.0)
 
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""
-        for f in fields(self):
-            check_number("warning", f.name, getattr(self, f.name), *_RANGES[f.name])
+        check_settings(self)
         if self.critical_time > self.caution_time:
             raise ValueError(f"warning.critical_time = {self.critical_time} s must not exceed "
                              f"warning.caution_time = {self.caution_time} s")

@@ -94,10 +94,10 @@ def test_out_of_range_values_are_dropped_and_named():
     step = p.on_imu(0.52, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     assert step.active and {"yaw_rate", "lateral_accel", "roll_rate"} == set(step.accepted)
     # The ranges are parameters.
-    inputs = params.pipeline_configs({"plausibility.max_yaw_rate": 20.0})[4]
+    inputs = params.configs_from_parameters({"plausibility.max_yaw_rate": 20.0}).inputs
     assert inputs.plausibility.max_yaw_rate == 20.0
     with pytest.raises(ValueError, match="plausibility.max_speed"):
-        params.pipeline_configs({"plausibility.max_speed": 0.0})
+        params.configs_from_parameters({"plausibility.max_speed": 0.0})
 
 
 def test_nan_in_an_unused_axis_keeps_the_used_channels():
@@ -174,8 +174,8 @@ def test_future_imu_stamps_are_named_as_the_cause():
 def test_prediction_min_speed_must_not_exceed_filter_min_speed():
     with pytest.raises(ValueError, match=r"prediction.min_speed = 4.0 m/s must not exceed "
                                          r"filter.min_speed = 3.0 m/s"):
-        params.pipeline_configs({"prediction.min_speed": 4.0})
-    params.pipeline_configs({"prediction.min_speed": 4.0, "filter.min_speed": 4.0})
+        params.configs_from_parameters({"prediction.min_speed": 4.0})
+    params.configs_from_parameters({"prediction.min_speed": 4.0, "filter.min_speed": 4.0})
     with pytest.raises(ValueError, match="prediction.min_speed"):
         RollPipeline(LOADED, prediction=PredictionConfig(min_speed=4.0))
     p = RollPipeline(LOADED)
@@ -189,8 +189,7 @@ def test_prediction_min_speed_must_not_exceed_filter_min_speed():
 
 
 def test_one_backward_jump_parameter_acts_on_inputs_and_warnings():
-    vehicle, _, _, _, inputs, _ = params.pipeline_configs({"backward_jump": 5.0})
-    p = RollPipeline(vehicle, inputs=inputs)
+    p = params.configs_from_parameters({"backward_jump": 5.0}).pipeline()
     assert p.inputs.backward_jump == 5.0 and p.warning.backward_jump == 5.0
     _straight(p, 100.0, 10)
     assert p.on_imu(97.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)) is None  # 3 s back: out of order
