@@ -291,10 +291,12 @@ class RollPipeline:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
             self._prediction = None
-        if warning is not None or inputs is not None:
-            self.inputs = inputs or self.inputs
-            self.warning = WarningLogic(warning or self.warning.config, self.inputs.backward_jump)
-            self._rotation = rotation_matrix(*self.inputs.imu_rotation)
+        if inputs is not None:
+            self.inputs = inputs
+            self._rotation = rotation_matrix(*inputs.imu_rotation)
+            self.warning.backward_jump = inputs.backward_jump
+        if warning is not None:
+            self.warning = WarningLogic(warning, self.inputs.backward_jump)
         self._guard = DivergenceGuard(self.vehicle, self.inputs.plausibility, self.estimator.n)
         if load_estimation is not None and self.load is not None:
             self.load.config = load_estimation
