@@ -65,6 +65,8 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 #: Observed IMU period: EMA weight of one step, and the step [x period] beyond which a gap
 #: counts missing samples.
 _PERIOD_WEIGHT, _GAP = 0.02, 1.5
+#: This many gaps in a row are a lower sample rate, not lost samples.
+_RATE_CHANGE = 5
 
 
 @dataclass(frozen=True)
@@ -175,6 +177,7 @@ class InputHealth:
     period: float = math.nan
     missing: int = 0
     ahead: float = math.nan
+    _gaps: tuple[int, int] = (0, 0)  # gaps in a row, samples they miss (not yet counted)
 
     def drop(self, key: str, t: float, detail: str = "") -> None:
         """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
@@ -182,14 +185,22 @@ class InputHealth:
         self.last_drop, self.last_drop_stamp = detail or key, t
 
     def observe_step(self, dt: float) -> None:
-        """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples."""
+        """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples.
+
+        Gaps count as missing samples once a regular step follows; :data:`_RATE_CHANGE` gaps
+        in a row are a lower rate instead (the period is re-seeded, nothing counted).
+        """
         period = self.period
         if not math.isfinite(period):
             self.period = dt
         elif dt <= _GAP * period:
             self.period = period + _PERIOD_WEIGHT * (dt - period)
+            self.missing += self._gaps[1]
+            self._gaps = (0, 0)
+        elif self._gaps[0] + 1 >= _RATE_CHANGE:
+            self.period, self._gaps = dt, (0, 0)
         else:
-            self.missing += round(dt / period) - 1
+            self._gaps = (self._gaps[0] + 1, self._gaps[1] + round(dt / period) - 1)
 
 
 @dataclass

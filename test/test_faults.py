@@ -208,6 +208,10 @@ def test_missing_imu_samples_are_counted_from_the_stamps():
     health = p.health["imu"]
     assert health.missing == 100 - (kept[0] > 3)  # the first loss is before the period is known
     assert health.period == pytest.approx(0.001, rel=0.01)
+    for i in range(1, 101):  # the IMU goes on at 100 Hz: a lower rate, not lost samples
+        p.on_imu(1.0 + 0.01 * i, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    assert health.missing == 100 - (kept[0] > 3)
+    assert health.period == pytest.approx(0.01, rel=0.01)
 
 
 def test_filter_rate_averages_a_fast_imu():
