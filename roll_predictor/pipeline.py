@@ -67,6 +67,9 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 _PERIOD_WEIGHT, _GAP = 0.02, 1.5
 #: This many gaps in a row are a lower sample rate, not lost samples.
 _RATE_CHANGE = 5
+#: EMA weight of the stamp jitter, and the jitter (share of the period) above which gaps are
+#: not counted.
+_JITTER_WEIGHT, _MAX_JITTER = 0.1, 0.1
 
 
 @dataclass(frozen=True)
@@ -178,6 +181,7 @@ class InputHealth:
     missing: int = 0
     ahead: float = math.nan
     _gaps: tuple[int, int] = (0, 0)  # gaps in a row, samples they miss (not yet counted)
+    _jitter: float = 0.0  # mean |step - period| / period of the regular steps
 
     def drop(self, key: str, t: float, detail: str = "") -> None:
         """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
@@ -188,14 +192,18 @@ class InputHealth:
         """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples.
 
         Gaps count as missing samples once a regular step follows; :data:`_RATE_CHANGE` gaps
-        in a row are a lower rate instead (the period is re-seeded, nothing counted).
+        in a row are a lower rate instead (the period is re-seeded, nothing counted). Stamps
+        whose regular steps jitter by more than :data:`_MAX_JITTER` of the period (stamped on
+        receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then.
         """
         period = self.period
         if not math.isfinite(period):
             self.period = dt
         elif dt <= _GAP * period:
             self.period = period + _PERIOD_WEIGHT * (dt - period)
-            self.missing += self._gaps[1]
+            self._jitter += _JITTER_WEIGHT * (abs(dt - period) / period - self._jitter)
+            if self._jitter <= _MAX_JITTER:
+                self.missing += self._gaps[1]
             self._gaps = (0, 0)
         elif self._gaps[0] + 1 >= _RATE_CHANGE:
             self.period, self._gaps = dt, (0, 0)
