@@ -41,6 +41,7 @@ import yaml
 from .configs import CONFIG_GROUPS, Configs
 from .load_estimation import LoadEstimationConfig
 from .measurement import Mounting
+from .pipeline import check_min_speeds
 from .ranges import (
     Setting,
     check_settings,
@@ -68,7 +69,8 @@ GROUPS: tuple[str, ...] = CONFIG_GROUPS + ("node",)
 #: Order of the name sections (first dotted component, or the whole undotted name) in the table.
 SECTIONS: tuple[str, ...] = (
     "vehicle_preset", "vehicle", "imu", "filter", "prediction", "warning", "steering", "speed",
-    "input_timeout", "max_gap", "load_estimation", "diagnostics_period", "frame_id")
+    "input_timeout", "max_gap", "backward_jump", "plausibility", "load_estimation",
+    "diagnostics_period", "frame_id")
 
 #: Sources of the table in data-flow order (see the module docstring).
 _SOURCE_ORDER: tuple[str, ...] = ("node", "vehicle", "inputs", "estimator", "prediction",
@@ -287,6 +289,7 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
             f"'gravity_compensated' with imu.use_roll_rate true, or load_estimation.enabled "
             f"false")
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
+    check_min_speeds(configs.estimator, configs.prediction)
     load = configs.load_estimation
     if load.enabled:
         make_learner(load, configs.vehicle, configs.estimator.mounting)  # bounds: valid model

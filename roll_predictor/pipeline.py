@@ -4,13 +4,21 @@
 it takes timestamped steering, speed and IMU samples (message time, seconds), keeps the latest
 steering and speed (zero-order hold), and on each IMU sample predicts the filter over the step
 since the previous IMU sample, updates it, propagates the prediction horizon and updates the
-warning level. Bad input never reaches the filter: non-finite values, duplicate and out-of-order
-stamps are dropped and counted per input; a backward jump larger than ``backward_jump`` (a bag
-that loops) and a forward gap beyond ``max_gap`` re-initialise the filter (keeping learned sensor
-biases); steering or speed older than ``input_timeout`` in message time make the estimate inactive
-instead of propagating on stale data. Below ``filter.min_speed`` the filter blends in its
-kinematic low-speed model; it is inactive only at standstill, where the gyro samples update the
-gyro biases (:meth:`RollEstimator.standstill_update`).
+warning level. Bad input never reaches the filter: non-finite values, values outside the
+physical plausibility ranges (:mod:`roll_predictor.plausibility`), duplicate and out-of-order
+stamps are dropped and counted per input (an IMU channel alone when only it is bad); a backward
+jump larger than ``backward_jump`` (a bag that loops) and a forward gap beyond ``max_gap``
+re-initialise the filter (keeping learned sensor biases); steering or speed older than
+``input_timeout`` in message time make the estimate inactive instead of propagating on stale
+data. Missing IMU samples are counted from the stamps (gaps against the observed period). A
+filter that diverges anyway (:mod:`roll_predictor.divergence`) is reset and the reset named.
+
+With ``filter_rate`` > 0 the IMU samples are averaged between filter steps (boxcar mean of each
+channel over the interval, an anti-aliasing filter) and the filter steps at that rate, on the
+stamp of the last sample of the interval: a 1 kHz IMU then costs one filter step per interval.
+Below ``filter.min_speed`` the filter blends in its kinematic low-speed model; it is inactive
+only at standstill, where the gyro samples update the gyro biases
+(:meth:`RollEstimator.standstill_update`).
 
 IMU vectors are given in the IMU frame and rotated into the vehicle frame (x forward, y left,
 z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame).
@@ -26,6 +34,7 @@ from typing import Mapping
 
 import numpy as np
 
+from .divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
 from .estimator import (
     MODEL_MODES,
     EstimatorConfig,
@@ -34,6 +43,7 @@ from .estimator import (
     roll_moment_noise_psd,
 )
 from .load_estimation import FilterHistory, LoadEstimationConfig, Rebuild, relative_change
+from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
 from .ranges import check_settings, setting
 from .roll_adaptation import Learner, make_learner, roll_gradient
@@ -59,6 +69,16 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     ])
 
 
+#: Observed IMU period: EMA weight of one step, and the step [x period] beyond which a gap
+#: counts missing samples.
+_PERIOD_WEIGHT, _GAP = 0.02, 1.5
+#: This many gaps in a row are a lower sample rate, not lost samples.
+_RATE_CHANGE = 5
+#: EMA weight of the stamp jitter, and the jitter (share of the period) above which gaps are
+#: not counted.
+_JITTER_WEIGHT, _MAX_JITTER = 0.1, 0.1
+
+
 @dataclass(frozen=True)
 class InputConfig:
     """How raw inputs are turned into model inputs, and the time rules (seconds)."""
@@ -77,15 +97,34 @@ class InputConfig:
     max_gap: float = setting(
         "an IMU gap longer than this re-initialises the filter", "s", 0.001, 60.0, default=0.5)
     backward_jump: float = setting(
-        "an IMU stamp this much before the previous one is a time jump (reset), a smaller step "
-        "back is an out-of-order sample (dropped)", "s", 0.0, 3600.0, ros=False, default=1.0)
+        "a stamp this much before the previous one of the same input is a time jump (filter "
+        "and warning logic reset, also on the node clock), a smaller step back is an "
+        "out-of-order sample (dropped)", "s", 0.0, 3600.0, default=1.0)
     steer_rate_time_constant: float = setting(
         "low-pass time constant of the steering-rate estimate", "s", 0.0, 10.0, ros=False,
         default=0.1)
+    filter_rate: float = setting(
+        "filter steps per second; the IMU samples between two steps are averaged (0: one "
+        "filter step per IMU sample)", "Hz", 0.0, 1000.0, name="filter.rate", default=0.0)
+    plausibility: PlausibilityConfig = PlausibilityConfig()
 
     def __post_init__(self) -> None:
         """Validate ranges; ``ValueError`` names the parameter."""
         check_settings(self)
+
+
+def check_min_speeds(estimator: EstimatorConfig, prediction: PredictionConfig) -> None:
+    """Raise ``ValueError`` unless ``prediction.min_speed <= filter.min_speed``.
+
+    The pipeline asks the predictor for the current LTR and the horizon whenever the filter is
+    active, i.e. down to ``filter.min_speed``; a predictor that is not valid there would leave
+    active estimates without a prediction.
+    """
+    if prediction.min_speed > estimator.min_speed:
+        raise ValueError(
+            f"prediction.min_speed = {prediction.min_speed} m/s must not exceed "
+            f"filter.min_speed = {estimator.min_speed} m/s (the prediction must be valid "
+            f"wherever the estimate is active)")
 
 
 @dataclass
@@ -137,11 +176,77 @@ class _Held:
 
 @dataclass
 class InputHealth:
-    """Per-input counters for diagnostics."""
+    """Per-input counters for diagnostics.
+
+    ``last_drop`` says why the latest dropped sample was dropped (with its value), stamped
+    ``last_drop_stamp`` [s]. For the IMU also: ``period`` [s], the observed sample period,
+    ``missing``, samples missing from the stamps (gaps of more than 1.5 periods), and
+    ``ahead`` [s], how far the newest stamp was ahead of the receive time (when given).
+    """
 
     received: int = 0
     last_stamp: float = math.nan
     dropped: Counter = field(default_factory=Counter)
+    last_drop: str = ""
+    last_drop_stamp: float = math.nan
+    period: float = math.nan
+    missing: int = 0
+    ahead: float = math.nan
+    _gaps: tuple[int, int] = (0, 0)  # gaps in a row, samples they miss (not yet counted)
+    _jitter: float = 0.0  # mean |step - period| / period of the regular steps
+
+    def drop(self, key: str, t: float, detail: str = "") -> None:
+        """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
+        self.dropped[key] += 1
+        self.last_drop, self.last_drop_stamp = detail or key, t
+
+    def observe_step(self, dt: float) -> None:
+        """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples.
+
+        Gaps count as missing samples once a regular step follows; :data:`_RATE_CHANGE` gaps
+        in a row are a lower rate instead (the period is re-seeded, nothing counted). Stamps
+        whose regular steps jitter by more than :data:`_MAX_JITTER` of the period (stamped on
+        receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then.
+        """
+        period = self.period
+        if not math.isfinite(period):
+            self.period = dt
+        elif dt <= _GAP * period:
+            self.period = period + _PERIOD_WEIGHT * (dt - period)
+            self._jitter += _JITTER_WEIGHT * (abs(dt - period) / period - self._jitter)
+            if self._jitter <= _MAX_JITTER:
+                self.missing += self._gaps[1]
+            self._gaps = (0, 0)
+        elif self._gaps[0] + 1 >= _RATE_CHANGE:
+            self.period, self._gaps = dt, (0, 0)
+        else:
+            self._gaps = (self._gaps[0] + 1, self._gaps[1] + round(dt / period) - 1)
+
+
+@dataclass
+class _Average:
+    """IMU channels accumulated since the last filter step (``filter_rate`` > 0)."""
+
+    sums: dict = field(default_factory=dict)
+    counts: Counter = field(default_factory=Counter)
+    variances: dict = field(default_factory=dict)
+
+    def add(self, z: Mapping[str, float], std: Mapping[str, float] | None) -> None:
+        for name, value in z.items():
+            self.sums[name] = self.sums.get(name, 0.0) + value
+            self.counts[name] += 1
+        for name, s in (std or {}).items():
+            self.variances[name] = self.variances.get(name, 0.0) + s * s
+
+    def mean(self, default_std) -> tuple[dict[str, float], dict[str, float]]:
+        """Channel means and their standard deviations (white sample noise: std / sqrt(n))."""
+        z = {name: total / self.counts[name] for name, total in self.sums.items()}
+        std = {}
+        for name, n in self.counts.items():
+            var = self.variances.get(name)
+            var = default_std(name) ** 2 * n if var is None else var
+            std[name] = math.sqrt(var) / n
+        return z, std
 
 
 class RollPipeline:
@@ -152,6 +257,7 @@ class RollPipeline:
                  warning: WarningConfig = WarningConfig(),
                  inputs: InputConfig = InputConfig(),
                  load_estimation: LoadEstimationConfig = LoadEstimationConfig()) -> None:
+        check_min_speeds(estimator, prediction)
         self.vehicle = vehicle
         self.inputs = inputs
         self.estimator = RollEstimator(vehicle, estimator)
@@ -161,12 +267,19 @@ class RollPipeline:
         self.model_blend = math.nan
         self._blend_speed = math.nan  # low-passed speed [m/s] of the share
         self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
-        self.warning = WarningLogic(warning)
+        self.warning = WarningLogic(warning, inputs.backward_jump)
         self._rotation = rotation_matrix(*inputs.imu_rotation)
+        self._guard = DivergenceGuard(vehicle, inputs.plausibility, self.estimator.n)
         self._steer = _Held()
         self._speed = _Held()
         self._steer_rate = 0.0
         self._last_imu = math.nan
+        self._last_step = math.nan  # time of the last filter step
+        self._average = _Average()
+        self.sample_dropped = False  # whether estimate() dropped its sample
+        self.last_reset = ""  # why the filter was last reset, with the detail
+        # bias state -> (first, last) time of the current episode of divergences implicating it
+        self._suspects: dict[int, tuple[float, float]] = {}
         self._prediction: tuple[float, Prediction] | None = None
         self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
@@ -198,6 +311,7 @@ class RollPipeline:
         run-time ones of :data:`roll_predictor.params.LOAD_ESTIMATION_READ_ONLY`'s complement);
         it is ignored while load estimation is disabled.
         """
+        check_min_speeds(estimator or self.estimator.config, prediction or self.predictor.config)
         if vehicle is not None or estimator is not None:
             self.rebuild = None  # built for the previous vehicle (_feed_back starts anew)
             old = self.estimator
@@ -213,32 +327,41 @@ class RollPipeline:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
             self._prediction = None
-        if warning is not None:
-            self.warning = WarningLogic(warning)
         if inputs is not None:
             self.inputs = inputs
             self._rotation = rotation_matrix(*inputs.imu_rotation)
+            self.warning.backward_jump = inputs.backward_jump
+        if warning is not None:
+            self.warning = WarningLogic(warning, self.inputs.backward_jump)
+        self._guard = DivergenceGuard(self.vehicle, self.inputs.plausibility, self.estimator.n)
         if load_estimation is not None and self.load is not None:
             self.load.config = load_estimation
 
-    def reset(self, reason: str, now: float | None = None) -> None:
+    def reset(self, reason: str, now: float | None = None, detail: str = "") -> None:
         """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
 
         ``now`` [s], after a jump back in time: held steering or speed stamped later than it
         are dropped, else they would look fresh until their stamps are reached again.
+        ``detail`` is added to the reason in :attr:`last_reset` and the inactive reason.
         """
-        self.resets[reason] += 1
+        self._restart(reason, detail)
         self.estimator.reset(keep_biases=True)
         self.kinematic.reset(keep_biases=True)
-        self.warning.reset()
-        self._last_imu = math.nan
-        self._prediction = None
+        self._last_imu = self._last_step = math.nan
+        self._average = _Average()
         if now is not None:
             if self._steer.t > now:
                 self._steer, self._steer_rate = _Held(), 0.0
             if self._speed.t > now:
                 self._speed = _Held()
-        self.inactive_reason = f"reset: {reason}"
+
+    def _restart(self, reason: str, detail: str) -> None:
+        """Count a reset and restart what follows the filter (warning, prediction, load)."""
+        self.resets[reason] += 1
+        self.last_reset = f"{reason}: {detail}" if detail else reason
+        self.warning.reset()
+        self._prediction = None
+        self.inactive_reason = f"reset: {self.last_reset}"
         self.model_blend = self._blend_speed = math.nan
         if self.load is not None:
             self.load.restart()
@@ -249,15 +372,14 @@ class RollPipeline:
         health = self.health[name]
         health.received += 1
         if not (math.isfinite(t) and math.isfinite(value)):
-            health.dropped["non-finite"] += 1
+            health.drop("non-finite", t)
             return False
         if math.isfinite(held.t) and t <= held.t:
             if t < held.t - self.inputs.backward_jump:
                 held.t = math.nan  # time jump: start this input afresh
             else:
-                health.dropped["duplicate" if t == held.t else "out-of-order"] += 1
+                health.drop("duplicate" if t == held.t else "out-of-order", t)
                 return False
-        health.last_stamp = t
         return True
 
     def on_steering(self, t: float, raw: float) -> bool:
@@ -265,6 +387,12 @@ class RollPipeline:
         if not self._accept_held("steering", self._steer, t, raw):
             return False
         delta = (raw - self.inputs.steering_offset) / self.inputs.steering_ratio
+        implausible = self.inputs.plausibility.steering(delta, self._steer.value,
+                                                        t - self._steer.t)
+        if implausible:
+            self.health["steering"].drop("out-of-range", t, implausible)
+            return False
+        self.health["steering"].last_stamp = t
         if math.isfinite(self._steer.t):
             dt = t - self._steer.t
             rate = (delta - self._steer.value) / dt
@@ -277,9 +405,11 @@ class RollPipeline:
         """Forward speed sample [m/s] at message time ``t`` [s]; returns whether it was used."""
         if not self._accept_held("speed", self._speed, t, speed):
             return False
-        if abs(speed) > 100.0:
-            self.health["speed"].dropped["out-of-range"] += 1
+        implausible = self.inputs.plausibility.speed(speed)
+        if implausible:
+            self.health["speed"].drop("out-of-range", t, implausible)
             return False
+        self.health["speed"].last_stamp = t
         self._speed = _Held(t, speed)
         return True
 
@@ -290,48 +420,132 @@ class RollPipeline:
 
     # ----------------------------------------------------------------------- IMU step
     def on_imu(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
-               std: Mapping[str, float] | None = None) -> StepResult | None:
+               std: Mapping[str, float] | None = None, received: float = math.nan
+               ) -> StepResult | None:
         """One filter step on an IMU sample (vectors in the IMU frame, rad/s and m/s²).
 
-        Returns None when the sample is dropped (bad stamp), else the step's result. The same
-        as :meth:`estimate` followed by :meth:`finish` (the node publishes the estimate in
-        between, so its latency does not include the prediction).
+        Returns None when the sample is dropped (bad stamp) or, with ``filter_rate`` > 0, only
+        accumulated for the next step; else the step's result. The same as :meth:`estimate`
+        followed by :meth:`finish` (the node publishes the estimate in between, so its latency
+        does not include the prediction). ``received`` [s] is the receive time on the clock
+        the stamps should follow (the node clock), NaN if unknown: stamps ahead of it are
+        named as the cause when steering or speed look stale against them.
         """
-        step = self.estimate(t, angular_velocity, linear_acceleration, std)
+        step = self.estimate(t, angular_velocity, linear_acceleration, std, received)
         return None if step is None else self.finish(step)
 
     def estimate(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
-                 std: Mapping[str, float] | None = None) -> StepResult | None:
+                 std: Mapping[str, float] | None = None, received: float = math.nan
+                 ) -> StepResult | None:
         """Run the filter part of :meth:`on_imu`: state and a_y; no LTR or prediction yet.
 
         Must be followed by :meth:`finish` with the returned step before the next sample.
+        :attr:`sample_dropped` tells a dropped sample from an accumulated one (both None).
         """
         health = self.health["imu"]
         health.received += 1
+        self.sample_dropped = True
         if not math.isfinite(t):
-            health.dropped["non-finite stamp"] += 1
+            health.drop("non-finite stamp", t)
             return None
         dt = t - self._last_imu if math.isfinite(self._last_imu) else math.nan
         if dt <= 0.0:
             if dt < -self.inputs.backward_jump:
                 self.reset("time jump backwards", now=t)
-                dt = math.nan
             else:
-                health.dropped["duplicate" if dt == 0.0 else "out-of-order"] += 1
+                health.drop("duplicate" if dt == 0.0 else "out-of-order", t)
                 return None
-        elif dt > self.inputs.max_gap:
-            self.reset("gap")
-            dt = math.nan
+        elif dt > 0.0:
+            health.observe_step(dt)
+            if dt > self.inputs.max_gap:
+                self.reset("gap")
+        self.sample_dropped = False
         health.last_stamp = t
+        health.ahead = t - received
         self._last_imu = t
-        z = self._channels(angular_velocity, linear_acceleration)
-        active = math.isfinite(dt) and self._propagate(t, dt)
-        report = self._update(z, std) if active else None
-        if not active and math.isfinite(dt) and self._at_rest():
+        z = self._channels(t, angular_velocity, linear_acceleration)
+        step_dt = t - self._last_step if math.isfinite(self._last_step) else math.nan
+        if self.inputs.filter_rate > 0.0 and math.isfinite(step_dt):
+            self._average.add(z, std)
+            half_sample = 0.5 * health.period if math.isfinite(health.period) else 0.0
+            if step_dt < 1.0 / self.inputs.filter_rate - half_sample:
+                return None
+            z, std = self._average.mean(self.estimator.config.noise.measurement_std)
+            self._average = _Average()
+        self._last_step = t
+        active, report = self._filter_step(t, step_dt, z, std)
+        if not active and math.isfinite(step_dt) and self._at_rest():
             for est in (self.estimator, self.kinematic):
-                est.standstill_update(dt, z, std)
-        self._pending = (dt, z, std)
+                est.standstill_update(step_dt, z, std)
+        self._pending = (step_dt, z, std)
         return self._result(t, active, report)
+
+    def _filter_step(self, t: float, dt: float, z: dict[str, float],
+                     std: Mapping[str, float] | None) -> tuple[bool, object]:
+        """Predict over ``dt`` and update with ``z``, guarded (:mod:`roll_predictor.divergence`).
+
+        Each active filter (3-DOF and kinematic) is updated and checked. A diverged update is
+        undone (the update replaces the filter's arrays, so the predicted ones are still at
+        hand): what it would have taught the filter is not kept. When the divergence is
+        channels the gate re-admitted while others agree with the filter, those channels are
+        dropped from the step (counted and named as IMU drops) and the update is redone
+        without them; otherwise the filter restarts (a named reset) and the step has no
+        estimate. Returns whether the step is active and the report of the filter with the
+        larger share.
+        """
+        if not math.isfinite(dt):
+            return False, None
+        try:
+            if not self._propagate(t, dt):
+                return False, None
+            reports = [self._guarded_update(est, t, z, std) if est.active else None
+                       for est in (self.estimator, self.kinematic)]
+        except np.linalg.LinAlgError as exc:
+            self._diverged(Divergence("linear algebra", str(exc)), [], self.estimator,
+                           self.kinematic)
+            return False, None
+        if any(isinstance(r, Divergence) for r in reports):
+            return False, None
+        return True, reports[0] if self.model_blend >= 0.5 else reports[1]
+
+    def _guarded_update(self, est: RollEstimator, t: float, z: dict[str, float],
+                        std: Mapping[str, float] | None):
+        """Update ``est``; the report, or the :class:`Divergence` it was restarted for."""
+        predicted = est.x, est.P
+        report = est.update(z, std)
+        fault = self._guard.check(est.x, est.P, report)
+        if fault is None:
+            return report
+        est.x, est.P = predicted
+        forget = self._implicated(t, fault)
+        if fault.channels and set(report.accepted) - set(fault.channels):
+            self.health["imu"].drop("inconsistent channel", t, fault.detail)
+            est.forget(forget)
+            report = est.update({k: v for k, v in z.items() if k not in fault.channels}, std)
+            fault = self._guard.check(est.x, est.P, report)
+            if fault is None:
+                return report
+        self._diverged(fault, forget, est)
+        return fault
+
+    def _diverged(self, fault: Divergence, forget: list[int], *filters: RollEstimator) -> None:
+        """Restart ``filters`` for ``fault``, forgetting the states ``forget``; count it."""
+        self._restart(f"divergence ({fault.kind})", fault.detail)
+        for est in filters:
+            if est.active:
+                est.restart(forget + list(fault.forget))
+
+    def _implicated(self, t: float, fault: Divergence) -> list[int]:
+        """Bias states to forget at time ``t`` [s] for ``fault``: those suspected for long."""
+        forget = list(fault.forget)
+        for i in fault.suspect:
+            first, last = self._suspects.get(i, (t, -math.inf))
+            first = first if t - last < BIAS_RESET_WINDOW else t
+            self._suspects[i] = (first, t)
+            if t - first >= BIAS_PERSISTENCE:
+                forget.append(i)
+                del self._suspects[i]
+        return forget
 
     def finish(self, step: StepResult) -> StepResult:
         """Complete a step from :meth:`estimate`: prediction, warning level, load learning.
@@ -432,15 +646,41 @@ class RollPipeline:
             live.x, live.P = shadow.x, shadow.P
             self.rebuild = None
 
-    def _channels(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
+    def _channels(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
-        omega = self._rotation @ np.asarray(angular_velocity, dtype=float)
-        acc = self._rotation @ np.asarray(linear_acceleration, dtype=float)
-        z = {"yaw_rate": omega[2], "roll_rate": omega[0], "lateral_accel": acc[1]}
-        bad = [k for k, v in z.items() if not math.isfinite(v)]
-        if bad:
-            self.health["imu"].dropped["non-finite channel"] += 1
-        return {k: float(v) for k, v in z.items() if k not in bad}
+        """Return the filter's channels in the vehicle frame, without non-finite or implausible.
+
+        A non-finite IMU component spoils only the channels the rotation mixes it into (a NaN
+        in ``angular_velocity.y`` leaves yaw and roll rate of an upright IMU intact).
+        """
+        vectors = (np.asarray(angular_velocity, dtype=float),
+                   np.asarray(linear_acceleration, dtype=float))
+        omega, acc = (self._rotation @ v for v in vectors)
+        z = {"yaw_rate": float(omega[2]), "roll_rate": float(omega[0]),
+             "lateral_accel": float(acc[1])}
+        health = self.health["imu"]
+        for name, value in list(z.items()):
+            if not math.isfinite(value):
+                value = self._finite_part(name, vectors)
+                if value is None:
+                    del z[name]
+                    health.drop("non-finite channel", t, f"{name} not finite")
+                    continue
+                z[name] = value
+            implausible = self.inputs.plausibility.channel(name, value)
+            if implausible:
+                del z[name]
+                health.drop(f"out-of-range {name}", t, implausible)
+        return z
+
+    def _finite_part(self, name: str, vectors: tuple[np.ndarray, np.ndarray]) -> float | None:
+        """Channel ``name`` from the components the rotation uses, None if one is not finite."""
+        vector, row = {"yaw_rate": (0, 2), "roll_rate": (0, 0), "lateral_accel": (1, 1)}[name]
+        weights, v = self._rotation[row], vectors[vector]
+        used = weights != 0.0
+        if not np.isfinite(v[used]).all():
+            return None
+        return float(weights[used] @ v[used])
 
     def _at_rest(self) -> bool:
         """Inactive at standstill with fresh inputs and a speed of at most half the threshold."""
@@ -458,7 +698,7 @@ class RollPipeline:
         dyn, kin = self.estimator, self.kinematic
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
-                self.inactive_reason = f"{name} missing or stale"
+                self.inactive_reason = self._stale_reason(name, t)
                 dyn.active = kin.active = False
                 self.model_blend = math.nan
                 return False
@@ -485,6 +725,18 @@ class RollPipeline:
         self.inactive_reason = ""
         return True
 
+    def _stale_reason(self, name: str, t: float) -> str:
+        """Why held input ``name`` is stale at IMU time ``t`` [s], the real cause first."""
+        ahead = self.health["imu"].ahead
+        age = self.input_age(name, t)
+        if ahead > self.inputs.input_timeout:
+            return (f"IMU stamps {ahead:.3g} s ahead of the clock ({name} {age:.3g} s older "
+                    f"than the IMU)")
+        health = self.health[name]
+        if health.last_drop_stamp > t - age:  # dropped since the newest sample used
+            return f"{name} rejected ({health.last_drop})"
+        return f"{name} missing or stale"
+
     def _low_passed_speed(self, dt: float, speed: float) -> float:
         """Return the speed [m/s] low-passed over :data:`BLEND_TIME_CONSTANT` (nan: restart)."""
         if not math.isfinite(self._blend_speed):
@@ -493,12 +745,6 @@ class RollPipeline:
             self._blend_speed += -math.expm1(-dt / BLEND_TIME_CONSTANT) * (
                 speed - self._blend_speed)
         return self._blend_speed
-
-    def _update(self, z: Mapping[str, float], std: Mapping[str, float] | None):
-        """Update the active filters; the report of the one with the larger share."""
-        reports = [est.update(z, std) if est.active else None
-                   for est in (self.estimator, self.kinematic)]
-        return reports[0] if self.model_blend >= 0.5 else reports[1]
 
     @property
     def model_mode(self) -> str:

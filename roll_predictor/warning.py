@@ -60,9 +60,6 @@ class WarningConfig:
     hold_time: float = setting(
         "a level drops only after its keep condition was false this long", "s", 0.0, 60.0,
         default=1.0)
-    backward_jump: float = setting(
-        "a step back in message time larger than this resets the logic", "s", 0.0, 1.0e6,
-        default=1.0)
 
     def __post_init__(self) -> None:
         """Validate ranges and ordering; ``ValueError`` names the field."""
@@ -95,10 +92,15 @@ def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: flo
 
 
 class WarningLogic:
-    """Warning level state machine; feed it one prediction per filter step."""
+    """Warning level state machine; feed it one prediction per filter step.
 
-    def __init__(self, config: WarningConfig = WarningConfig()) -> None:
+    ``backward_jump`` [s]: a step back in message time larger than this resets the logic.
+    """
+
+    def __init__(self, config: WarningConfig = WarningConfig(), backward_jump: float = 1.0
+                 ) -> None:
         self.config = config
+        self.backward_jump = float(backward_jump)
         self.level = NONE
         self._last_t = math.nan
         self._last_kept: dict[int, float] = {}
@@ -127,7 +129,7 @@ class WarningLogic:
         """
         if not math.isfinite(t):
             raise ValueError(f"warning update needs a finite message time, got t={t}")
-        if math.isfinite(self._last_t) and t < self._last_t - self.config.backward_jump:
+        if math.isfinite(self._last_t) and t < self._last_t - self.backward_jump:
             self.reset()
         now = t if not math.isfinite(self._last_t) else max(t, self._last_t)
         self._last_t = now

@@ -20,6 +20,7 @@ from roll_predictor.estimator import EstimatorConfig, FilterNoise
 from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.measurement import ImuMounting
 from roll_predictor.pipeline import InputConfig
+from roll_predictor.plausibility import PlausibilityConfig
 from roll_predictor.prediction import PredictionConfig
 from roll_predictor.ranges import declaration, kind, parameter_name
 from roll_predictor.vehicle import FIELD_NAMES, PRESETS, VehicleParams, ros_parameters
@@ -40,7 +41,9 @@ def test_every_dataclass_field_has_a_parameter():
                 + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.rotation",
                    "imu.use_roll_rate", "steering.type", "steering.joint_name",
                    "steering.ratio", "steering.offset", "speed.type", "input_timeout",
-                   "max_gap", "diagnostics_period", "frame_id"])
+                   "max_gap", "backward_jump", "filter.rate", "diagnostics_period",
+                   "frame_id"]
+                + [f"plausibility.{f.name}" for f in fields(PlausibilityConfig)])
     assert sorted(table) == sorted(expected)
     for spec in table.values():
         assert spec.type in params.TYPES and spec.group in params.GROUPS
@@ -138,9 +141,11 @@ def test_declared_ranges_are_enforced_at_construction(cls, f):
 
 def test_every_configuration_field_is_declared():
     for cls in (VehicleParams, ImuMounting, FilterNoise, EstimatorConfig, InputConfig,
-                PredictionConfig, WarningConfig, LoadEstimationConfig, params.NodeConfig):
+                PlausibilityConfig, PredictionConfig, WarningConfig, LoadEstimationConfig,
+                params.NodeConfig):
         for f in fields(cls):
-            assert declaration(f) is not None or f.name in ("mounting", "noise"), f.name
+            assert declaration(f) is not None or f.name in ("mounting", "noise",
+                                                            "plausibility"), f.name
             if declaration(f) is not None:
                 assert declaration(f).description, f.name
 
