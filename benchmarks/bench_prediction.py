@@ -1,28 +1,49 @@
 """Benchmark of the rollover prediction and warnings on the truth plant (prints figures).
 
     PYTHONPATH=. python benchmarks/bench_prediction.py [--soak-minutes 30]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --oracle [--family nominal|mismatch|all]
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
 amplitudes (loaded and unloaded, with and without the friction cap) against a reactive
 baseline (warn when the current estimated |LTR| >= 0.9); RMSE of the 1 s-ahead predicted LTR
 against the plant's realised LTR.
+
+``--oracle``: the held-steer oracle (:mod:`roll_predictor.plant.oracle`). Every
+``--fork-period`` seconds of the steering part of each run the truth plant is forked with the
+steering held; its time to |LTR| >= ``prediction.ltr_limit`` is compared with the shipped
+prediction at the same instant: TTR error (predicted - oracle) where both cross within the
+horizon, false / missed criticals (only one of them crosses within ``warning.critical_time``),
+the same for ``caution_time``, and the shipped level 2 against the oracle. One row per run and
+one per family: ``nominal`` (plant = configuration) and the mismatch family (configuration
+nominal, the plant's friction, cornering stiffness, load degression, roll moment arm, roll
+stiffness or tyre relaxation length changed), both presets.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 import time
+from multiprocessing import Pool
 
 import numpy as np
 
 from roll_predictor.offline import AHEAD, first_time, lead_times, run_core
-from roll_predictor.plant import fishhook, random_normal_driving, simulate, smallest_lift_amplitude
+from roll_predictor.plant import (
+    PlantConfig,
+    fishhook,
+    random_normal_driving,
+    simulate,
+    smallest_lift_amplitude,
+)
+from roll_predictor.plant.oracle import HeldSteerOracle, compare, fork_window, summary
+from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
 from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
-from roll_predictor.warning import runs
+from roll_predictor.warning import WarningConfig, runs
 
 LIMIT = 0.9
 FRICTION = ("none", "brush")
@@ -142,10 +163,129 @@ def ahead_rmse(run: dict[str, np.ndarray], result) -> float:
     return float(np.sqrt(np.mean((run["ltr_ahead"][ok] - truth) ** 2)))
 
 
+#: Most forks per run (a quasi-steady turn's window is long).
+MAX_FORKS = 100
+#: Mismatched plants: (name, plant vehicle changes (factor per field), plant config changes).
+MISMATCH: tuple[tuple[str, dict[str, float], dict[str, float]], ...] = (
+    ("mu 0.6", {}, {"mu": 0.6}), ("mu 1.0", {}, {"mu": 1.0}),
+    ("K -20%", {"front_cornering_stiffness": 0.8, "rear_cornering_stiffness": 0.8}, {}),
+    ("K +20%", {"front_cornering_stiffness": 1.2, "rear_cornering_stiffness": 1.2}, {}),
+    ("degression 0", {}, {"load_degression": 0.0}),
+    ("degression 0.4", {}, {"load_degression": 0.4}),
+    ("h_s -10%", {"roll_moment_arm": 0.9}, {}), ("h_s +10%", {"roll_moment_arm": 1.1}, {}),
+    ("K_phi -15%", {"roll_stiffness": 0.85}, {}), ("K_phi +15%", {"roll_stiffness": 1.15}, {}),
+    ("relaxation 0.3 m", {}, {"relaxation_length": 0.3}),
+    ("relaxation 1.2 m", {}, {"relaxation_length": 1.2}),
+)
+
+
+def mismatched(vehicle, factors: dict[str, float]):
+    """``vehicle`` with the named fields scaled by their factors."""
+    return dataclasses.replace(vehicle, **{k: getattr(vehicle, k) * f for k, f in factors.items()})
+
+
+def oracle_scenarios(preset: str, family: str) -> list:
+    """Return the sweep of one preset.
+
+    Lane changes, a double lane change, quasi-steady turns, a ramp steer and fishhooks around
+    the nominal truck's smallest lifting amplitude (the mismatch family runs a subset).
+    """
+    vehicle = PRESETS[preset]
+    try:
+        lift = smallest_lift_amplitude(vehicle, 65.0 * KMH)
+        hooks = (0.8, 1.0, 1.25) if family == "nominal" else (0.9, 1.1)
+        amplitudes = [lift * f for f in hooks]
+    except ValueError:
+        amplitudes = [math.radians(d) for d in ((14.0, 25.0, 35.0) if family == "nominal"
+                                                else (18.0, 30.0))]
+    turn = (quasi_steady_turn(70.8, 30.0 * KMH, 55.0 * KMH) if preset == "paper_loaded"
+            else quasi_steady_turn(70.8, 40.0 * KMH, 75.0 * KMH))
+    base = [get_scenario("lane_change_80"), double_lane_change(80.0 * KMH), turn]
+    base += [fishhook(amplitude=a, name=f"fishhook_{math.degrees(a):.1f}deg")
+             for a in amplitudes]
+    if family == "nominal":
+        base += [get_scenario("lane_change_120"), get_scenario("ramp_steer"),
+                 quasi_steady_turn(40.0, 30.0 * KMH, 45.0 * KMH, ramp_time=30.0)]
+    return base
+
+
+def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
+    """Simulate one run, run the shipped core and fork the plant (one worker's task)."""
+    preset, family, scenario, factors, plant_changes, period = job
+    configured = PRESETS[preset]
+    plant_vehicle = mismatched(configured, factors)
+    config = PlantConfig(**plant_changes)
+    pcfg, wcfg = PredictionConfig(), WarningConfig()
+    result = simulate(scenario, plant_vehicle, config=config)
+    run = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg)
+    oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=pcfg.horizon,
+                             limit=pcfg.ltr_limit)
+    times = fork_window(result, period)
+    if len(times) > MAX_FORKS:  # long quasi-steady runs: evenly spread over the window
+        times = times[np.linspace(0, len(times) - 1, MAX_FORKS).round().astype(int)]
+    forks = oracle.forks(result, times)
+    row = compare(forks, run, wcfg.critical_time, wcfg.caution_time)
+    row["peak"] = np.array([float(np.max(np.abs(result.truth["ltr"])))])
+    return preset, family, scenario.name, row
+
+
+def oracle_table(family: str, period: float, workers: int) -> None:
+    """Print the oracle comparison per run and per family."""
+    jobs = []
+    for preset in PRESETS:
+        if family in ("nominal", "all"):
+            jobs += [(preset, "nominal", sc, {}, {}, period)
+                     for sc in oracle_scenarios(preset, "nominal")]
+        if family in ("mismatch", "all"):
+            for name, factors, changes in MISMATCH:
+                jobs += [(preset, name, sc, factors, changes, period)
+                         for sc in oracle_scenarios(preset, "mismatch")]
+    t0 = time.perf_counter()
+    with Pool(workers) as pool:
+        done = pool.map(oracle_job, jobs, chunksize=1)
+    print(f"  {len(jobs)} runs in {time.perf_counter() - t0:.0f} s ({workers} workers)")
+    head = (f"  {'preset':13s} {'family':16s} {'run':28s} {'peak':>5s} {'forks':>5s} "
+            f"{'both':>4s} {'err med':>7s} {'p90|e|':>6s} {'fCrit':>6s} {'mCrit':>6s} "
+            f"{'fCaut':>6s} {'mCaut':>6s} {'fL2':>6s} {'mL2':>6s}")
+    print(head)
+    for preset, fam, name, row in done:
+        peak = row.pop("peak")[0]
+        print(_oracle_line(preset, fam, name, summary([row]), f"{peak:5.2f}"))
+    print("  -- per family")
+    groups: dict[tuple[str, str], list] = {}
+    for preset, fam, name, row in done:
+        groups.setdefault(("both", fam), []).append(row)
+        groups.setdefault((preset, "all"), []).append(row)
+    groups[("both", "all")] = [row for _, _, _, row in done]
+    for (preset, fam), rows in groups.items():
+        print(_oracle_line(preset, fam, "", summary(rows), "     "))
+
+
+def _oracle_line(preset: str, family: str, name: str, s: dict, peak: str) -> str:
+    if not s["forks"]:
+        return f"  {preset:13s} {family:16s} {name:28s} {peak} no forks"
+    pct = [100.0 * s[k] for k in ("false_critical", "missed_critical", "false_caution",
+                                  "missed_caution", "level_false_critical",
+                                  "level_missed_critical")]
+    return (f"  {preset:13s} {family:16s} {name:28s} {peak} {s['forks']:5d} {s['both']:4d} "
+            f"{s['error_median']:7.2f} {s['error_p90']:6.2f} "
+            + " ".join(f"{p:5.1f}%" for p in pct))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-minutes", type=float, default=30.0)
+    parser.add_argument("--oracle", action="store_true",
+                        help="compare the prediction with the held-steer oracle only")
+    parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
+    parser.add_argument("--fork-period", type=float, default=0.1,
+                        help="seconds between forks of the plant [s]")
+    parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
+    if args.oracle:
+        print("== held-steer oracle")
+        oracle_table(args.family, args.fork_period, args.workers)
+        return 0
     print("== cost")
     timing()
     print("== 1 s-ahead prediction quality")

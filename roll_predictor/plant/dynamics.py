@@ -63,6 +63,10 @@ Tyres: per wheel, Fiala with friction ``mu`` and load-dependent stiffness (see :
 slip angle ``alpha = atan2(v_y + x_i r, V - y_i r) - delta_i`` with the wheel steer
 ``delta_i = delta + front_roll_steer * phi`` (front, both wheels alike, no Ackermann) or
 ``rear_roll_steer * phi`` (rear); the wheel's lateral force acts perpendicular to the wheel.
+With ``PlantConfig.relaxation_length`` ``sigma > 0`` the tyres' slip lags: two extra states
+(appended to the state tuple) carry each axle's lagged tangent of the slip angle,
+``d s/dt = (V / sigma) (tan(alpha_axle) - s)`` (``alpha_axle`` the slip of the axle centre), and
+each wheel uses ``s`` plus its own small kinematic difference from the axle centre.
 Below ``PlantConfig.standstill_speed`` the vehicle is at rest laterally (v_y = r = 0, the tyres
 hold it by static friction) and only roll moves.
 
@@ -135,6 +139,9 @@ class PlantConfig:
         "rad", 0.05, 1.4, "tip angle at which the vehicle counts as rolled over", math.radians(30))
     standstill_speed: float = _cfg(
         "m/s", 0.0, 5.0, "below this speed the vehicle is laterally at rest", 0.5)
+    relaxation_length: float = _cfg(
+        "m", 0.0, 5.0, "tyre relaxation length: each axle's slip angle lags its kinematic "
+        "value with time constant length / V (0: no lag)", 0.0)
 
     def __post_init__(self) -> None:
         """Validate every field (``ValueError`` naming the field and range)."""
@@ -233,9 +240,20 @@ class Plant:
             rr, rl = 0.0, zr
         return max(fl, 0.0), max(fr, 0.0), max(rl, 0.0), max(rr, 0.0)
 
+    def axle_slips(self, vy: float, r: float, phi: float, speed: float, delta: float
+                   ) -> tuple[float, float]:
+        """Tangents of the front and rear axle-centre slip angles (the relaxation's input)."""
+        return (_tan_slip((vy + self.lf * r) / speed, math.tan(delta + self.ef * phi)),
+                _tan_slip((vy - self.lr * r) / speed, math.tan(self.er * phi)))
+
     def tyre_forces(self, vy: float, r: float, phi: float, speed: float, delta: float,
-                    loads: tuple[float, float, float, float]) -> tuple[float, float]:
-        """Total lateral force [N] and yaw moment [N m] of the four tyres (body axes)."""
+                    loads: tuple[float, float, float, float],
+                    lagged: Optional[tuple[float, float]] = None) -> tuple[float, float]:
+        """Total lateral force [N] and yaw moment [N m] of the four tyres (body axes).
+
+        ``lagged``: the relaxed axle slip tangents (front, rear) replacing the axle-centre
+        ones (None: no relaxation).
+        """
         half = 0.5 * self.T
         mu, k2 = self.mu, self.k2
         ux_l = speed - half * r
@@ -247,13 +265,16 @@ class Plant:
         fl, fr, rl, rr = loads
         force = [0.0, 0.0, 0.0, 0.0]
         kf, kr, zf, zr = self.Kf, self.Kr, self.fz0f, self.fz0r
-        for i, (uy, ux, td, fz, k0, fz0) in enumerate((
-                (uy_f, ux_l, tdf, fl, kf, zf), (uy_f, ux_r, tdf, fr, kf, zf),
-                (uy_r, ux_l, tdr, rl, kr, zr), (uy_r, ux_r, tdr, rr, kr, zr))):
+        lag_f = lag_r = 0.0
+        if lagged is not None:
+            centre_f, centre_r = self.axle_slips(vy, r, phi, speed, delta)
+            lag_f, lag_r = lagged[0] - centre_f, lagged[1] - centre_r
+        for i, (uy, ux, td, fz, k0, fz0, lag) in enumerate((
+                (uy_f, ux_l, tdf, fl, kf, zf, lag_f), (uy_f, ux_r, tdf, fr, kf, zf, lag_f),
+                (uy_r, ux_l, tdr, rl, kr, zr, lag_r), (uy_r, ux_r, tdr, rr, kr, zr, lag_r))):
             if fz <= 0.0:
                 continue
-            ta = uy / ux
-            force[i] = fiala_force((ta - td) / (1.0 + ta * td), fz,
+            force[i] = fiala_force(_tan_slip(uy / ux, td) + lag, fz,
                                    load_dependent_stiffness(k0, fz, fz0, k2), mu)
         cf = 1.0 / math.sqrt(1.0 + tdf * tdf)
         sf = tdf * cf
@@ -273,7 +294,7 @@ class Plant:
 
         Updates the lagged loads used by the next evaluation.
         """
-        vy, r, phid, phi, taud, tau, px, py, psi, dist = st
+        vy, r, phid, phi, taud, tau, px, py, psi, dist = st[:10]
         V, Vd = speed_fn(t)
         th, thd = bank_fn(t)
         delta = steer_fn(t, st, V)
@@ -284,11 +305,20 @@ class Plant:
         hr, hu, T = self.hr, self.hu, self.T
         ax = Vd - r * vy
         moving = V >= self.config.standstill_speed
+        sigma = self.config.relaxation_length
+        lag_d: tuple = ()
         if moving:
+            lagged = st[10:12] if sigma > 0.0 else None
             fy, mz = self.tyre_forces(vy, r, phi, V, delta,
-                                      self.wheel_loads(self._z, self._df, ax, pivot))
+                                      self.wheel_loads(self._z, self._df, ax, pivot), lagged)
+            if lagged is not None:
+                rate = V / sigma
+                centre = self.axle_slips(vy, r, phi, V, delta)
+                lag_d = (rate * (centre[0] - lagged[0]), rate * (centre[1] - lagged[1]))
         else:
             fy = mz = 0.0
+            if sigma > 0.0:
+                lag_d = (0.0, 0.0)
         Ms = self.Kphi * phi + self.Cphi * phid
         Vr = V * r
         if pivot == 0:
@@ -356,7 +386,7 @@ class Plant:
         self._z, self._df = z, df
         cpsi, spsi = math.cos(psi), math.sin(psi)
         deriv = (vyd, rd, phidd, phid, taudd, taud, V * cpsi - vy * spsi, V * spsi + vy * cpsi,
-                 r, V)
+                 r, V) + lag_d
         if not want_aux:
             return deriv, None
         loads = self.wheel_loads(z, df, ax, pivot)
@@ -366,13 +396,17 @@ class Plant:
         return deriv, aux
 
     def run(self, manoeuvre: Any, ticks: dict[str, tuple[int, int]],
-            stop_distance: Optional[float] = None) -> tuple[dict[str, list[tuple]], bool, float]:
+            stop_distance: Optional[float] = None, start: Optional[tuple] = None
+            ) -> tuple[dict[str, list[tuple]], bool, float]:
         """Integrate ``manoeuvre`` from rest in roll, straight ahead, at its initial speed.
 
-        ``ticks`` maps a channel name to ``(period_steps, offset_steps)``: the auxiliary values
-        (AUX_FIELDS) are recorded at steps ``k`` with ``k % period == offset``. Integration ends
-        at ``manoeuvre.duration``, at ``stop_distance`` of travel, or at rollover. Returns the
-        records, the rolled-over flag and the final time [s].
+        ``start`` (optional): the state tuple ``(v_y, r, phi', phi, tau', tau, x, y, psi,
+        distance)`` to start from instead (a fork of another run; the pivot follows from the
+        sign of ``tau``). ``ticks`` maps a channel name to ``(period_steps, offset_steps)``:
+        the auxiliary values (AUX_FIELDS) are recorded at steps ``k`` with
+        ``k % period == offset``. Integration ends at ``manoeuvre.duration``, at
+        ``stop_distance`` of travel, or at rollover. Returns the records, the rolled-over flag
+        and the final time [s].
         """
         self.reset()
         dt = self.config.dt
@@ -387,6 +421,14 @@ class Plant:
         phi0 = self.static_roll(th0)
         st = (0.0, 0.0, 0.0, phi0, 0.0, 0.0, x0, y0, 0.0, 0.0)
         pivot = 0
+        if start is not None:
+            st = tuple(float(v) for v in start[:10])
+            pivot = 0 if st[5] == 0.0 else (1 if st[5] > 0.0 else -1)
+        if self.config.relaxation_length > 0.0:  # relaxed slips start at their kinematic values
+            speed0 = max(speed_fn(0.0)[0], self.config.standstill_speed, 1e-3)
+            st = st + self.axle_slips(st[0], st[1], st[3], speed0, steer_fn(0.0, st, speed0))
+        if start is not None:
+            self.derivatives(0.0, st, pivot, speed_fn, bank_fn, steer_fn)  # loads of ``st``
         limit = self.config.rollover_tip_angle
         deriv = self.derivatives
         rolled = False
@@ -433,6 +475,11 @@ class Plant:
             f = k * phi - w * math.sin(phi + bank)
             phi -= f / (k - w * math.cos(phi + bank))
         return phi
+
+
+def _tan_slip(ta: float, td: float) -> float:
+    """tan(atan(ta) - atan(td)): tangent of a slip angle from the velocity and wheel angles."""
+    return (ta - td) / (1.0 + ta * td)
 
 
 def _solve(a: list[list[float]], b: list[float]) -> list[float]:

@@ -499,6 +499,88 @@ def random_normal_driving(duration_s: float, seed: Optional[int] = None) -> Scen
                     build)
 
 
+class SpeedRamp:
+    """Speed rising (or falling) linearly from ``v0`` to ``v1`` [m/s] over ``[t0, t1]`` [s]."""
+
+    def __init__(self, v0: float, v1: float, t0: float, t1: float) -> None:
+        """Speeds [m/s] and ramp times [s], ``t1 > t0``."""
+        self.v0, self.v1, self.t0, self.t1 = float(v0), float(v1), float(t0), float(t1)
+
+    def __call__(self, t: float) -> tuple[float, float]:
+        """Speed [m/s] and its rate [m/s²] at ``t`` [s]."""
+        if t <= self.t0:
+            return self.v0, 0.0
+        if t >= self.t1:
+            return self.v1, 0.0
+        rate = (self.v1 - self.v0) / (self.t1 - self.t0)
+        return self.v0 + rate * (t - self.t0), rate
+
+
+def quasi_steady_turn(radius: float = 70.8, speed_start: float = 30.0 * KMH,
+                      speed_end: float = 55.0 * KMH, ramp_time: float = 40.0,
+                      settle: float = 12.0, hold: float = 5.0,
+                      name: Optional[str] = None) -> Scenario:
+    """Left circle of ``radius`` [m] entered at ``speed_start``, speed ramped slowly.
+
+    The preview driver follows the circle; ``settle`` [s] after the entry the speed rises
+    linearly to ``speed_end`` [m/s] over ``ramp_time`` [s] and is held ``hold`` [s]. With equal
+    speeds it is a steady turn at any radius and speed.
+    """
+    label = name or f"turn_{radius:.0f}m_{speed_start / KMH:.0f}-{speed_end / KMH:.0f}kmh"
+    entry = 2.0 * speed_start
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        t_entry = entry / speed_start
+        speed = SpeedRamp(speed_start, speed_end, t_entry + settle,
+                          t_entry + settle + ramp_time)
+        driver = PreviewDriver(vehicle, TurnPath(radius, entry))
+        return Manoeuvre(label, t_entry + settle + ramp_time + hold, speed, driver,
+                         constant(0.0), start_x=-entry,
+                         info={"radius": radius, "speed_start": speed_start,
+                               "speed_end": speed_end, "entry_distance": entry})
+
+    return Scenario(label, f"{radius:.0f} m left circle, {speed_start / KMH:.0f} -> "
+                           f"{speed_end / KMH:.0f} km/h over {ramp_time:.0f} s", build)
+
+
+def double_lane_change(speed: float, offset: float = 3.6, distance: float = 50.0,
+                       gap: float = 25.0, tail: float = 5.0,
+                       name: Optional[str] = None) -> Scenario:
+    """Two opposite sine lane changes at ``speed`` [m/s], then a driver holding the lane.
+
+    Each is the single lane change's sine (``offset`` [m] over ``distance`` [m]); they are
+    ``gap`` [m] apart.
+    """
+    label = name or f"double_lane_change_{speed / KMH:.0f}"
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        amp = lane_change_amplitude(vehicle, speed, offset, distance, config)
+        period, pause = distance / speed, gap / speed
+        hold = PreviewDriver(vehicle, LinePath(0.0))
+
+        def steer(t: float, st: tuple = (), v: float = 0.0) -> float:
+            u = t - LEAD_IN
+            if u <= 0.0:
+                return 0.0
+            if u < period:
+                return amp * math.sin(2.0 * math.pi * u / period)
+            u -= period + pause
+            if u <= 0.0:
+                return 0.0
+            if u < period:
+                return -amp * math.sin(2.0 * math.pi * u / period)
+            return min(1.0, (u - period) / HANDOVER) * hold(t, st, v)
+
+        return Manoeuvre(label, LEAD_IN + 2.0 * period + pause + tail, constant(speed), steer,
+                         constant(0.0), info={"speed": speed, "amplitude": amp,
+                                              "offset": offset, "distance": distance})
+
+    return Scenario(label, f"{speed / KMH:.0f} km/h double sine lane change, {offset} m over "
+                           f"{distance:.0f} m each, {gap:.0f} m apart", build)
+
+
 def _straight(vehicle: VehicleParams, seed: int = 0,
               config: PlantConfig = PlantConfig()) -> Manoeuvre:
     speed, duration = 80.0 * KMH, 60.0
