@@ -164,7 +164,7 @@ def ahead_rmse(run: dict[str, np.ndarray], result) -> float:
 
 
 #: Most forks per run (a quasi-steady turn's window is long).
-MAX_FORKS = 100
+MAX_FORKS = 50
 #: Mismatched plants: (name, plant vehicle changes (factor per field), plant config changes).
 MISMATCH: tuple[tuple[str, dict[str, float], dict[str, float]], ...] = (
     ("mu 0.6", {}, {"mu": 0.6}), ("mu 1.0", {}, {"mu": 1.0}),
@@ -198,20 +198,32 @@ def oracle_scenarios(preset: str, family: str) -> list:
     except ValueError:
         amplitudes = [math.radians(d) for d in ((14.0, 25.0, 35.0) if family == "nominal"
                                                 else (18.0, 30.0))]
-    turn = (quasi_steady_turn(70.8, 30.0 * KMH, 55.0 * KMH) if preset == "paper_loaded"
-            else quasi_steady_turn(70.8, 40.0 * KMH, 75.0 * KMH))
-    base = [get_scenario("lane_change_80"), double_lane_change(80.0 * KMH), turn]
-    base += [fishhook(amplitude=a, name=f"fishhook_{math.degrees(a):.1f}deg")
+    turn = ((70.8, 30.0 * KMH, 55.0 * KMH) if preset == "paper_loaded"
+            else (70.8, 40.0 * KMH, 75.0 * KMH))
+    base = [("lane_change_80", ()), ("double_lane_change", (80.0 * KMH,)),
+            ("quasi_steady_turn", turn)]
+    base += [("fishhook", (a, 65.0 * KMH, f"fishhook_{math.degrees(a):.1f}deg"))
              for a in amplitudes]
     if family == "nominal":
-        base += [get_scenario("lane_change_120"), get_scenario("ramp_steer"),
-                 quasi_steady_turn(40.0, 30.0 * KMH, 45.0 * KMH, ramp_time=30.0)]
+        base += [("lane_change_120", ()), ("ramp_steer", ()),
+                 ("quasi_steady_turn", (40.0, 30.0 * KMH, 45.0 * KMH, 30.0))]
     return base
+
+
+#: Scenario constructors of the sweep (a job carries the name and arguments: picklable).
+_MAKERS = {"double_lane_change": double_lane_change, "quasi_steady_turn": quasi_steady_turn,
+           "fishhook": lambda a, v, name: fishhook(amplitude=a, speed=v, name=name)}
+
+
+def make_scenario(kind: str, args: tuple):
+    """Return the scenario of a sweep entry."""
+    return _MAKERS[kind](*args) if kind in _MAKERS else get_scenario(kind)
 
 
 def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
     """Simulate one run, run the shipped core and fork the plant (one worker's task)."""
-    preset, family, scenario, factors, plant_changes, period = job
+    preset, family, spec, factors, plant_changes, period = job
+    scenario = make_scenario(*spec)
     configured = PRESETS[preset]
     plant_vehicle = mismatched(configured, factors)
     config = PlantConfig(**plant_changes)
@@ -278,7 +290,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--oracle", action="store_true",
                         help="compare the prediction with the held-steer oracle only")
     parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
-    parser.add_argument("--fork-period", type=float, default=0.1,
+    parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)

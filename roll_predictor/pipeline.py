@@ -33,6 +33,7 @@ from .load_estimation import (
     make_estimator,
     relative_change,
 )
+from .horizon_anchor import HorizonAnchor
 from .prediction import Prediction, PredictionConfig, Predictor
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
@@ -157,6 +158,7 @@ class RollPipeline:
         self.estimator = RollEstimator(vehicle, estimator)
         self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
         self.warning = WarningLogic(warning)
+        self.anchor = HorizonAnchor(self.predictor.axles, prediction.residual_time_constant)
         self._rotation = rotation_matrix(*inputs.imu_rotation)
         self._steer = _Held()
         self._speed = _Held()
@@ -208,6 +210,8 @@ class RollPipeline:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
             self._prediction = None
+            self.anchor = HorizonAnchor(self.predictor.axles,
+                                        self.predictor.config.residual_time_constant)
         if warning is not None:
             self.warning = WarningLogic(warning)
         if inputs is not None:
@@ -224,6 +228,7 @@ class RollPipeline:
         """
         self.resets[reason] += 1
         self.estimator.reset(keep_biases=True)
+        self.anchor.reset()
         self.warning.reset()
         self._last_imu = math.nan
         self._prediction = None
@@ -463,7 +468,13 @@ class RollPipeline:
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
             return last[1].aged(t - last[0], *now)
         moment_std = 0.0 if self.load is None else self.load.roll_moment_std
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now)
+        residual = axles = None
+        if self.predictor.config.friction == "anchored":
+            step = self.predictor.horizon_model(speed).step
+            self.anchor.update(t, x, p, step.speed, delta, step.A, step.B)
+            residual, axles = self.anchor.residual, self.anchor.characteristics()
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now,
+                                      residual, axles)
         self._prediction = (t, pred)
         return pred
 

@@ -33,18 +33,37 @@ horizon as the filter's own one-step uncertainty would. With online load estimat
 uncertain roll moment ``m_s h_s`` adds the filter's extra roll-moment noise at the predicted
 ``a_y + g phi`` of every step (``moment_std`` of :meth:`Predictor.predict`).
 
-Friction limit (``friction = 'brush'``): linear tyres keep building lateral force with steer
-while a real truck's tyres saturate (and cannot exceed ``|a_y| = mu g``), which makes the
-held-steer prediction pessimistic (MODEL.md). The steering along the horizon is therefore
-replaced by its *equivalent* angle: the one whose linear steady state is the steady turn of the
-same truck on brush tyres of friction ``mu`` (:mod:`roll_predictor.steady_cornering`), so the
-linear transient settles where saturating tyres would; ``friction = 'none'`` keeps the plain
-linear prediction.
+Friction limit: linear tyres keep building lateral force with steer while a real truck's
+tyres saturate (and cannot exceed ``|a_y| = mu g``), which makes the held-steer prediction
+pessimistic (MODEL.md).
+
+``friction = 'anchored'`` (default)
+    the single-track-with-roll model is integrated along the horizon with nonlinear axle
+    forces: each axle's brush characteristic is learned from the filter's current tyre-force
+    disturbances (:mod:`roll_predictor.axle_tyres`), so it passes through the force the truck
+    has now and saturates with this truck's grip as the slip grows. The linear part is
+    propagated exactly (the step matrices above, disturbances held over a step) and the axle
+    forces' departure from the linear tyres enters as the disturbances ``d_F, d_M`` at every
+    step (exponential Euler), so the LTR along the horizon is the same output as now. The
+    model residual (``residual``: what moves the filter's estimate that the model does not
+    explain, :mod:`roll_predictor.horizon_anchor`) is held along the horizon as a constant
+    forcing of the model states, so the current state
+    of a steady turn is a fixed point of this horizon: the prediction stays where the truck
+    is. The spread along the horizon is the linear one (``disturbance`` ignored: the
+    disturbances are the axle model's).
+``friction = 'brush'``
+    the steering along the horizon is replaced by its *equivalent* angle: the one whose linear
+    steady state is the steady turn of the same truck on brush tyres of friction ``mu``
+    (:mod:`roll_predictor.steady_cornering`), so the linear transient settles where saturating
+    tyres of the configured friction would;
+``friction = 'none'``
+    the plain linear prediction.
 
 Time to rollover is the first time the predicted mean ``|LTR|`` (or ``|phi|`` with
 ``limit = 'roll'``) reaches the limit, linearly interpolated between steps, ``None`` when it does
 not within the horizon; 0 when the limit is already reached now. The exceedance probability is
-``max_k P(|y_k| >= limit)`` over the per-step Gaussians: a lower bound of the first-passage
+``max_k P(|y_k| >= limit)`` over the per-step Gaussians (:meth:`Prediction.probability_within`
+restricts it to the steps up to a time ahead, for warnings that must mean "soon"): a lower bound of the first-passage
 probability ``P(any k: |y_k| >= limit)`` that is tight when successive steps are strongly
 correlated, as they are here (smooth, low-noise trajectories); the union (Boole) upper bound
 ``sum_k P_k`` would count one excursion once per step and is far too loose to threshold.
@@ -59,19 +78,21 @@ from dataclasses import dataclass, fields, replace
 from typing import Sequence
 
 import numpy as np
+from scipy.linalg import expm
 from scipy.special import ndtr
 
 from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
+from .axle_tyres import Axle, AxleSplit
 from .ranges import check_number
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
 from .vehicle import GRAVITY, VehicleParams
 
 STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
 LIMITS: tuple[str, ...] = ("ltr", "roll")
-FRICTION_MODELS: tuple[str, ...] = ("none", "brush")
+FRICTION_MODELS: tuple[str, ...] = ("none", "brush", "anchored")
 DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
 
@@ -97,9 +118,16 @@ class PredictionConfig:
             users without track geometry).
         ltr_limit: LTR limit of the time to rollover (1 = wheel lift).
         roll_limit: roll-angle limit [rad] of the ``'roll'`` alternative.
-        friction: ``'brush'`` (steer replaced by its brush-tyre equivalent, see the module
-            docstring) or ``'none'`` (plain linear prediction).
-        mu: tyre-road friction coefficient of the friction limit.
+        friction: ``'anchored'`` (nonlinear axle forces learned from the filter's tyre-force
+            disturbances), ``'brush'`` (steer replaced by its brush-tyre equivalent) or
+            ``'none'`` (plain linear prediction); see the module docstring.
+        mu: tyre-road friction coefficient of the friction limit (for ``'anchored'``, the
+            prior of the learned axle grip).
+        mu_spread: log standard deviation of that prior (``'anchored'``): how far the truck's
+            axle grip may be from ``mu`` times the axle load before the filter's tyre forces
+            say so.
+        residual_time_constant: low-pass time constant [s] of the filter's correction rate
+            held along an ``'anchored'`` horizon (:mod:`roll_predictor.horizon_anchor`).
         disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
             along the horizon (see the module docstring).
         speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
@@ -116,8 +144,10 @@ class PredictionConfig:
     limit: str = "ltr"
     ltr_limit: float = 0.9
     roll_limit: float = math.radians(6.0)
-    friction: str = "brush"
+    friction: str = "anchored"
     mu: float = 0.9
+    mu_spread: float = 0.3
+    residual_time_constant: float = 0.5
     disturbance: str = "decay"
     speed_resolution: float = 0.25
     min_speed: float = 3.0
@@ -133,6 +163,8 @@ class PredictionConfig:
         "roll_limit": _num(0.001, 1.0, "rad"),
         "friction": _choice(FRICTION_MODELS),
         "mu": _num(0.05, 2.0, ""),
+        "mu_spread": _num(0.01, 3.0, ""),
+        "residual_time_constant": _num(0.01, 60.0, "s"),
         "disturbance": _choice(DISTURBANCES),
         "speed_resolution": _num(0.001, 5.0, "m/s"),
         "min_speed": _num(0.5, 50.0, "m/s"),
@@ -185,6 +217,8 @@ class Prediction:
         roll_mean: (N+1,) predicted roll angle phi [rad].
         roll_std: (N+1,) its standard deviation [rad].
         steer: (N+1,) road-wheel angle [rad] assumed at ``t`` (after the friction cap).
+        step_probability: (N+1,) ``P(|y_k| >= limit)`` at each horizon time.
+        elapsed: time [s] since the horizon was computed (``t`` is from then).
     """
 
     ltr_now: float
@@ -200,13 +234,26 @@ class Prediction:
     roll_mean: np.ndarray
     roll_std: np.ndarray
     steer: np.ndarray
+    step_probability: np.ndarray
+    elapsed: float = 0.0
 
     def aged(self, elapsed: float, ltr_now: float, ltr_now_std: float) -> "Prediction":
         """Return this prediction ``elapsed`` [s] later with the current LTR (times shifted)."""
         ttr = self.time_to_rollover
         return replace(self, ltr_now=ltr_now, ltr_now_std=ltr_now_std,
                        t_peak=max(0.0, self.t_peak - elapsed),
-                       time_to_rollover=None if ttr is None else max(0.0, ttr - elapsed))
+                       time_to_rollover=None if ttr is None else max(0.0, ttr - elapsed),
+                       elapsed=self.elapsed + elapsed)
+
+    def probability_within(self, ahead: float) -> float:
+        """``max P(|y_k| >= limit)`` over the horizon steps from now to ``ahead`` [s] from now.
+
+        The exceedance probability restricted to "soon" (the critical warning's question);
+        the step at or just past ``ahead`` is included, so a crossing exactly then counts.
+        """
+        lo = int(np.searchsorted(self.t, self.elapsed, side="right")) - 1
+        hi = int(np.searchsorted(self.t, self.elapsed + ahead, side="left"))
+        return float(self.step_probability[max(lo, 0):hi + 1].max())
 
     def ltr_at(self, ahead: float) -> float:
         """Predicted mean LTR ``ahead`` [s] from now (linear interpolation on the horizon)."""
@@ -247,6 +294,10 @@ class HorizonModel:
             :meth:`Predictor.predict` needs, without propagating the full state covariance).
         force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
             acts on (for the uncertainty of the roll moment arm).
+        rows: ``F[:4, :6]`` and ``G[:4]`` of one step as nested tuples of floats (the
+            nonlinear horizon's loop).
+        forcing: (4, 4) ``int_0^step e^(A s) ds`` of the model states: a step's response to
+            a constant forcing of their derivatives (the held model residual).
     """
 
     step: DiscreteModel
@@ -257,6 +308,8 @@ class HorizonModel:
     cornering: CorneringTable
     along: "OutputAlong"
     force_along: "OutputAlong"
+    rows: tuple
+    forcing: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -343,9 +396,15 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     ay, ay_feed = ay_row(step.A, step.B, step.speed)
     ay[PHI] += GRAVITY
     force = LinearOutput(row=ay, feed=ay_feed)
+    rows = (tuple(tuple(float(v) for v in row[:N_DYNAMIC]) for row in f[:4]),
+            tuple(float(v) for v in step.G[:4]))
+    block = np.zeros((2 * n, 2 * n))
+    block[:n, :n], block[:n, n:] = step.A, np.eye(n)
+    forcing_step = expm(block * step.dt)[:4, n:n + 4]
     return HorizonModel(step, powers, responses, noise, ltr, cornering,
                         OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
-                        OutputAlong.project((force,), powers, responses, noise, unit))
+                        OutputAlong.project((force,), powers, responses, noise, unit), rows,
+                        forcing_step)
 
 
 class Predictor:
@@ -369,6 +428,8 @@ class Predictor:
                                          max_entries=max_entries)
         self._models: OrderedDict[float, HorizonModel] = OrderedDict()
         self._last: tuple[float, HorizonModel] | None = None  # (speed asked, its model)
+        self._anchored = config.friction == "anchored"
+        self.axles = AxleSplit(vehicle, config.mu, config.mu_spread)
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
 
@@ -376,7 +437,9 @@ class Predictor:
         # 'ignore' starts them at zero and holds them there: the plain linear model. 'decay'
         # relaxes the current deficit with the filter's time constant (not driven further: the
         # steady state is the friction model's job).
-        mode = "decay" if self.config.disturbance == "decay" else "hold"
+        # 'anchored' holds them over each step: they are the axle model's, set every step.
+        decay = self.config.disturbance == "decay" and not self._anchored
+        mode = "decay" if decay else "hold"
         return dynamic_model(self.vehicle, speed, self.noise, mode, driven=False)
 
     def horizon_model(self, speed: float) -> HorizonModel:
@@ -416,7 +479,8 @@ class Predictor:
         return delta + delta_rate * tau * -np.expm1(-self.t / tau)
 
     def propagate(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
-                  delta_rate: float = 0.0) -> Horizon:
+                  delta_rate: float = 0.0, residual: np.ndarray | None = None,
+                  axles: tuple[Axle, Axle] | None = None) -> Horizon:
         """State mean and covariance along the horizon (vectorised).
 
         Args:
@@ -426,11 +490,16 @@ class Predictor:
             speed: forward speed [m/s], held over the horizon.
             delta: current road-wheel angle [rad] (> 0 left).
             delta_rate: current steering rate [rad/s] (used by ``'extrapolate'``).
+            residual: (4,) the model residual held along an ``'anchored'`` horizon
+                (:mod:`roll_predictor.horizon_anchor`; None: zero).
+            axles: front and rear axle characteristics of an ``'anchored'`` horizon (None:
+                learned from ``x``, ``P`` alone).
         """
         model = self.horizon_model(speed)
-        x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
+        x0, p0 = _dynamic(x, P, self._with_disturbances)
         steer, inputs = self._inputs(model, delta, delta_rate)
-        means = model.powers @ x0 + model.responses @ inputs
+        means = (self._anchored_states(model, x0, p0, steer, inputs, residual, axles)
+                 if self._anchored else model.powers @ x0 + model.responses @ inputs)
         covs = model.powers @ p0 @ model.powers.transpose(0, 2, 1) + model.noise
         return Horizon(self.t, means, covs, steer, inputs)
 
@@ -440,8 +509,59 @@ class Predictor:
         steer = self._effective(self.steering_profile(delta, delta_rate), model)
         return steer, 0.5 * (steer[:-1] + steer[1:])
 
+    @property
+    def _with_disturbances(self) -> bool:
+        return self._anchored or self.config.disturbance != "ignore"
+
+    def _anchored_states(self, model: HorizonModel, x0: np.ndarray, p0: np.ndarray,
+                         steer: np.ndarray, inputs: np.ndarray,
+                         residual: np.ndarray | None, axles: tuple[Axle, Axle] | None
+                         ) -> np.ndarray:
+        """(N+1, 6) states along the horizon with the learned nonlinear axle forces.
+
+        ``x_k+1 = F x_k + G u_k`` with ``d_F, d_M`` of ``x_k`` set from the axle
+        characteristics (see the module docstring); ``d`` of the last step from its state.
+        """
+        front, rear = axles or self.axles.learn(x0, p0, model.step.speed, float(steer[0]))
+        axles = self.axles
+        (f0, f1, f2, f3), g = model.rows
+        lf, lr, kf, kr = axles.lf, axles.lr, axles.kf, axles.kr
+        ef, er, inv_v = axles.ef, axles.er, 1.0 / model.step.speed
+        # brush forces inlined (axle_tyres.brush_axle): the loop is the horizon's cost
+        sf, cf, qf = front.scale, front.grip, kf / (3.0 * front.grip)
+        sr, cr, qr = rear.scale, rear.grip, kr / (3.0 * rear.grip)
+        b, r, pd, ph = (float(v) for v in x0[:4])
+        c0, c1, c2, c3 = (0.0,) * 4 if residual is None else (
+            float(v) for v in model.forcing @ np.asarray(residual, dtype=float)[:4])
+        out = []
+        last = len(inputs)
+        for k, d in enumerate(steer.tolist()):
+            a_f = b + lf * r * inv_v - d - ef * ph
+            a_r = b - lr * r * inv_v - er * ph
+            q = abs(a_f) * qf
+            df = kf * a_f * (1.0 - sf * (1.0 - q + q * q / 3.0)) if q < 1.0 else (
+                kf * a_f - sf * cf if a_f > 0.0 else kf * a_f + sf * cf)
+            q = abs(a_r) * qr
+            dr = kr * a_r * (1.0 - sr * (1.0 - q + q * q / 3.0)) if q < 1.0 else (
+                kr * a_r - sr * cr if a_r > 0.0 else kr * a_r + sr * cr)
+            dF, dM = df + dr, lf * df - lr * dr
+            out.append((b, r, pd, ph, dF, dM))
+            if k == last:
+                break
+            u = inputs[k]
+            b, r, pd, ph = (
+                f0[0] * b + f0[1] * r + f0[2] * pd + f0[3] * ph + f0[4] * dF + f0[5] * dM
+                + g[0] * u + c0,
+                f1[0] * b + f1[1] * r + f1[2] * pd + f1[3] * ph + f1[4] * dF + f1[5] * dM
+                + g[1] * u + c1,
+                f2[0] * b + f2[1] * r + f2[2] * pd + f2[3] * ph + f2[4] * dF + f2[5] * dM
+                + g[2] * u + c2,
+                f3[0] * b + f3[1] * r + f3[2] * pd + f3[3] * ph + f3[4] * dF + f3[5] * dM
+                + g[3] * u + c3)
+        return np.array(out)
+
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
-        if self.config.friction == "none":
+        if self.config.friction in ("none", "anchored"):
             return steer
         return equivalent_steer(model.cornering, steer)
 
@@ -452,7 +572,9 @@ class Predictor:
 
     def predict(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
                 delta_rate: float = 0.0, moment_std: float = 0.0,
-                now: tuple[float, float] | None = None) -> Prediction:
+                now: tuple[float, float] | None = None,
+                residual: np.ndarray | None = None,
+                axles: tuple[Axle, Axle] | None = None) -> Prediction:
         """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`).
 
         ``moment_std`` [kg m]: standard deviation of the roll moment ``m_s h_s`` (online load
@@ -460,27 +582,34 @@ class Predictor:
         (:func:`roll_predictor.estimator.roll_moment_noise_psd`) at the predicted
         ``a_y + g phi`` of every step, so the LTR and roll spread, and with them the
         exceedance probability, grow with the uncertainty of the load. 0: none.
-        ``now`` is :meth:`ltr_now` of the same arguments when the caller has it already.
+        ``now`` is :meth:`ltr_now` of the same arguments when the caller has it already;
+        ``residual`` and ``axles`` as in :meth:`propagate`.
         """
         model = self.horizon_model(speed)
-        x0, p0 = _dynamic(x, P, self.config.disturbance != "ignore")
+        x0, p0 = _dynamic(x, P, self._with_disturbances)
         steer, inputs = self._inputs(model, delta, delta_rate)
         psd = self._moment_psd(model, x0, inputs, steer, moment_std)
         (ltr_mean, roll_mean), (ltr_std, roll_std) = model.along.along(x0, p0, inputs, steer,
                                                                         psd)
+        if self._anchored:
+            states = self._anchored_states(model, x0, p0, steer, inputs, residual, axles)
+            ltr_mean = states @ model.ltr.row + model.ltr.feed * steer
+            roll_mean = states[:, PHI]
         if self.config.limit == "ltr":
             risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
         else:
             risk_mean, risk_std, limit = roll_mean, roll_std, self.config.roll_limit
         peak = int(np.argmax(np.abs(ltr_mean)))
         now, now_std = now or self.ltr_now(x, P, speed, delta)
+        step_probability = exceedance_steps(risk_mean, risk_std, limit)
         return Prediction(
             ltr_now=now, ltr_now_std=now_std,
             ltr_peak=float(ltr_mean[peak]), t_peak=float(self.t[peak]),
             time_to_rollover=first_crossing(self.t, np.abs(risk_mean), limit),
-            exceedance_probability=exceedance_probability(risk_mean, risk_std, limit),
+            exceedance_probability=float(step_probability.max()),
             limit=self.config.limit, t=self.t, ltr_mean=ltr_mean, ltr_std=ltr_std,
-            roll_mean=roll_mean, roll_std=roll_std, steer=steer)
+            roll_mean=roll_mean, roll_std=roll_std, steer=steer,
+            step_probability=step_probability)
 
 
     def _moment_psd(self, model: HorizonModel, x0: np.ndarray, inputs: np.ndarray,
@@ -525,6 +654,11 @@ def exceedance_probability(mean: np.ndarray, std: np.ndarray, limit: float) -> f
 
     A zero standard deviation gives 0 or 1 (the mean's side of the limit).
     """
+    return float(exceedance_steps(mean, std, limit).max())
+
+
+def exceedance_steps(mean: np.ndarray, std: np.ndarray, limit: float) -> np.ndarray:
+    """``P(|y_k| >= limit)`` per step for Gaussian ``y_k ~ N(mean_k, std_k²)``, in [0, 1]."""
     mean = np.asarray(mean, dtype=float)
     std = np.asarray(std, dtype=float)
     spread = std.min() > 0.0  # the usual case: no zero divisions, no mask
@@ -532,4 +666,4 @@ def exceedance_probability(mean: np.ndarray, std: np.ndarray, limit: float) -> f
         prob = ndtr((mean - limit) / std) + ndtr((-limit - mean) / std)
     if not spread:
         prob = np.where(std > 0.0, prob, (np.abs(mean) >= limit).astype(float))
-    return min(max(float(prob.max()), 0.0), 1.0)
+    return np.clip(prob, 0.0, 1.0)

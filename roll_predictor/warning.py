@@ -2,7 +2,9 @@
 
 Levels: 0 none, 1 caution, 2 critical. A level's *raise* condition is met when the predicted
 time to rollover is at most that level's time threshold or the exceedance probability is at
-least its probability threshold. Its *keep* condition is the same with the thresholds relaxed by
+least its probability threshold. Critical means soon: its probability is that of a crossing
+within its time threshold (:meth:`prediction.Prediction.probability_within`), whereas caution
+may use the whole horizon. Its *keep* condition is the same with the thresholds relaxed by
 the hysteresis (time threshold + ``time_hysteresis``, probability threshold -
 ``probability_hysteresis``). A level is entered immediately when its raise condition is met and
 is left only after its keep condition has been false for ``hold_time`` seconds without a break,
@@ -33,6 +35,9 @@ class Risk(Protocol):
 
     time_to_rollover: float | None
     exceedance_probability: float
+
+    def probability_within(self, ahead: float) -> float:
+        """Exceedance probability over the next ``ahead`` seconds."""
 
 
 _RANGES = {
@@ -91,17 +96,24 @@ class WarningConfig:
         return self.caution_time, self.caution_probability
 
 
-def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: float) -> bool:
+def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: float,
+            soon: bool = False) -> bool:
     """Whether ``risk`` meets a (time, probability) threshold pair; None is no risk.
 
-    A probability threshold of 1 or more never triggers on its own (disabled).
+    ``soon``: the probability is that of a crossing within ``time_threshold`` (else within
+    the whole horizon). A probability threshold of 1 or more never triggers on its own
+    (disabled).
     """
     if risk is None:
         return False
     ttr = risk.time_to_rollover
     if ttr is not None and ttr <= time_threshold:
         return True
-    return probability_threshold < 1.0 and risk.exceedance_probability >= probability_threshold
+    if probability_threshold >= 1.0:
+        return False
+    probability = (risk.probability_within(time_threshold) if soon
+                   else risk.exceedance_probability)
+    return probability >= probability_threshold
 
 
 class WarningLogic:
@@ -121,13 +133,14 @@ class WarningLogic:
 
     def raise_condition(self, level: int, risk: Risk | None) -> bool:
         """Whether ``risk`` alone justifies entering ``level``."""
-        return exceeds(risk, *self.config.thresholds(level))
+        return exceeds(risk, *self.config.thresholds(level), soon=level == CRITICAL)
 
     def keep_condition(self, level: int, risk: Risk | None) -> bool:
         """Whether ``risk`` justifies staying at ``level`` (hysteresis-relaxed thresholds)."""
         time_threshold, probability_threshold = self.config.thresholds(level)
         return exceeds(risk, time_threshold + self.config.time_hysteresis,
-                       probability_threshold - self.config.probability_hysteresis)
+                       probability_threshold - self.config.probability_hysteresis,
+                       soon=level == CRITICAL)
 
     def update(self, t: float, prediction: Risk | None) -> int:
         """Return the level at message time ``t`` [s] for ``prediction`` (None: no risk).

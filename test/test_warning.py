@@ -14,8 +14,15 @@ CFG = WarningConfig(caution_time=2.0, critical_time=1.0, caution_probability=0.5
 
 @dataclass
 class Risk:
+    """A risk whose probability is all near (``probability_within`` any time: the whole)."""
+
     time_to_rollover: float | None = None
     exceedance_probability: float = 0.0
+    probability_soon: float | None = None  # probability within the critical time, if less
+
+    def probability_within(self, ahead: float) -> float:
+        soon = self.probability_soon
+        return self.exceedance_probability if soon is None else soon
 
 
 def _run(logic, samples, dt=0.01, t0=0.0):
@@ -148,3 +155,10 @@ def test_config_ordering():
 def test_probability_one_disables():
     cfg = WarningConfig(caution_probability=1.0, critical_probability=1.0)
     assert WarningLogic(cfg).update(0.0, Risk(None, 1.0)) == NONE
+
+
+def test_critical_means_soon_a_probable_crossing_far_ahead_is_caution():
+    # Crossing probable within the horizon (p = 0.99) but 2.6 s away, unlikely within 1 s.
+    far = Risk(2.6, 0.99, probability_soon=0.2)
+    assert WarningLogic(CFG).update(0.0, far) == CAUTION
+    assert WarningLogic(CFG).update(0.0, Risk(2.6, 0.99, probability_soon=0.95)) == CRITICAL
