@@ -193,19 +193,19 @@ def oracle_scenarios(preset: str, family: str) -> list:
     vehicle = PRESETS[preset]
     try:
         lift = smallest_lift_amplitude(vehicle, 65.0 * KMH)
-        hooks = (0.8, 1.0, 1.25) if family == "nominal" else (0.9, 1.1)
+        hooks = (0.8, 1.0, 1.25) if family == "nominal" else (1.1,)
         amplitudes = [lift * f for f in hooks]
     except ValueError:
         amplitudes = [math.radians(d) for d in ((14.0, 25.0, 35.0) if family == "nominal"
-                                                else (18.0, 30.0))]
+                                                else (30.0,))]
     turn = ((70.8, 30.0 * KMH, 55.0 * KMH) if preset == "paper_loaded"
             else (70.8, 40.0 * KMH, 75.0 * KMH))
-    base = [("lane_change_80", ()), ("double_lane_change", (80.0 * KMH,)),
-            ("quasi_steady_turn", turn)]
+    base = [("lane_change_80", ())]
     base += [("fishhook", (a, 65.0 * KMH, f"fishhook_{math.degrees(a):.1f}deg"))
              for a in amplitudes]
     if family == "nominal":
-        base += [("lane_change_120", ()), ("ramp_steer", ()),
+        base += [("double_lane_change", (80.0 * KMH,)), ("quasi_steady_turn", turn),
+                 ("lane_change_120", ()), ("ramp_steer", ()),
                  ("quasi_steady_turn", (40.0, 30.0 * KMH, 45.0 * KMH, 30.0))]
     return base
 

@@ -9,12 +9,20 @@ that reproduces both, with ``L = l_f + l_r``)::
 each axle's force *now* is ``F = -2 K alpha + dF`` at its slip angle ``alpha`` [rad]
 (MODEL.md: ``alpha_f = beta + l_f r / V - delta - eps_f phi``, ``alpha_r = beta - l_r r / V -
 eps_r phi``; two tyres of stiffness ``K`` per axle). Along a prediction horizon the slip moves,
-so the deficit must move with it: an axle is described by a brush (Fiala) characteristic of
-small-slip stiffness ``2 K`` and grip ``C`` [N] (the most lateral force it can carry),
+so the deficit must move with it: an axle is a pair of brush (Fiala) tyres of small-slip
+stiffness ``K`` each at the static load and grip ``C`` [N] together (the most lateral force
+the axle can carry), whose loads ``(1 +- l) F_z0`` follow the load transfer ratio ``l`` and whose
+stiffness is load-degressive, ``K_i = K x_i (1 - k2 (x_i - 1))``, ``x_i = z (1 +- l)``
+(``k2 = load_degression``; ``z`` the axle's load over its static one, from the longitudinal
+transfer ``m a_x h_cg / L`` of ``a_x = -r v_y = -r beta V``, the body-axis acceleration of a
+side-slipping truck at held speed, which unloads the front axle in a turn)::
 
-    q = 2 K |alpha| / (3 C),  F = -2 K alpha (1 - q + q^2 / 3)   (q < 1),  -C sign(alpha) else,
+    q_i = 2 K (1 - k2 (x_i - 1)) |alpha| / (3 C),
+    F = -sign(alpha) C / 2 sum_i x_i (1 - (1 - min(q_i, 1))^3),   (C at the static load)
 
-times a scale ``s`` [-]. ``C`` is learned from the force now: the maximum a posteriori grip
+times a scale ``s`` [-]. At ``l = 0`` this is one brush of stiffness ``2 K`` and grip ``C``;
+as the load moves outwards the inner tyre saturates first and the pair loses stiffness,
+which is what limits a truck's held-steer load transfer well before ``mu g``. ``C`` is learned from the force now: the maximum a posteriori grip
 under a log-normal prior around the configured ``mu`` times the axle's static load (spread
 ``mu_spread``) and a Gaussian force measurement of the filter's own variance of that force
 (slip and disturbance together: the filter knows their sum far better than either); where
@@ -36,53 +44,61 @@ import numpy as np
 from .estimator import DIST_F, DIST_M
 from .vehicle import GRAVITY, VehicleParams
 
-#: Grid of the grip search: log of C / C_prior (grip 0.3 to 2 times the prior).
-_LOG_GRID = np.linspace(math.log(0.3), math.log(2.0), 41)
+#: Grid of the grip search: log of C / C_prior (grip 0.3 to 1.3 times the prior). Capped
+#: above: while a transient builds slip faster than the filter's disturbances follow, the
+#: force now looks unsaturated and would otherwise be read as more grip than the road has.
+_LOG_GRID = np.linspace(math.log(0.3), math.log(1.3), 41)
 #: Range of the residual scale.
 SCALE_RANGE = (0.5, 2.0)
 
 
-def brush_axle(alpha: float, stiffness: float, grip: float) -> float:
-    """Lateral force [N] of an axle: brush curve, small-slip ``stiffness`` [N/rad], ``grip`` [N]."""
-    linear = stiffness * alpha
-    q = abs(linear) / (3.0 * grip)
-    if q >= 1.0:
-        return -grip if alpha > 0.0 else grip
-    return -linear * (1.0 - q + q * q / 3.0)
+def pair_force(alpha: float, stiffness: float, grip: float, ltr: float, k2: float,
+               load: float = 1.0) -> float:
+    """Lateral force [N] of an axle (module docstring) at slip ``alpha`` [rad].
+
+    ``stiffness`` [N/rad]: the axle's small-slip stiffness ``2 K`` at the static load;
+    ``grip`` [N] at the static load; ``ltr``: the axle's load transfer ratio; ``k2``: load
+    degression; ``load``: the axle's load over its static load (longitudinal transfer).
+    """
+    return float(_pair_grid(alpha, stiffness, np.array([grip]), ltr, k2, load)[0])
 
 
-def _brush_grid(alpha: float, stiffness: float, grips: np.ndarray) -> np.ndarray:
-    linear = stiffness * alpha
-    q = np.minimum(abs(linear) / (3.0 * grips), 1.0)
-    return -np.sign(alpha) * grips * (1.0 - (1.0 - q) ** 3)
+def _pair_grid(alpha: float, stiffness: float, grips: np.ndarray, ltr: float, k2: float,
+               load: float = 1.0) -> np.ndarray:
+    share = min(abs(ltr), 1.0)
+    base = stiffness * abs(alpha) / (3.0 * grips)
+    total = np.zeros_like(grips)
+    for x in (load * (1.0 + share), load * (1.0 - share)):
+        q = np.minimum(base * max(1.0 - k2 * (x - 1.0), 0.0), 1.0)
+        total += x * (1.0 - (1.0 - q) ** 3)
+    return -np.sign(alpha) * 0.5 * grips * total
 
 
 @dataclass(frozen=True)
 class Axle:
-    """An axle's effective characteristic ``F(alpha) = scale * brush(alpha; stiffness, grip)``."""
+    """An axle's effective characteristic ``F = scale * pair_force(alpha; stiffness, grip)``."""
 
     stiffness: float
     grip: float
     scale: float
 
-    def force(self, alpha: float) -> float:
-        """Lateral force [N] at slip angle ``alpha`` [rad]."""
-        return self.scale * brush_axle(alpha, self.stiffness, self.grip)
-
 
 def learn_axle(alpha: float, force: float, force_var: float, stiffness: float,
-               prior_grip: float, spread: float) -> Axle:
+               prior_grip: float, spread: float, ltr: float, k2: float, load: float = 1.0
+               ) -> Axle:
     """Axle characteristic through the measured ``force`` [N] at slip ``alpha`` [rad].
 
     ``force_var`` [N²]: variance of the measured force; ``prior_grip`` [N] and ``spread``
     (log standard deviation) the prior on the grip; ``stiffness`` [N/rad] the configured
-    small-slip stiffness of the axle (see the module docstring).
+    small-slip stiffness of the axle; ``ltr`` the current load transfer ratio and ``k2`` the
+    load degression, ``load`` the axle's relative load (see the module docstring).
     """
     var = max(force_var, 1.0)
     grips = prior_grip * np.exp(_LOG_GRID)
-    cost = (_brush_grid(alpha, stiffness, grips) - force) ** 2 / var + (_LOG_GRID / spread) ** 2
-    grip = float(grips[int(np.argmin(cost))])
-    model = brush_axle(alpha, stiffness, grip)
+    model_forces = _pair_grid(alpha, stiffness, grips, ltr, k2, load)
+    cost = (model_forces - force) ** 2 / var + (_LOG_GRID / spread) ** 2
+    best = int(np.argmin(cost))
+    grip, model = float(grips[best]), float(model_forces[best])
     scale = 1.0 + (force - model) * model / (model * model + var)
     return Axle(stiffness, grip, min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1]))
 
@@ -90,8 +106,9 @@ def learn_axle(alpha: float, force: float, force_var: float, stiffness: float,
 class AxleSplit:
     """Axle geometry of one vehicle: slips, linear forces and the disturbance split."""
 
-    def __init__(self, vehicle: VehicleParams, mu: float, spread: float) -> None:
-        """``mu``: configured friction; ``spread``: log standard deviation of the grip prior."""
+    def __init__(self, vehicle: VehicleParams, mu: float, spread: float, k2: float) -> None:
+        """``mu``: configured friction; ``spread``: log standard deviation of the grip prior;
+        ``k2``: load degression of the tyres' stiffness."""
         v = vehicle
         self.lf, self.lr = v.cg_to_front_axle, v.cg_to_rear_axle
         self.wheelbase = self.lf + self.lr
@@ -100,6 +117,11 @@ class AxleSplit:
         load = v.mass * GRAVITY / self.wheelbase
         self.grip_f, self.grip_r = mu * load * self.lr, mu * load * self.lf
         self.spread = spread
+        self.k2 = k2
+        # a_x [m/s²] -> relative load change of the front and rear axle (rear: +)
+        h_cg = v.sprung_mass * (v.roll_center_height + v.roll_moment_arm) / v.mass
+        self.pitch_f = h_cg / (GRAVITY * self.lr)
+        self.pitch_r = h_cg / (GRAVITY * self.lf)
         # d_F, d_M -> front, rear axle force rows
         self.split = np.array([[self.lr, 1.0], [self.lf, -1.0]]) / self.wheelbase
 
@@ -109,10 +131,15 @@ class AxleSplit:
         return (beta + self.lf * r / speed - delta - self.ef * phi,
                 beta - self.lr * r / speed - self.er * phi)
 
-    def learn(self, x: np.ndarray, p: np.ndarray, speed: float, delta: float
+    def learn(self, x: np.ndarray, p: np.ndarray, speed: float, delta: float, ltr: float
               ) -> tuple[Axle, Axle]:
-        """Front and rear characteristics from the estimate ``x`` (6,) and covariance ``p``."""
+        """Front and rear characteristics from the estimate ``x`` (6,) and covariance ``p``.
+
+        ``ltr``: the current load transfer ratio (both axles carry it, as with a roll
+        stiffness split in proportion to the static axle loads).
+        """
         a_f, a_r = self.slips(x[0], x[1], x[3], speed, delta)
+        a_x = -x[1] * x[0] * speed
         d_f, d_r = self.split @ x[DIST_F:DIST_M + 1]
         # the measured axle force -2 K alpha + dF: gradients over [beta, r, phi_dot, phi, d]
         rows = np.zeros((2, 6))
@@ -120,12 +147,7 @@ class AxleSplit:
         rows[1, :4] = -self.kr * np.array([1.0, -self.lr / speed, 0.0, -self.er])
         rows[:, DIST_F:DIST_M + 1] = self.split
         var_f, var_r = np.einsum("ij,jk,ik->i", rows, p[:6, :6], rows)
-        return (learn_axle(a_f, -self.kf * a_f + d_f, var_f, self.kf, self.grip_f, self.spread),
-                learn_axle(a_r, -self.kr * a_r + d_r, var_r, self.kr, self.grip_r, self.spread))
-
-    def disturbances(self, f_f: float, f_r: float, a_f: float, a_r: float
-                     ) -> tuple[float, float]:
-        """``(d_F, d_M)`` of axle forces ``f_f``, ``f_r`` [N] at slips ``a_f``, ``a_r`` [rad]."""
-        df = f_f + self.kf * a_f
-        dr = f_r + self.kr * a_r
-        return df + dr, self.lf * df - self.lr * dr
+        return (learn_axle(a_f, -self.kf * a_f + d_f, var_f, self.kf, self.grip_f, self.spread,
+                           ltr, self.k2, 1.0 - self.pitch_f * a_x),
+                learn_axle(a_r, -self.kr * a_r + d_r, var_r, self.kr, self.grip_r, self.spread,
+                           ltr, self.k2, 1.0 + self.pitch_r * a_x))

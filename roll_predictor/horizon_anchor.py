@@ -53,14 +53,14 @@ class HorizonAnchor:
         self._params: np.ndarray | None = None  # log grip, scale (front, rear)
 
     def update(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float,
-               a: np.ndarray, b: np.ndarray) -> None:
+               a: np.ndarray, b: np.ndarray, ltr: float) -> None:
         """Learn from the estimate ``x`` (6,), ``p`` (6x6) at ``t`` [s].
 
         ``a`` (6x6), ``b`` (6,): the horizon's continuous model at ``speed`` [m/s];
-        ``delta`` [rad] the steer.
+        ``delta`` [rad] the steer; ``ltr`` the current load transfer ratio.
         """
         f = a[:N_MODEL] @ x + b[:N_MODEL] * delta
-        front, rear = self.axles.learn(x, p, speed, delta)
+        front, rear = self.axles.learn(x, p, speed, delta, ltr)
         params = np.array([math.log(front.grip), front.scale, math.log(rear.grip), rear.scale])
         last = self._last
         self._last = (t, x[:N_MODEL].copy(), f)

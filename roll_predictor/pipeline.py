@@ -25,6 +25,7 @@ from typing import Mapping
 import numpy as np
 
 from .estimator import EstimatorConfig, RollEstimator, roll_moment_noise_psd
+from .horizon_anchor import HorizonAnchor
 from .load_estimation import (
     FilterHistory,
     LoadEstimationConfig,
@@ -33,7 +34,6 @@ from .load_estimation import (
     make_estimator,
     relative_change,
 )
-from .horizon_anchor import HorizonAnchor
 from .prediction import Prediction, PredictionConfig, Predictor
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
@@ -471,7 +471,7 @@ class RollPipeline:
         residual = axles = None
         if self.predictor.config.friction == "anchored":
             step = self.predictor.horizon_model(speed).step
-            self.anchor.update(t, x, p, step.speed, delta, step.A, step.B)
+            self.anchor.update(t, x, p, step.speed, delta, step.A, step.B, now[0])
             residual, axles = self.anchor.residual, self.anchor.characteristics()
         pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now,
                                       residual, axles)

@@ -62,8 +62,8 @@ pessimistic (MODEL.md).
 Time to rollover is the first time the predicted mean ``|LTR|`` (or ``|phi|`` with
 ``limit = 'roll'``) reaches the limit, linearly interpolated between steps, ``None`` when it does
 not within the horizon; 0 when the limit is already reached now. The exceedance probability is
-``max_k P(|y_k| >= limit)`` over the per-step Gaussians (:meth:`Prediction.probability_within`
-restricts it to the steps up to a time ahead, for warnings that must mean "soon"): a lower bound of the first-passage
+``max_k P(|y_k| >= limit)`` over the per-step Gaussians (restricted to the steps up to a time
+ahead by :meth:`Prediction.probability_within`, for warnings that must mean "soon"): a lower bound of the first-passage
 probability ``P(any k: |y_k| >= limit)`` that is tight when successive steps are strongly
 correlated, as they are here (smooth, low-noise trajectories); the union (Boole) upper bound
 ``sum_k P_k`` would count one excursion once per step and is far too loose to threshold.
@@ -81,11 +81,11 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.special import ndtr
 
+from .axle_tyres import Axle, AxleSplit
 from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
-from .axle_tyres import Axle, AxleSplit
 from .ranges import check_number
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
 from .vehicle import GRAVITY, VehicleParams
@@ -128,6 +128,10 @@ class PredictionConfig:
             say so.
         residual_time_constant: low-pass time constant [s] of the filter's correction rate
             held along an ``'anchored'`` horizon (:mod:`roll_predictor.horizon_anchor`).
+        load_degression: ``k2`` of the tyres' load-degressive stiffness
+            ``K(F_z) = K x (1 - k2 (x - 1))``, ``x = F_z / F_z0``, along an ``'anchored'``
+            horizon (:mod:`roll_predictor.axle_tyres`): how much axle stiffness the load
+            transfer costs (typical truck tyres 0.1-0.3).
         disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
             along the horizon (see the module docstring).
         speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
@@ -148,6 +152,7 @@ class PredictionConfig:
     mu: float = 0.9
     mu_spread: float = 0.3
     residual_time_constant: float = 0.5
+    load_degression: float = 0.2
     disturbance: str = "decay"
     speed_resolution: float = 0.25
     min_speed: float = 3.0
@@ -165,6 +170,7 @@ class PredictionConfig:
         "mu": _num(0.05, 2.0, ""),
         "mu_spread": _num(0.01, 3.0, ""),
         "residual_time_constant": _num(0.01, 60.0, "s"),
+        "load_degression": _num(0.0, 0.5, ""),
         "disturbance": _choice(DISTURBANCES),
         "speed_resolution": _num(0.001, 5.0, "m/s"),
         "min_speed": _num(0.5, 50.0, "m/s"),
@@ -429,7 +435,7 @@ class Predictor:
         self._models: OrderedDict[float, HorizonModel] = OrderedDict()
         self._last: tuple[float, HorizonModel] | None = None  # (speed asked, its model)
         self._anchored = config.friction == "anchored"
-        self.axles = AxleSplit(vehicle, config.mu, config.mu_spread)
+        self.axles = AxleSplit(vehicle, config.mu, config.mu_spread, config.load_degression)
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
 
@@ -522,14 +528,18 @@ class Predictor:
         ``x_k+1 = F x_k + G u_k`` with ``d_F, d_M`` of ``x_k`` set from the axle
         characteristics (see the module docstring); ``d`` of the last step from its state.
         """
-        front, rear = axles or self.axles.learn(x0, p0, model.step.speed, float(steer[0]))
+        ltr_row, ltr_feed = model.ltr.row, model.ltr.feed
+        ltr = float(ltr_row @ x0 + ltr_feed * steer[0])
+        front, rear = axles or self.axles.learn(x0, p0, model.step.speed, float(steer[0]), ltr)
         axles = self.axles
         (f0, f1, f2, f3), g = model.rows
-        lf, lr, kf, kr = axles.lf, axles.lr, axles.kf, axles.kr
+        lf, lr, kf, kr, k2 = axles.lf, axles.lr, axles.kf, axles.kr, axles.k2
+        pitch_f, pitch_r, speed = axles.pitch_f, axles.pitch_r, model.step.speed
         ef, er, inv_v = axles.ef, axles.er, 1.0 / model.step.speed
-        # brush forces inlined (axle_tyres.brush_axle): the loop is the horizon's cost
-        sf, cf, qf = front.scale, front.grip, kf / (3.0 * front.grip)
-        sr, cr, qr = rear.scale, rear.grip, kr / (3.0 * rear.grip)
+        # pair forces inlined (axle_tyres.pair_force): the loop is the horizon's cost
+        hf, qf = 0.5 * front.scale * front.grip, kf / (3.0 * front.grip)
+        hr, qr = 0.5 * rear.scale * rear.grip, kr / (3.0 * rear.grip)
+        w0, w1, w2, w3, w4, w5 = (float(v) for v in ltr_row)
         b, r, pd, ph = (float(v) for v in x0[:4])
         c0, c1, c2, c3 = (0.0,) * 4 if residual is None else (
             float(v) for v in model.forcing @ np.asarray(residual, dtype=float)[:4])
@@ -538,14 +548,25 @@ class Predictor:
         for k, d in enumerate(steer.tolist()):
             a_f = b + lf * r * inv_v - d - ef * ph
             a_r = b - lr * r * inv_v - er * ph
+            share = min(abs(ltr), 1.0)
+            a_x = -r * b * speed
+            z = 1.0 - pitch_f * a_x
+            x1, x2 = z * (1.0 + share), z * (1.0 - share)
             q = abs(a_f) * qf
-            df = kf * a_f * (1.0 - sf * (1.0 - q + q * q / 3.0)) if q < 1.0 else (
-                kf * a_f - sf * cf if a_f > 0.0 else kf * a_f + sf * cf)
+            q1 = 1.0 - min(q * max(1.0 - k2 * (x1 - 1.0), 0.0), 1.0)
+            q2 = 1.0 - min(q * max(1.0 - k2 * (x2 - 1.0), 0.0), 1.0)
+            pair = hf * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
+            df = kf * a_f - pair if a_f > 0.0 else kf * a_f + pair
+            z = 1.0 + pitch_r * a_x
+            x1, x2 = z * (1.0 + share), z * (1.0 - share)
             q = abs(a_r) * qr
-            dr = kr * a_r * (1.0 - sr * (1.0 - q + q * q / 3.0)) if q < 1.0 else (
-                kr * a_r - sr * cr if a_r > 0.0 else kr * a_r + sr * cr)
+            q1 = 1.0 - min(q * max(1.0 - k2 * (x1 - 1.0), 0.0), 1.0)
+            q2 = 1.0 - min(q * max(1.0 - k2 * (x2 - 1.0), 0.0), 1.0)
+            pair = hr * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
+            dr = kr * a_r - pair if a_r > 0.0 else kr * a_r + pair
             dF, dM = df + dr, lf * df - lr * dr
             out.append((b, r, pd, ph, dF, dM))
+            ltr = w0 * b + w1 * r + w2 * pd + w3 * ph + w4 * dF + w5 * dM + ltr_feed * d
             if k == last:
                 break
             u = inputs[k]

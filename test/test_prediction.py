@@ -37,7 +37,9 @@ def _loop(predictor, x, p, speed, inputs):
 @pytest.mark.parametrize("steering, disturbance", [
     ("hold", "hold"), ("extrapolate", "hold"), ("hold", "decay"), ("hold", "ignore")])
 def test_vectorised_equals_loop(steering, disturbance):
-    predictor = Predictor(LOADED, PredictionConfig(steering=steering, disturbance=disturbance))
+    # the linear horizon's machinery (the 'anchored' default shares its spread, not its mean)
+    predictor = Predictor(LOADED, PredictionConfig(steering=steering, disturbance=disturbance,
+                                                   friction="brush"))
     hz = predictor.propagate(X6, P6, SPEED, 0.04, delta_rate=0.1)
     x0, p0 = X6.copy(), P6.copy()
     if disturbance == "ignore":
@@ -232,7 +234,8 @@ def test_roll_moment_uncertainty_equals_the_loop_with_extra_noise():
     from roll_predictor.estimator import roll_forcing, roll_moment_noise_psd
     from roll_predictor.model import ay_row
     from roll_predictor.vehicle import GRAVITY
-    predictor, std, delta = Predictor(LOADED), 800.0, 0.04
+    # the linear horizon's spread, checked on its own mean ('brush')
+    predictor, std, delta = Predictor(LOADED, PredictionConfig(friction="brush")), 800.0, 0.04
     pred = predictor.predict(X6, P6, SPEED, delta, moment_std=std)
     hz = predictor.propagate(X6, P6, SPEED, delta)
     step = predictor.horizon_model(SPEED).step
