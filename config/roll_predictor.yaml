@@ -105,10 +105,16 @@
       ltr_limit: 0.9
       # roll-angle limit of the 'roll' alternative; [0.001, 1] rad
       roll_limit: 0.10471975511965978
-      # 'brush' (steer replaced by its brush-tyre equivalent, see the module docstring) or 'none' (plain linear prediction); none | brush
-      friction: brush
-      # tyre-road friction coefficient of the friction limit; [0.05, 2]
+      # 'anchored' (nonlinear axle forces learned from the filter's tyre-force disturbances), 'brush' (steer replaced by its brush-tyre equivalent) or 'none' (plain linear prediction); see the module docstring; none | brush | anchored
+      friction: anchored
+      # tyre-road friction coefficient of the friction limit (for 'anchored', the prior of the learned axle grip); [0.05, 2]
       mu: 0.9
+      # log standard deviation of that prior ('anchored'): how far the truck's axle grip may be from mu times the axle load before the filter's tyre forces say so; [0.01, 3]
+      mu_spread: 0.3
+      # low-pass time constant of the model residual and the learned axle characteristics of an 'anchored' horizon (:mod:`roll_predictor.horizon_anchor`); [0.01, 60] s
+      residual_time_constant: 0.5
+      # k2 of the tyres' load-degressive stiffness K(F_z) = K x (1 - k2 (x - 1)), x = F_z / F_z0, along an 'anchored' horizon (:mod:`roll_predictor.axle_tyres`): how much axle stiffness the load transfer costs (typical truck tyres 0.1-0.3); [0, 0.5]
+      load_degression: 0.2
       # 'hold', 'decay' or 'ignore': the tyre-force disturbance states along the horizon (see the module docstring); hold | decay | ignore
       disturbance: decay
       # speed bin of the precomputed horizon matrices; [0.001, 5] m/s
@@ -124,7 +130,7 @@
       critical_time: 1.2
       # caution when the exceedance probability is >= this (1 disables); [0, 1]
       caution_probability: 0.8
-      # critical when the exceedance probability is >= this (1 disables); [0, 1]
+      # critical when the probability of a crossing within critical_time is >= this (1 disables); [0, 1]
       critical_probability: 0.95
       # a level is kept while the time to rollover is <= its threshold plus this; [0, 10] s
       time_hysteresis: 0.3

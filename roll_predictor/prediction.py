@@ -126,8 +126,9 @@ class PredictionConfig:
         mu_spread: log standard deviation of that prior (``'anchored'``): how far the truck's
             axle grip may be from ``mu`` times the axle load before the filter's tyre forces
             say so.
-        residual_time_constant: low-pass time constant [s] of the filter's correction rate
-            held along an ``'anchored'`` horizon (:mod:`roll_predictor.horizon_anchor`).
+        residual_time_constant: low-pass time constant [s] of the model residual and the
+            learned axle characteristics of an ``'anchored'`` horizon
+            (:mod:`roll_predictor.horizon_anchor`).
         load_degression: ``k2`` of the tyres' load-degressive stiffness
             ``K(F_z) = K x (1 - k2 (x - 1))``, ``x = F_z / F_z0``, along an ``'anchored'``
             horizon (:mod:`roll_predictor.axle_tyres`): how much axle stiffness the load

@@ -60,7 +60,8 @@ class WarningConfig:
         caution_time: caution when the time to rollover is <= this [s].
         critical_time: critical when the time to rollover is <= this [s].
         caution_probability: caution when the exceedance probability is >= this (1 disables).
-        critical_probability: critical when the exceedance probability is >= this (1 disables).
+        critical_probability: critical when the probability of a crossing within
+            ``critical_time`` is >= this (1 disables).
         time_hysteresis: a level is kept while the time to rollover is <= its threshold plus
             this [s].
         probability_hysteresis: a level is kept while the probability is >= its threshold

@@ -1,0 +1,39 @@
+"""The 'anchored' horizon on the truth plant: a steady turn stays a steady turn."""
+
+import numpy as np
+import pytest
+
+plant = pytest.importorskip("roll_predictor.plant")
+
+from roll_predictor.estimator import EstimatorConfig  # noqa: E402
+from roll_predictor.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.offline import events, feed  # noqa: E402
+from roll_predictor.pipeline import InputConfig, RollPipeline  # noqa: E402
+from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
+from roll_predictor.prediction import PredictionConfig  # noqa: E402
+from roll_predictor.vehicle import PRESETS  # noqa: E402
+from roll_predictor.warning import WarningConfig  # noqa: E402
+
+
+def _last_seconds(vehicle, radius, kmh, seconds=1.0):
+    """Predictions of the shipped pipeline over the last ``seconds`` of a steady turn."""
+    scenario = quasi_steady_turn(radius, kmh * KMH, kmh * KMH, ramp_time=1.0, settle=9.0,
+                                 hold=0.0)
+    result = plant.simulate(scenario, vehicle)
+    pipe = RollPipeline(vehicle, EstimatorConfig(), PredictionConfig(), WarningConfig(),
+                        InputConfig(), LoadEstimationConfig())
+    t_end = result.truth["t"][-1]
+    steps = [step for t, name, value in events(result)
+             if (step := feed(pipe, t, name, value)) is not None and t > t_end - seconds]
+    return result, [s for s in steps if s.active]
+
+
+@pytest.mark.parametrize("preset, radius, kmh", [
+    ("paper_loaded", 40.0, 35.0), ("paper_loaded", 150.0, 70.0),
+    ("paper_unloaded", 70.8, 70.0), ("paper_unloaded", 150.0, 90.0)])
+def test_steady_turn_is_a_fixed_point_of_the_horizon(preset, radius, kmh):
+    result, steps = _last_seconds(PRESETS[preset], radius, kmh)
+    assert 0.45 < abs(result.truth["ltr"][-1]) < 0.8  # a real turn, short of wheel lift
+    deviation = [np.max(np.abs(s.prediction.ltr_mean - s.prediction.ltr_now)) for s in steps]
+    assert np.max(deviation) <= 0.03, np.max(deviation)
+    assert all(s.warning_level == 0 for s in steps)
