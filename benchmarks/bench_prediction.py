@@ -46,7 +46,7 @@ from roll_predictor.vehicle import PRESETS
 from roll_predictor.warning import WarningConfig, runs
 
 LIMIT = 0.9
-FRICTION = ("none", "brush")
+FRICTION = ("brush", "anchored")
 
 
 def timing(repeats: int = 5000) -> None:
