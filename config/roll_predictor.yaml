@@ -111,9 +111,9 @@
       mu: 0.9
       # log standard deviation of that prior ('anchored'): how far the truck's axle grip may be from mu times the axle load before the filter's tyre forces say so; [0.01, 3]
       mu_spread: 0.3
-      # low-pass time constant of the model residual and the learned axle characteristics of an 'anchored' horizon (:mod:`roll_predictor.horizon_anchor`); [0.01, 60] s
+      # low-pass time constant of the model residual and the learned axle characteristics of an 'anchored' horizon (roll_predictor.horizon_anchor); [0.01, 60] s
       residual_time_constant: 0.5
-      # k2 of the tyres' load-degressive stiffness K(F_z) = K x (1 - k2 (x - 1)), x = F_z / F_z0, along an 'anchored' horizon (:mod:`roll_predictor.axle_tyres`): how much axle stiffness the load transfer costs (typical truck tyres 0.1-0.3); [0, 0.5]
+      # k2 of the tyres' load-degressive stiffness K(F_z) = K x (1 - k2 (x - 1)), x = F_z / F_z0, along an 'anchored' horizon (roll_predictor.axle_tyres): how much axle stiffness the load transfer costs (typical truck tyres 0.1-0.3); [0, 0.5]
       load_degression: 0.2
       # 'hold', 'decay' or 'ignore': the tyre-force disturbance states along the horizon (see the module docstring); hold | decay | ignore
       disturbance: decay

@@ -22,11 +22,13 @@ side-slipping truck at held speed, which unloads the front axle in a turn)::
 
 times a scale ``s`` [-]. At ``l = 0`` this is one brush of stiffness ``2 K`` and grip ``C``;
 as the load moves outwards the inner tyre saturates first and the pair loses stiffness,
-which is what limits a truck's held-steer load transfer well before ``mu g``. ``C`` is learned from the force now: the maximum a posteriori grip
-under a log-normal prior around the configured ``mu`` times the axle's static load (spread
-``mu_spread``) and a Gaussian force measurement of the filter's own variance of that force
-(slip and disturbance together: the filter knows their sum far better than either); where
-the slip is too small to tell saturation apart, the prior wins. ``s`` then takes up what the
+which is what limits a truck's held-steer load transfer well before ``mu g``.
+
+``C`` is learned from the force now: the maximum a posteriori grip under a log-normal prior
+around the configured ``mu`` times the axle's static load (spread ``mu_spread``) and a
+Gaussian force measurement of the filter's own variance of that force (slip and disturbance
+together: the filter knows their sum far better than either); where the slip is too small to
+tell saturation apart, the prior wins. ``s`` then takes up what the
 brush curve still misses at the current slip (a stiffer or softer tyre than configured), with
 the same measurement variance as regulariser, so that the characteristic passes through the
 force the filter measures now (to within its uncertainty). A steady turn therefore stays a
@@ -107,8 +109,11 @@ class AxleSplit:
     """Axle geometry of one vehicle: slips, linear forces and the disturbance split."""
 
     def __init__(self, vehicle: VehicleParams, mu: float, spread: float, k2: float) -> None:
-        """``mu``: configured friction; ``spread``: log standard deviation of the grip prior;
-        ``k2``: load degression of the tyres' stiffness."""
+        """Axle geometry of ``vehicle`` with the grip prior and the load degression.
+
+        ``mu``: configured friction; ``spread``: log standard deviation of the grip prior;
+        ``k2``: load degression of the tyres' stiffness.
+        """
         v = vehicle
         self.lf, self.lr = v.cg_to_front_axle, v.cg_to_rear_axle
         self.wheelbase = self.lf + self.lr

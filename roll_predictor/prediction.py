@@ -63,7 +63,8 @@ Time to rollover is the first time the predicted mean ``|LTR|`` (or ``|phi|`` wi
 ``limit = 'roll'``) reaches the limit, linearly interpolated between steps, ``None`` when it does
 not within the horizon; 0 when the limit is already reached now. The exceedance probability is
 ``max_k P(|y_k| >= limit)`` over the per-step Gaussians (restricted to the steps up to a time
-ahead by :meth:`Prediction.probability_within`, for warnings that must mean "soon"): a lower bound of the first-passage
+ahead by :meth:`Prediction.probability_within`, for warnings that must mean "soon"): a lower
+bound of the first-passage
 probability ``P(any k: |y_k| >= limit)`` that is tight when successive steps are strongly
 correlated, as they are here (smooth, low-noise trajectories); the union (Boole) upper bound
 ``sum_k P_k`` would count one excursion once per step and is far too loose to threshold.
@@ -74,7 +75,7 @@ from __future__ import annotations
 import contextlib
 import math
 from collections import OrderedDict
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 from typing import Sequence
 
 import numpy as np
@@ -86,7 +87,7 @@ from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
-from .ranges import check_number
+from .ranges import check_settings, setting
 from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
 from .vehicle import GRAVITY, VehicleParams
 
@@ -97,91 +98,63 @@ DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
 
 
-def _num(low: float, high: float, unit: str) -> dict:
-    return {"low": low, "high": high, "unit": unit}
-
-
-def _choice(options: tuple[str, ...]) -> dict:
-    return {"options": options}
-
-
 @dataclass(frozen=True)
 class PredictionConfig:
-    """Configuration of :class:`Predictor` (parameters ``prediction.*``).
+    """Configuration of :class:`Predictor` (parameters ``prediction.*``)."""
 
-    Attributes:
-        horizon: prediction horizon [s].
-        step: propagation step [s]; ``horizon / step`` is rounded to a whole number of steps.
-        steering: ``'hold'`` or ``'extrapolate'`` (see the module docstring).
-        steer_rate_time_constant: decay time constant of the extrapolated steering rate [s].
-        limit: ``'ltr'`` (|LTR| >= ``ltr_limit``) or ``'roll'`` (|phi| >= ``roll_limit``, for
-            users without track geometry).
-        ltr_limit: LTR limit of the time to rollover (1 = wheel lift).
-        roll_limit: roll-angle limit [rad] of the ``'roll'`` alternative.
-        friction: ``'anchored'`` (nonlinear axle forces learned from the filter's tyre-force
-            disturbances), ``'brush'`` (steer replaced by its brush-tyre equivalent) or
-            ``'none'`` (plain linear prediction); see the module docstring.
-        mu: tyre-road friction coefficient of the friction limit (for ``'anchored'``, the
-            prior of the learned axle grip).
-        mu_spread: log standard deviation of that prior (``'anchored'``): how far the truck's
-            axle grip may be from ``mu`` times the axle load before the filter's tyre forces
-            say so.
-        residual_time_constant: low-pass time constant [s] of the model residual and the
-            learned axle characteristics of an ``'anchored'`` horizon
-            (:mod:`roll_predictor.horizon_anchor`).
-        load_degression: ``k2`` of the tyres' load-degressive stiffness
-            ``K(F_z) = K x (1 - k2 (x - 1))``, ``x = F_z / F_z0``, along an ``'anchored'``
-            horizon (:mod:`roll_predictor.axle_tyres`): how much axle stiffness the load
-            transfer costs (typical truck tyres 0.1-0.3).
-        disturbance: ``'hold'``, ``'decay'`` or ``'ignore'``: the tyre-force disturbance states
-            along the horizon (see the module docstring).
-        speed_resolution: speed bin [m/s] of the precomputed horizon matrices.
-        min_speed: below this speed [m/s] the 1/V model is not valid (no prediction).
-        period: the horizon is recomputed at most this often [s] of message time (0: every
-            filter step); between, the pipeline reuses it with the current LTR and the times
-            shifted, so a 1 kHz IMU does not pay for 1000 horizons a second.
-    """
+    PREFIX = "prediction"
 
-    horizon: float = 3.0
-    step: float = 0.05
-    steering: str = "hold"
-    steer_rate_time_constant: float = 0.3
-    limit: str = "ltr"
-    ltr_limit: float = 0.9
-    roll_limit: float = math.radians(6.0)
-    friction: str = "anchored"
-    mu: float = 0.9
-    mu_spread: float = 0.3
-    residual_time_constant: float = 0.5
-    load_degression: float = 0.2
-    disturbance: str = "decay"
-    speed_resolution: float = 0.25
-    min_speed: float = 3.0
-    period: float = 0.02
-
-    _RANGES = {
-        "horizon": _num(0.05, 60.0, "s"),
-        "step": _num(0.001, 1.0, "s"),
-        "steering": _choice(STEERING_ASSUMPTIONS),
-        "steer_rate_time_constant": _num(0.01, 10.0, "s"),
-        "limit": _choice(LIMITS),
-        "ltr_limit": _num(0.05, 2.0, ""),
-        "roll_limit": _num(0.001, 1.0, "rad"),
-        "friction": _choice(FRICTION_MODELS),
-        "mu": _num(0.05, 2.0, ""),
-        "mu_spread": _num(0.01, 3.0, ""),
-        "residual_time_constant": _num(0.01, 60.0, "s"),
-        "load_degression": _num(0.0, 0.5, ""),
-        "disturbance": _choice(DISTURBANCES),
-        "speed_resolution": _num(0.001, 5.0, "m/s"),
-        "min_speed": _num(0.5, 50.0, "m/s"),
-        "period": _num(0.0, 1.0, "s"),
-    }
+    horizon: float = setting("prediction horizon", "s", 0.05, 60.0, default=3.0)
+    step: float = setting(
+        "propagation step; horizon / step is rounded to a whole number of steps", "s", 0.001, 1.0,
+        default=0.05)
+    steering: str = setting(
+        "'hold' or 'extrapolate' (see the module docstring)", choices=STEERING_ASSUMPTIONS,
+        default="hold")
+    steer_rate_time_constant: float = setting(
+        "decay time constant of the extrapolated steering rate", "s", 0.01, 10.0, default=0.3)
+    limit: str = setting(
+        "'ltr' (|LTR| >= ltr_limit) or 'roll' (|phi| >= roll_limit, for users without track "
+        "geometry)", choices=LIMITS, default="ltr")
+    ltr_limit: float = setting(
+        "LTR limit of the time to rollover (1 = wheel lift)", "", 0.05, 2.0, default=0.9)
+    roll_limit: float = setting(
+        "roll-angle limit of the 'roll' alternative", "rad", 0.001, 1.0, default=math.radians(6.0))
+    friction: str = setting(
+        "'anchored' (nonlinear axle forces learned from the filter's tyre-force disturbances), "
+        "'brush' (steer replaced by its brush-tyre equivalent) or 'none' (plain linear "
+        "prediction); see the module docstring", choices=FRICTION_MODELS, default="anchored")
+    mu: float = setting(
+        "tyre-road friction coefficient of the friction limit (for 'anchored', the prior of "
+        "the learned axle grip)", "", 0.05, 2.0, default=0.9)
+    mu_spread: float = setting(
+        "log standard deviation of that prior ('anchored'): how far the truck's axle grip may "
+        "be from mu times the axle load before the filter's tyre forces say so", "", 0.01, 3.0,
+        default=0.3)
+    residual_time_constant: float = setting(
+        "low-pass time constant of the model residual and the learned axle characteristics of "
+        "an 'anchored' horizon (roll_predictor.horizon_anchor)", "s", 0.01, 60.0, default=0.5)
+    load_degression: float = setting(
+        "k2 of the tyres' load-degressive stiffness K(F_z) = K x (1 - k2 (x - 1)), x = F_z / "
+        "F_z0, along an 'anchored' horizon (roll_predictor.axle_tyres): how much axle "
+        "stiffness the load transfer costs (typical truck tyres 0.1-0.3)", "", 0.0, 0.5,
+        default=0.2)
+    disturbance: str = setting(
+        "'hold', 'decay' or 'ignore': the tyre-force disturbance states along the horizon (see "
+        "the module docstring)", choices=DISTURBANCES, default="decay")
+    speed_resolution: float = setting(
+        "speed bin of the precomputed horizon matrices", "m/s", 0.001, 5.0, default=0.25)
+    min_speed: float = setting(
+        "below this speed the 1/V model is not valid (no prediction)", "m/s", 0.5, 50.0,
+        default=3.0)
+    period: float = setting(
+        "the horizon is recomputed at most this often of message time (0: every filter step); "
+        "between, the pipeline reuses it with the current LTR and the times shifted, so a 1 kHz "
+        "IMU does not pay for 1000 horizons a second", "s", 0.0, 1.0, default=0.02)
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names the field and its allowed range."""
-        for f in fields(self):
-            _validate(f.name, getattr(self, f.name), self._RANGES[f.name])
+        check_settings(self)
         if self.step > self.horizon:
             raise ValueError(f"prediction.step = {self.step} s must not exceed "
                              f"prediction.horizon = {self.horizon} s")
@@ -193,15 +166,6 @@ class PredictionConfig:
     def n_steps(self) -> int:
         """Number of propagation steps in the horizon."""
         return max(1, round(self.horizon / self.step))
-
-
-def _validate(name: str, value: object, spec: dict) -> None:
-    if "options" in spec:
-        if value not in spec["options"]:
-            raise ValueError(f"prediction.{name} = {value!r} must be one of "
-                             f"{list(spec['options'])}")
-        return
-    check_number("prediction", name, value, spec["low"], spec["high"], spec["unit"])
 
 
 @dataclass(frozen=True)
