@@ -265,10 +265,10 @@ class HorizonModel:
             :meth:`Predictor.predict` needs, without propagating the full state covariance).
         force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
             acts on (for the uncertainty of the roll moment arm).
-        rows: ``F[:4, :6]`` and ``G[:4]`` of one step as nested tuples of floats (the
-            nonlinear horizon's loop).
-        forcing: (4, 4) ``int_0^step e^(A s) ds`` of the model states: a step's response to
-            a constant forcing of their derivatives (the held model residual).
+        rows: ``F[:4, :6]`` and ``G[:4]`` of a *double* step as nested tuples of floats (the
+            nonlinear horizon's loop runs at twice the step and interpolates between).
+        forcing: (4, 4) ``int_0^(2 step) e^(A s) ds`` of the model states: a double step's
+            response to a constant forcing of their derivatives (the held model residual).
     """
 
     step: DiscreteModel
@@ -367,11 +367,12 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     ay, ay_feed = ay_row(step.A, step.B, step.speed)
     ay[PHI] += GRAVITY
     force = LinearOutput(row=ay, feed=ay_feed)
-    rows = (tuple(tuple(float(v) for v in row[:N_DYNAMIC]) for row in f[:4]),
-            tuple(float(v) for v in step.G[:4]))
+    f2 = f @ f  # the nonlinear horizon's loop steps twice the step (its cost, ~halved)
+    rows = (tuple(tuple(float(v) for v in row[:N_DYNAMIC]) for row in f2[:4]),
+            tuple(float(v) for v in (f @ step.G + step.G)[:4]))
     block = np.zeros((2 * n, 2 * n))
     block[:n, :n], block[:n, n:] = step.A, np.eye(n)
-    forcing_step = expm(block * step.dt)[:4, n:n + 4]
+    forcing_step = expm(block * 2.0 * step.dt)[:4, n:n + 4]
     return HorizonModel(step, powers, responses, noise, ltr, cornering,
                         OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
                         OutputAlong.project((force,), powers, responses, noise, unit), rows,
@@ -490,8 +491,9 @@ class Predictor:
                          ) -> np.ndarray:
         """(N+1, 6) states along the horizon with the learned nonlinear axle forces.
 
-        ``x_k+1 = F x_k + G u_k`` with ``d_F, d_M`` of ``x_k`` set from the axle
-        characteristics (see the module docstring); ``d`` of the last step from its state.
+        ``x_k+2 = F^2 x_k + (F + I) G u`` with ``d_F, d_M`` of ``x_k`` set from the axle
+        characteristics (see the module docstring) and held over the double step, ``u`` the
+        mean input of the two steps; the states in between are interpolated linearly.
         """
         ltr_row, ltr_feed = model.ltr.row, model.ltr.feed
         ltr = float(ltr_row @ x0 + ltr_feed * steer[0])
@@ -509,8 +511,12 @@ class Predictor:
         c0, c1, c2, c3 = (0.0,) * 4 if residual is None else (
             float(v) for v in model.forcing @ np.asarray(residual, dtype=float)[:4])
         out = []
-        last = len(inputs)
-        for k, d in enumerate(steer.tolist()):
+        n_steps = len(inputs)
+        last = (n_steps + 1) // 2
+        coarse = steer[np.minimum(np.arange(last + 1) * 2, n_steps)]
+        pairs = np.append(inputs, inputs[-1])
+        means = 0.5 * (pairs[0:2 * last:2] + pairs[1:2 * last:2])
+        for k, d in enumerate(coarse.tolist()):
             a_f = b + lf * r * inv_v - d - ef * ph
             a_r = b - lr * r * inv_v - er * ph
             share = min(abs(ltr), 1.0)
@@ -534,7 +540,7 @@ class Predictor:
             ltr = w0 * b + w1 * r + w2 * pd + w3 * ph + w4 * dF + w5 * dM + ltr_feed * d
             if k == last:
                 break
-            u = inputs[k]
+            u = means[k]
             b, r, pd, ph = (
                 f0[0] * b + f0[1] * r + f0[2] * pd + f0[3] * ph + f0[4] * dF + f0[5] * dM
                 + g[0] * u + c0,
@@ -544,7 +550,11 @@ class Predictor:
                 + g[2] * u + c2,
                 f3[0] * b + f3[1] * r + f3[2] * pd + f3[3] * ph + f3[4] * dF + f3[5] * dM
                 + g[3] * u + c3)
-        return np.array(out)
+        states = np.array(out)
+        fine = np.empty((2 * last + 1, N_DYNAMIC))
+        fine[0::2] = states
+        fine[1::2] = 0.5 * (states[:-1] + states[1:])
+        return fine[:n_steps + 1]
 
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
         if self.config.friction in ("none", "anchored"):
