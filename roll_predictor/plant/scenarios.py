@@ -290,10 +290,9 @@ def _sine_lane_change(speed: float, amplitude: float, distance: float, duration:
 
     def steer(t: float, st: tuple = (), v: float = 0.0) -> float:
         u = t - LEAD_IN
-        if u <= 0.0:
-            return 0.0
-        if u < period:
-            return amplitude * math.sin(2.0 * math.pi * u / period)
+        sine = _sine_period(u, period, amplitude)
+        if sine is not None:
+            return sine
         if hold is None:
             return 0.0
         return min(1.0, (u - period) / HANDOVER) * hold(t, st, v)
@@ -302,6 +301,18 @@ def _sine_lane_change(speed: float, amplitude: float, distance: float, duration:
                      bank=constant(0.0),
                      info={"amplitude": amplitude, "speed": speed, "distance": distance,
                            "start_time": LEAD_IN, "period": period})
+
+
+def _sine_period(u: float, period: float, amplitude: float) -> Optional[float]:
+    """One sine period of ``amplitude`` [rad] over ``period`` [s] at ``u`` [s] from its start.
+
+    0 before the start, None once the period is over.
+    """
+    if u <= 0.0:
+        return 0.0
+    if u < period:
+        return amplitude * math.sin(2.0 * math.pi * u / period)
+    return None
 
 
 def lane_change_offset(vehicle: VehicleParams, speed: float, amplitude: float,
@@ -562,15 +573,13 @@ def double_lane_change(speed: float, offset: float = 3.6, distance: float = 50.0
 
         def steer(t: float, st: tuple = (), v: float = 0.0) -> float:
             u = t - LEAD_IN
-            if u <= 0.0:
-                return 0.0
-            if u < period:
-                return amp * math.sin(2.0 * math.pi * u / period)
+            first = _sine_period(u, period, amp)
+            if first is not None:
+                return first
             u -= period + pause
-            if u <= 0.0:
-                return 0.0
-            if u < period:
-                return -amp * math.sin(2.0 * math.pi * u / period)
+            second = _sine_period(u, period, -amp)
+            if second is not None:
+                return second
             return min(1.0, (u - period) / HANDOVER) * hold(t, st, v)
 
         return Manoeuvre(label, LEAD_IN + 2.0 * period + pause + tail, constant(speed), steer,
