@@ -188,7 +188,8 @@ class Prediction:
         roll_mean: (N+1,) predicted roll angle phi [rad].
         roll_std: (N+1,) its standard deviation [rad].
         steer: (N+1,) road-wheel angle [rad] assumed at ``t`` (after the friction cap).
-        step_probability: (N+1,) ``P(|y_k| >= limit)`` at each horizon time.
+        step_probability: (N+1,) ``P(|y_k| >= limit)`` at each horizon time (None: not
+            known, the exceedance probability stands for every time ahead).
         elapsed: time [s] since the horizon was computed (``t`` is from then).
     """
 
@@ -205,7 +206,7 @@ class Prediction:
     roll_mean: np.ndarray
     roll_std: np.ndarray
     steer: np.ndarray
-    step_probability: np.ndarray
+    step_probability: np.ndarray | None = None
     elapsed: float = 0.0
 
     def aged(self, elapsed: float, ltr_now: float, ltr_now_std: float) -> "Prediction":
@@ -222,6 +223,8 @@ class Prediction:
         The exceedance probability restricted to "soon" (the critical warning's question);
         the step at or just past ``ahead`` is included, so a crossing exactly then counts.
         """
+        if self.step_probability is None:
+            return self.exceedance_probability
         lo = int(np.searchsorted(self.t, self.elapsed, side="right")) - 1
         hi = int(np.searchsorted(self.t, self.elapsed + ahead, side="left"))
         return float(self.step_probability[max(lo, 0):hi + 1].max())
