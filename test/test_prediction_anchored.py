@@ -37,3 +37,31 @@ def test_steady_turn_is_a_fixed_point_of_the_horizon(preset, radius, kmh):
     deviation = [np.max(np.abs(s.prediction.ltr_mean - s.prediction.ltr_now)) for s in steps]
     assert np.max(deviation) <= 0.03, np.max(deviation)
     assert all(s.warning_level == 0 for s in steps)
+
+
+def test_held_steer_oracle_forks_the_plant():
+    from roll_predictor.plant.oracle import HeldSteerOracle, fork_window
+    vehicle = PRESETS["paper_loaded"]
+    result = plant.simulate("fishhook", vehicle)
+    oracle = HeldSteerOracle("fishhook", vehicle)
+    truth = result.truth
+    straight = oracle.fork(truth, int(np.searchsorted(truth["t"], 0.5)))  # before the steer
+    assert straight.time_to_rollover is None and straight.peak_ltr < 0.05
+    # Held at the counter-steer, the loaded truck's wheels lift within the horizon, and the
+    # crossing comes no later than the run's own (which unwinds the steering later).
+    t_run = truth["t"][np.flatnonzero(np.abs(truth["ltr"]) >= 0.9)[0]]
+    held = oracle.fork(truth, int(np.searchsorted(truth["t"], t_run - 1.0)))
+    assert held.time_to_rollover is not None and held.time_to_rollover <= 1.0 + 0.05
+    assert len(fork_window(result, 0.2)) > 10
+
+
+def test_tyre_relaxation_delays_the_lateral_response():
+    vehicle = PRESETS["paper_loaded"]
+    lagged = plant.simulate("fishhook", vehicle, config=plant.PlantConfig(relaxation_length=1.2))
+    plain = plant.simulate("fishhook", vehicle)
+    n = len(lagged.truth["t"])  # the lagged truck may tip over and end its run earlier
+    t = plain.truth["t"][:n]
+    onset = (t > 1.0) & (t < 1.4)  # the first steer ramp
+    slow = np.abs(lagged.truth["yaw_rate"][:n][onset])
+    fast = np.abs(plain.truth["yaw_rate"][:n][onset])
+    assert np.all(slow <= fast + 1e-9) and np.max(fast - slow) > 1e-3
