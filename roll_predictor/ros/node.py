@@ -16,6 +16,8 @@ from __future__ import annotations
 
 import copy
 import math
+import signal
+import sys
 import time
 from collections import Counter
 from typing import Any, Callable
@@ -28,6 +30,7 @@ from rclpy.clock import ClockChange, JumpThreshold, TimeJump
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from sensor_msgs.msg import Imu, JointState
@@ -35,7 +38,7 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..configs import Configs
 from ..pipeline import INPUTS, StepResult
-from . import conversions
+from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
 
@@ -92,7 +95,8 @@ class RollPredictorNode(Node):
         self.joint_name = str(values["steering.joint_name"])
         self._create_publishers()
         self._create_subscriptions(str(values["steering.type"]), str(values["speed.type"]))
-        self._diagnostics = DiagnosticsReporter(self.get_name(), hardware_id=self.get_name())
+        name = self.get_fully_qualified_name()  # /truck1/roll_predictor: distinct per node
+        self._diagnostics = DiagnosticsReporter(name, hardware_id=name)
         self._diag_timer = self.create_timer(float(values["diagnostics_period"]),
                                              self.publish_diagnostics)
         threshold = JumpThreshold(
@@ -272,9 +276,31 @@ class RollPredictorNode(Node):
         self.get_logger().info(f"parameters applied ({', '.join(sorted(groups))})")
 
 
+def _init(args: list[str] | None) -> str | None:
+    """``rclpy.init``; the one-line reason when the command line cannot work, else None."""
+    try:
+        startup.check_params_files(sys.argv if args is None else args)
+        rclpy.init(args=args)
+    except startup.StartupError as exc:
+        return str(exc)
+    except _rclpy.UnknownROSArgsError as exc:
+        return f"unknown ROS arguments {exc}"
+    except RuntimeError as exc:  # rcl's RCLError: a -p rule or params file it rejects
+        return startup.error_text(exc)
+    return None
+
+
 def main(args: list[str] | None = None) -> int:
-    """Entry point of ``ros2 run roll_predictor roll_predictor_node``."""
-    rclpy.init(args=args)
+    """Entry point of ``ros2 run roll_predictor roll_predictor_node``.
+
+    Exit status 1, after one FATAL log line, when the command line (``--params-file``, ``-p``)
+    or the parameters are invalid.
+    """
+    logger = rclpy.logging.get_logger(NODE_NAME)
+    problem = _init(args)
+    if problem is not None:
+        logger.fatal(problem)
+        return 1
     node = None
     try:
         node = RollPredictorNode()
@@ -282,13 +308,27 @@ def main(args: list[str] | None = None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (ValueError, ParameterException) as exc:
-        rclpy.logging.get_logger(NODE_NAME).fatal(f"invalid parameters: {exc}")
+        logger.fatal(f"invalid parameters: {exc}")
         return 1
     finally:
+        _clean_up(node)
+    return 0
+
+
+def _clean_up(node: RollPredictorNode | None) -> None:
+    """Destroy the node and shut rclpy down, deaf to further Ctrl-C meanwhile.
+
+    A Ctrl-C on ``ros2 launch`` reaches the node twice (from the terminal, then forwarded by
+    launch); the second must not interrupt the clean-up (a KeyboardInterrupt traceback and exit
+    status -2). The default SIGINT handler is back afterwards.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 if __name__ == "__main__":
