@@ -19,7 +19,8 @@ Axle characteristics
 
 Both are first-order low passes of time constant ``time_constant`` [s], so the sensor noise
 that moves the filter's disturbances from one step to the next does not move the horizon's
-tyres; the first update after a reset takes the learned values as they are.
+tyres; the first update after a reset, or after a gap longer than the time constant, takes the
+learned values as they are and restarts the residual from zero.
 """
 
 from __future__ import annotations
@@ -64,7 +65,10 @@ class HorizonAnchor:
         params = np.array([math.log(front.grip), front.scale, math.log(rear.grip), rear.scale])
         last = self._last
         self._last = (t, x[:N_MODEL].copy(), f)
-        if last is None or not t > last[0]:
+        if last is None or not 0.0 < t - last[0] <= self.time_constant:
+            # first update, repeated stamp, or a gap (no prediction for a while): no rate
+            if last is not None and t - last[0] > self.time_constant:
+                self.residual, self._params = np.zeros(N_MODEL), params
             self._params = params if self._params is None else self._params
             return
         dt = t - last[0]
