@@ -66,6 +66,9 @@ from .ranges import check_settings, setting
 from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
 
 METHODS: tuple[str, ...] = ("rls", "ekf")
+#: What is learned (``load_estimation.model``): the configured truck's roll parameters
+#: (:mod:`roll_predictor.roll_adaptation`) or the load fraction between two presets (here).
+MODELS: tuple[str, ...] = ("configured", "presets")
 
 
 @dataclass(frozen=True)
@@ -82,10 +85,14 @@ class LoadEstimationConfig:
     enabled: bool = setting(
         "learn the load online (off: the configured vehicle is used as is)", read_only=True,
         default=False)
+    model: str = setting(
+        "what is learned: configured (the configured vehicle's h_s, roll stiffness and roll "
+        "damping) or presets (the load fraction between empty_preset and full_preset); see "
+        "docs/load_estimation.md", choices=MODELS, read_only=True, default="configured")
     method: str = setting(
-        "estimator of the roll moment: rls (recursive least squares with forgetting) or ekf "
-        "(output-error extended Kalman filter); see docs/load_estimation.md", choices=METHODS,
-        read_only=True, default="rls")
+        "estimator of the roll moment with model presets: rls (recursive least squares with "
+        "forgetting) or ekf (output-error extended Kalman filter); see "
+        "docs/load_estimation.md", choices=METHODS, read_only=True, default="rls")
     empty_preset: str = setting(
         "vehicle preset of load fraction 0 (the load model)", choices=tuple(PRESETS),
         read_only=True, default="paper_unloaded")
@@ -113,7 +120,7 @@ class LoadEstimationConfig:
         "minimum RMS of the band-passed lateral specific force", "m/s^2", 0.0, 20.0, default=0.25)
     min_roll_rate_excitation: float = setting(
         "minimum RMS of the band-passed roll rate", "rad/s", 0.0, 1.0, default=0.0005)
-    min_speed: float = setting("no learning below this speed", "m/s", 0.0, 100.0, default=5.0)
+    min_speed: float = setting("no learning below this speed", "m/s", 0.0, 100.0, default=1.0)
     max_ltr: float = setting(
         "no learning while the filter's |LTR| exceeds this", "", 0.05, 2.0, default=0.6)
     update_period: float = setting(
@@ -123,7 +130,8 @@ class LoadEstimationConfig:
         "feed back only when a vehicle field changed by more than this fraction", "", 0.0, 1.0,
         default=0.01)
     rebuild_change: float = setting(
-        "a feedback that changes h_s by more than this fraction rebuilds the filter from its "
+        "a feedback that changes the roll gradient m_s h_s / (K_phi - m_s g h_s) by more than "
+        "this fraction rebuilds the filter from its "
         "checkpoint at a moment without lateral excitation (see checkpoint_std), replaying the "
         "samples since with the new vehicle (what the wrong vehicle taught the filter's "
         "accelerometer bias and side slip in the meantime is discarded)", "", 0.0, 10.0,
@@ -137,7 +145,8 @@ class LoadEstimationConfig:
         "the backlog shrinks by this minus one per step, so a rebuild takes max_rebuild_time / "
         "(this - 1) at most, whatever the IMU rate)", "", 2, 100000, default=25)
     checkpoint_std: float = setting(
-        "the rebuild checkpoint moves on only while the h_s standard deviation is at most this: "
+        "the rebuild checkpoint moves on only while the h_s standard deviation is at most this "
+        "(model configured: the roll gradient's, relative, at most this / h_s): "
         "before, the filter's state (above all its accelerometer bias) is shaped by a vehicle "
         "that may be wrong, so a rebuild goes back to the start of the drive (or the oldest "
         "unexcited step within max_rebuild_time)", "m", 0.0, 5.0, default=0.05)
@@ -146,8 +155,20 @@ class LoadEstimationConfig:
     max_roll_moment_arm: float = setting(
         "upper bound of the estimate", "m", 0.01, 5.0, read_only=True, default=1.2)
     initial_std: float = setting(
-        "prior standard deviation of h_s around the configured vehicle", "m", 0.001, 5.0,
+        "prior standard deviation of h_s around the configured vehicle (model presets)", "m",
+        0.001, 5.0, read_only=True, default=0.3)
+    arm_prior_std: float = setting(
+        "relative prior standard deviation of h_s (model configured)", "", 0.01, 2.0,
         read_only=True, default=0.3)
+    stiffness_prior_std: float = setting(
+        "relative prior standard deviation of the roll stiffness (model configured)", "", 0.01,
+        2.0, read_only=True, default=0.5)
+    damping_prior_std: float = setting(
+        "relative prior standard deviation of the roll damping (model configured)", "", 0.01,
+        2.0, read_only=True, default=0.7)
+    roll_noise_std: float = setting(
+        "floor of the regression's band-passed roll error per sample (model configured; the "
+        "RMS of its residuals is used above it)", "rad", 1.0e-6, 0.1, default=2.0e-4)
 
     def __post_init__(self) -> None:
         """Validate every field; ``ValueError`` names ``load_estimation.<field>`` and range."""
@@ -368,6 +389,40 @@ class RollRegression:
         return self.i[0] + (self.i[1] - self.lever_arm) * theta
 
 
+class GatedSignals:
+    """The band-passed regression signals of both learners and their excitation gate.
+
+    :meth:`step` band-passes ``[gyro_x, acc_y, unit step]`` (the third column: the response
+    to a unit step at the restart, the start-up transient) and sets :attr:`excited`: the RMS
+    (:class:`Excitation`) of the band-passed lateral specific force and roll rate reach
+    ``min_lateral_excitation`` / ``min_roll_rate_excitation``, speed >= ``min_speed`` and the
+    filter's ``|LTR| <= max_ltr`` (a NaN LTR, none computed below ``prediction.min_speed``,
+    does not block: at such speeds the roll equation holds and wheel lift is far).
+    """
+
+    def __init__(self, config: LoadEstimationConfig) -> None:
+        self.band = BandPass(config.band_low, config.band_high, 3)
+        self.excitation = Excitation(config.excitation_window, 2)
+        self.excited = False
+
+    def restart(self) -> None:
+        """Signal break: restart the band-pass and the excitation RMS."""
+        self.band.restart()
+        self.excitation.reset()
+        self.excited = False
+
+    def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
+             lateral_accel: float, speed: float, ltr: float) -> np.ndarray:
+        """Advance by ``dt`` [s] (gyro_x [rad/s], acc_y [m/s²], speed [m/s], LTR); (4, 3) rows."""
+        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
+                            initial=np.array([roll_rate, lateral_accel, 0.0]))
+        rms = self.excitation.step(dt, bp[2, :2])
+        self.excited = bool(rms[1] >= config.min_lateral_excitation
+                            and rms[0] >= config.min_roll_rate_excitation
+                            and speed >= config.min_speed and not abs(ltr) > config.max_ltr)
+        return bp
+
+
 # --------------------------------------------------------------------------- estimators
 
 
@@ -394,17 +449,18 @@ class LoadEstimator:
                                  f"unphysical vehicle on the load model: {err}") from None
         self.theta = float(np.clip(_moment(vehicle), *self.bounds))
         self.variance = (config.initial_std / self.model.arm_slope(self.theta)) ** 2
-        self.band = BandPass(config.band_low, config.band_high, 3)
-        self.excitation = Excitation(config.excitation_window, 2)
-        self.excited = False
+        self.signals = GatedSignals(config)
         self.updates = 0
+
+    @property
+    def excited(self) -> bool:
+        """Whether the latest step was excited enough to learn from."""
+        return self.signals.excited
 
     # ----------------------------------------------------------------------- per step
     def restart(self) -> None:
         """Signal break (filter reset or gap): restart the signal filters, keep the estimate."""
-        self.band.restart()
-        self.excitation.reset()
-        self.excited = False
+        self.signals.restart()
         self._restart()
 
     def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
@@ -414,14 +470,7 @@ class LoadEstimator:
         ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
         raw), speed [m/s] and the filter's LTR.
         """
-        # Third column: the response to a unit step at the restart (start-up transient).
-        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
-                            initial=np.array([roll_rate, lateral_accel, 0.0]))
-        rms = self.excitation.step(dt, bp[2, :2])
-        cfg = self.config
-        self.excited = bool(rms[1] >= cfg.min_lateral_excitation
-                            and rms[0] >= cfg.min_roll_rate_excitation
-                            and speed >= cfg.min_speed and abs(ltr) <= cfg.max_ltr)
+        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, speed, ltr)
         learned = self._learn(dt, bp, roll_rate, lateral_accel, self.excited)
         self.theta = float(np.clip(self.theta, *self.bounds))
         self.updates += int(learned)
@@ -444,6 +493,11 @@ class LoadEstimator:
     def roll_moment_std(self) -> float:
         """Standard deviation of the roll moment ``m_s h_s`` [kg m]."""
         return math.sqrt(self.variance)
+
+    @property
+    def settled(self) -> bool:
+        """Whether h_s is known to ``checkpoint_std`` [m] (the rebuild checkpoint may move)."""
+        return self.roll_moment_arm_std <= self.config.checkpoint_std
 
     @property
     def load_fraction(self) -> float:

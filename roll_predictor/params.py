@@ -39,7 +39,7 @@ from typing import Any, Iterable, Iterator, Mapping
 import yaml
 
 from .configs import CONFIG_GROUPS, Configs
-from .load_estimation import LoadEstimationConfig, make_estimator
+from .load_estimation import LoadEstimationConfig
 from .measurement import Mounting
 from .ranges import (
     Setting,
@@ -50,6 +50,7 @@ from .ranges import (
     setting,
     settings,
 )
+from .roll_adaptation import make_learner
 from .vehicle import DEFAULT_PRESET, PRESETS
 from .vehicle import preset as vehicle_preset
 from .vehicle import ros_parameters as vehicle_ros_parameters
@@ -288,7 +289,7 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
     load = configs.load_estimation
     if load.enabled:
-        make_estimator(load, configs.vehicle, configs.estimator.mounting)  # bounds: valid model
+        make_learner(load, configs.vehicle, configs.estimator.mounting)  # bounds: valid model
     return configs
 
 
