@@ -42,6 +42,7 @@ from .estimator import (
     model_blend,
     roll_moment_noise_psd,
 )
+from .horizon_anchor import HorizonAnchor
 from .load_estimation import FilterHistory, LoadEstimationConfig, Rebuild, relative_change
 from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
@@ -268,6 +269,7 @@ class RollPipeline:
         self._blend_speed = math.nan  # low-passed speed [m/s] of the share
         self.predictor = Predictor(vehicle, prediction, noise=estimator.noise)
         self.warning = WarningLogic(warning, inputs.backward_jump)
+        self.anchor = HorizonAnchor(self.predictor.axles, prediction.residual_time_constant)
         self._rotation = rotation_matrix(*inputs.imu_rotation)
         self._guard = DivergenceGuard(vehicle, inputs.plausibility, self.estimator.n)
         self._steer = _Held()
@@ -327,6 +329,8 @@ class RollPipeline:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
             self._prediction = None
+            self.anchor = HorizonAnchor(self.predictor.axles,
+                                        self.predictor.config.residual_time_constant)
         if inputs is not None:
             self.inputs = inputs
             self._rotation = rotation_matrix(*inputs.imu_rotation)
@@ -360,6 +364,7 @@ class RollPipeline:
         self.resets[reason] += 1
         self.last_reset = f"{reason}: {detail}" if detail else reason
         self.warning.reset()
+        self.anchor.reset()
         self._prediction = None
         self.inactive_reason = f"reset: {self.last_reset}"
         self.model_blend = self._blend_speed = math.nan
@@ -774,7 +779,13 @@ class RollPipeline:
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
             return last[1].aged(t - last[0], *now)
         moment_std = 0.0 if self.load is None else self.load.roll_moment_std
-        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now)
+        residual = axles = None
+        if self.predictor.config.friction == "anchored":
+            step = self.predictor.horizon_model(speed).step
+            self.anchor.update(t, x, p, step.speed, delta, step.A, step.B, now[0])
+            residual, axles = self.anchor.residual, self.anchor.characteristics()
+        pred = self.predictor.predict(x, p, speed, delta, self._steer_rate, moment_std, now,
+                                      residual, axles)
         self._prediction = (t, pred)
         return pred
 
