@@ -203,7 +203,7 @@ class EstimatorConfig:
         """Validate ranges; ``ValueError`` names the field."""
         check_settings(self)
         if self.use_roll_rate and not self.mounting.has_roll_rate:
-            raise ValueError("filter.use_roll_rate = true needs a mounting with a roll-rate "
+            raise ValueError("imu.use_roll_rate = true needs a mounting with a roll-rate "
                              "channel (imu.mounting 'body' or 'gravity_compensated')")
         if self.standstill_speed >= self.min_speed:
             raise ValueError(f"filter.standstill_speed = {self.standstill_speed} m/s must be "
