@@ -18,7 +18,9 @@ growth.
 
 ``--filter-rate R ...`` runs the node once per value of ``filter.rate`` (0: a filter step per
 IMU sample; e.g. 100: the samples of each 10 ms averaged into one step, issue 15's headroom at
-1 kHz, goal: below half a core). For the node, "lost" is then counted on the node's side: IMU
+1 kHz, goal: below half a core, printed per value as "node CPU at 1 kHz"; it counts only when
+the node did receive about 1000 Imu messages a second, printed next to it). For the node,
+"lost" is then counted on the node's side: IMU
 messages it never received (its ``received`` counter against those sent), and its
 ``missing (stamp gaps)`` count, from the stamps alone, is printed next to it (the Imu stamps
 are nominal, start + i / rate, so a gap means a lost message); latency is measured on the
@@ -30,6 +32,7 @@ from __future__ import annotations
 import argparse
 import copy
 import json
+import math
 import os
 import signal
 import subprocess
@@ -264,10 +267,13 @@ def measure(kind: str, rates: list[float], seconds: float, soak: float,
             lost = res["lost"]
             if "received" in after:  # the node: messages it never got, and its stamp count
                 lost = res["sent"] + 1 - (after["received"] - before["received"])
+            wall = after["wall"] - before["wall"]
+            received = after.get("received", 0) - before.get("received", 0)
             out[rate] = {"p50_ms": _percentile(res["latencies_ns"], 0.5),
                          "p99_ms": _percentile(res["latencies_ns"], 0.99),
                          "sent": res["sent"], "lost": lost, "cpu_pct": 100 * cpu,
-                         "missing": after.get("missing", 0) - before.get("missing", 0)}
+                         "missing": after.get("missing", 0) - before.get("missing", 0),
+                         "rx_hz": received / wall if "received" in after else math.nan}
         out["rss_before_soak_kib"] = server.status()["rss_kib"]
         if soak > 0:
             res = driver.run(1000.0, soak)
@@ -303,15 +309,23 @@ def main(argv: list[str] | None = None) -> int:
     print(f"End-to-end latency Imu in -> output out ({args.seconds:g} s per rate, "
           f"{os.cpu_count()} cores)")
     print(f"{'server':18} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
-          f"{'missing':>7} {'CPU %':>6}")
+          f"{'missing':>7} {'rx Hz':>7} {'CPU %':>6}")
     runs = [("echo", echo)] + [(f"node filter.rate={f:g}", res) for f, res in nodes.items()]
     for name, res in runs:
         for rate in rates:
             r = res[rate]
             print(f"{name:18} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
                   f"{r['sent']:7d} {r['lost']:5d} {r.get('missing', 0):7d} "
-                  f"{r['cpu_pct']:6.1f}")
+                  f"{r.get('rx_hz', math.nan):7.0f} {r['cpu_pct']:6.1f}")
+    print("CPU %: the server process's CPU time (all its threads: executor, DDS) over wall "
+          "time, in % of one core; rx Hz: Imu messages the node received per second")
     ok = True
+    for f, res in nodes.items():  # issue 15: a 1 kHz IMU below half a core
+        r = res[1000.0]
+        share_ok = r["cpu_pct"] < 50.0 and r["rx_hz"] >= 0.95 * 1000.0
+        print(f"node CPU at 1 kHz, filter.rate={f:g}: {r['cpu_pct']:.1f} % of one core at "
+              f"{r['rx_hz']:.0f} Imu/s received (goal < 50 % at >= 950/s): "
+              f"{'met' if share_ok else 'NOT met'}")
     for rate in rates:
         ratio = node[rate]["p50_ms"] / echo[rate]["p50_ms"]
         ok &= ratio <= 1.5

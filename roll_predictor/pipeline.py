@@ -48,6 +48,7 @@ from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
 from .ranges import check_settings, setting
 from .roll_adaptation import Learner, make_learner, roll_gradient
+from .steering_coast import SteeringCoast
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
@@ -282,6 +283,7 @@ class RollPipeline:
         self.last_reset = ""  # why the filter was last reset, with the detail
         # bias state -> (first, last) time of the current episode of divergences implicating it
         self._suspects: dict[int, tuple[float, float]] = {}
+        self._coast: SteeringCoast | None = None  # the steering outage the filter rides out
         self._prediction: tuple[float, Prediction] | None = None
         self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
@@ -316,6 +318,7 @@ class RollPipeline:
         check_min_speeds(estimator or self.estimator.config, prediction or self.predictor.config)
         if vehicle is not None or estimator is not None:
             self.rebuild = None  # built for the previous vehicle (_feed_back starts anew)
+            self._coast = None  # the new filter keeps the state; the outage starts anew
             old = self.estimator
             self.vehicle = vehicle or self.vehicle
             self.estimator = RollEstimator(self.vehicle, estimator or old.config)
@@ -366,6 +369,7 @@ class RollPipeline:
         self.warning.reset()
         self.anchor.reset()
         self._prediction = None
+        self._coast = None
         self.inactive_reason = f"reset: {self.last_reset}"
         self.model_blend = self._blend_speed = math.nan
         if self.load is not None:
@@ -502,6 +506,8 @@ class RollPipeline:
             return False, None
         try:
             if not self._propagate(t, dt):
+                if self._coast is not None:  # follows the IMU, not published
+                    self._guarded_update(self.estimator, t, z, std)
                 return False, None
             reports = [self._guarded_update(est, t, z, std) if est.active else None
                        for est in (self.estimator, self.kinematic)]
@@ -704,10 +710,15 @@ class RollPipeline:
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
                 self.inactive_reason = self._stale_reason(name, t)
-                dyn.active = kin.active = False
                 self.model_blend = math.nan
+                if not (name == "steering" and self._ride_out(t, dt)):
+                    dyn.active = kin.active = False
+                    self._coast = None
                 return False
         speed, delta = self._speed.value, self._steer.value
+        if self._coast is not None:
+            self._coast.end(delta)
+            self._coast = None
         was = (dyn.active, kin.active)
         self.model_blend = model_blend(self._low_passed_speed(dt, speed), dyn.config)
         on_dyn = dyn.predict(dt, speed, delta)
@@ -728,6 +739,23 @@ class RollPipeline:
         if self.load is not None and on_dyn:
             self._roll_moment_noise(dyn, dt)
         self.inactive_reason = ""
+        return True
+
+    def _ride_out(self, t: float, dt: float) -> bool:
+        """Predict the 3-DOF filter over a steering outage (:mod:`roll_predictor.steering_coast`).
+
+        Only while the speed is fresh and the 3-DOF filter alone runs; returns whether it does.
+        """
+        dyn = self.estimator
+        if (self.input_age("speed", t) > self.inputs.input_timeout or not dyn.active
+                or self.kinematic.active):
+            return False
+        if self._coast is None:
+            self._coast = SteeringCoast(self.vehicle, dyn, self._steer.value)
+        if not dyn.predict(dt, self._speed.value, self._coast.delta):
+            return False
+        limits = self.inputs.plausibility
+        self._coast.widen(dt, limits.max_steering_rate ** 2 * self.inputs.input_timeout)
         return True
 
     def _stale_reason(self, name: str, t: float) -> str:

@@ -77,12 +77,31 @@ def test_every_fault_class_recovers_within_2_s(fault):
 
 
 @pytest.mark.parametrize("fault", _cases("fishhook", [f for f in faults.FAULTS
-                                                      if f.input == "imu"]))
-def test_imu_faults_in_a_fishhook_recover_within_2_s(fault):
+                                                      if "in range: steering" not in f.name]))
+def test_faults_in_a_fishhook_recover_within_2_s(fault):
     sim = _sim("fishhook")
     steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
     result = faults.recovery(_clean("fishhook"), steps, 3.0, 3.0 + fault.duration, sim.truth)
     assert result.recovery_time <= 2.0, result
+
+
+def test_a_steering_outage_in_a_fishhook_is_ridden_out():
+    """Steering rejected for 2 s mid-manoeuvre: the filter follows the IMU meanwhile.
+
+    The estimate is not published while the steering is stale, and the first one after is
+    where the truck is (a restart from straight ahead is degrees off at this roll).
+    """
+    fault = next(f for f in faults.FAULTS if f.name == "steering ±3 rad, 2 s")
+    sim = _sim("fishhook")
+    steps, pipeline = _run(faults.inject(_events("fishhook"), fault, 3.0))
+    stale = [s for s in steps if 3.5 < s.t <= 5.0]
+    assert stale and not any(s.active for s in stale)
+    assert pipeline.health["steering"].dropped["out-of-range"] == 100
+    back = next(s for s in steps if s.t > 5.0 and s.active)
+    assert back.t < 5.03
+    true_roll = np.interp(back.t, sim.truth["t"], sim.truth["roll"])
+    assert abs(true_roll) > math.radians(3.0)  # mid-manoeuvre
+    assert abs(back.state[3] - true_roll) < math.radians(0.5)
 
 
 def test_one_absurd_steering_sample_has_no_effect():

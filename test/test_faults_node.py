@@ -6,7 +6,6 @@ plant's truth (recovery within 2 s), and ``/diagnostics`` must name the cause.
 """
 
 import math
-from functools import lru_cache
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,17 +23,24 @@ from roll_predictor.plant import simulate  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
-WINDOW = (7.0, 12.5)  # s of normal_driving published to the node
-START = 9.0  # s, fault start
+WINDOW = (7.0, math.inf)  # s of normal_driving published to the node (until the last slot)
+START = 9.0  # s, start of the first fault
 
 
-@lru_cache(maxsize=1)
-def _window_events():
-    sim = simulate("normal_driving", PRESETS["paper_loaded"], seed=0)
-    return sim, [(T0 + t, n, v) for t, n, v in events(sim) if WINDOW[0] <= t < WINDOW[1]]
+def _plant_drive(scenario, start, end):
+    """Return the input events from ``start`` to ``end`` [s] (stamps from T0) and the truth."""
+    sim = simulate(scenario, PRESETS["paper_loaded"], seed=0)
+    samples = [(T0 + t, n, v) for t, n, v in events(sim) if start <= t < end]
+    return samples, {**sim.truth, "t": np.asarray(sim.truth["t"]) + T0}
+
+
+def _clean(samples):
+    core = RollPipeline(PRESETS["paper_loaded"])
+    return [s for t, n, v in samples if (s := feed(core, t, n, v)) is not None]
 
 
 def _publish(h, samples):
+    expected = len(h.out["prediction"]) + sum(n == "imu" for _, n, _ in samples)
     for t, name, value in samples:
         if name == "steering":
             h.steering(t, value)
@@ -42,8 +48,7 @@ def _publish(h, samples):
             h.speed(t, value)
         else:
             h.imu(t, *value)
-    h.spin_until(lambda: len(h.out["prediction"]) == sum(n == "imu" for _, n, _ in samples),
-                 what="all outputs")
+    h.spin_until(lambda: len(h.out["prediction"]) == expected, what="all outputs")
 
 
 def _node_steps(h):
@@ -59,29 +64,77 @@ def _node_steps(h):
     return steps
 
 
-NODE_FAULTS = [f for f in faults.FAULTS if f.name in (
-    "steering ±3 rad, 2 s", "gyro x 1e12, 0.5 s", "in range: roll rate 1.5 rad/s, 1 s")]
+#: Issue 15's fault classes (and one in-range one the guard catches; the others are tested on
+#: the core, test_faults.py), published one after another into one drive of the node: each
+#: starts SLACK [s] after the previous one ended (its recovery is measured up to the next).
+#: Steering of ±3 rad for 2 s has a test of its own, in a fishhook.
+SEQUENCE = [f for f in faults.FAULTS if "in range" not in f.name and "±3" not in f.name] + [
+    f for f in faults.FAULTS if f.name == "in range: roll rate 1.5 rad/s, 1 s"]
+SLACK = 2.2
 
 
-@pytest.mark.parametrize("fault", NODE_FAULTS, ids=lambda f: f.name)
-def test_fault_classes_recover_within_2_s_through_the_node(make_harness, fault):  # noqa: F811 (fixture)
-    sim, samples = _window_events()
-    truth = {**sim.truth, "t": np.asarray(sim.truth["t"]) + T0}
-    core = RollPipeline(PRESETS["paper_loaded"])
-    clean = [s for t, n, v in samples if (s := feed(core, t, n, v)) is not None]
+def _slots():
+    """(fault, start [s] in normal_driving) of :data:`SEQUENCE`."""
+    slots, start = [], START
+    for fault in SEQUENCE:
+        slots.append((fault, start))
+        start += fault.duration + SLACK
+    return slots
+
+
+def _what_the_node_did(fault):
+    """(input, drop counter, count) the fault leaves in the node's input health."""
+    samples = round(fault.duration * 100) + 1  # 100 Hz IMU, 50 Hz steering; both ends
+    if fault.input == "steering":
+        return "steering", "out-of-range", 1 if fault.duration == 0 else samples // 2
+    if "in range" in fault.name:
+        return "imu", "inconsistent channel", None  # the guard's re-admissions undone
+    if fault.name.startswith("NaN"):
+        return "imu", None, 0  # unused axes: nothing dropped
+    channel = {"gyro_z": "yaw_rate", "gyro_x": "roll_rate", "acc_y": "lateral_accel"}
+    return "imu", f"out-of-range {channel[fault.fields[0]]}", samples
+
+
+def test_every_fault_class_recovers_within_2_s_through_the_node(make_harness):  # noqa: F811 (fixture)
+    """The fault classes of issue 15 through the real node, one drive, one after another."""
+    slots = _slots()
+    end = slots[-1][1] + slots[-1][0].duration + SLACK
+    samples, truth = _plant_drive("normal_driving", WINDOW[0], end)
+    clean = _clean(samples)
+    faulted = samples
+    for fault, start in slots:
+        faulted = list(faults.inject(faulted, fault, T0 + start))
     h = make_harness(steering="joint_state", speed="twist_stamped")
-    _publish(h, list(faults.inject(samples, fault, T0 + START)))
-    result = faults.recovery(clean, _node_steps(h), T0 + START, T0 + START + fault.duration,
-                             truth)
+    health = h.node.pipeline.health
+    for i, (fault, start) in enumerate(slots):
+        until = T0 + (slots[i + 1][1] if i + 1 < len(slots) else end)
+        before = {name: dict(health[name].dropped) for name in health}
+        _publish(h, [e for e in faulted if (i == 0 or e[0] >= T0 + start) and e[0] < until])
+        name, key, count = _what_the_node_did(fault)
+        dropped = {k: v - before[name].get(k, 0) for k, v in health[name].dropped.items()}
+        if key is None:
+            assert not any(dropped.values()), (fault.name, dropped)
+        elif count is None:
+            assert dropped.get(key, 0) > 0, (fault.name, dropped)
+        else:
+            assert dropped.get(key, 0) == count, (fault.name, dropped)
+        result = faults.recovery([s for s in clean if s.t < until],
+                                 [s for s in _node_steps(h) if s.t < until], T0 + start,
+                                 T0 + start + fault.duration, truth)
+        assert result.recovery_time <= 2.0, (fault.name, result)
+        assert result.outputs_lost == 0, (fault.name, result)
+    assert not h.node.errors
+
+
+def test_a_steering_outage_in_a_fishhook_recovers_through_the_node(make_harness):  # noqa: F811 (fixture)
+    """±3 rad for 2 s from 3 s, mid-fishhook: the filter rides the outage out."""
+    fault = next(f for f in faults.FAULTS if f.name == "steering ±3 rad, 2 s")
+    samples, truth = _plant_drive("fishhook", 0.0, math.inf)
+    h = make_harness(steering="joint_state", speed="twist_stamped")
+    _publish(h, list(faults.inject(samples, fault, T0 + 3.0)))
+    result = faults.recovery(_clean(samples), _node_steps(h), T0 + 3.0, T0 + 5.0, truth)
     assert result.recovery_time <= 2.0, result
     assert not h.node.errors
-    health = h.node.pipeline.health[fault.input]  # /diagnostics: the sim-time tests below
-    if fault.input == "steering":
-        assert "road-wheel angle -3 rad outside ±1 rad" in health.last_drop
-    elif "in range" in fault.name:
-        assert "roll_rate" in health.last_drop and health.dropped["inconsistent channel"] > 0
-    else:
-        assert health.dropped["out-of-range roll_rate"] == 51
 
 
 def test_steering_of_3_rad_is_named_while_it_lasts(make_harness):  # noqa: F811 (fixture)
