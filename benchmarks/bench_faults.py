@@ -11,9 +11,9 @@ nonlinear plant (the paper's loaded truck): random ``normal_driving`` at ~24 m/s
 until its end at 7.4 s). The reference is the clean run of the same drive; figures are those
 of :func:`roll_predictor.faults.recovery` (roll error excess over the clean run's above 0.5 deg,
 LTR error excess above 0.05 or a different warning level count as not normal). ``--node``
-publishes the normal_driving window 7-12.5 s (fault at 9 s) to a ``RollPredictorNode`` in this
-process through real publishers and subscriptions (the harness of ``test/test_node.py``) and
-measures on its ``~/prediction`` and ``~/state`` messages.
+publishes the normal_driving window 7-12.5 s (fault at 9 s) and the whole fishhook (fault at
+3 s) to a ``RollPredictorNode`` in this process through real publishers and subscriptions (the
+harness of ``test/test_node.py``) and measures on its ``~/prediction`` and ``~/state`` messages.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 VEHICLE = PRESETS["paper_loaded"]
 DRIVES = {"normal_driving": (20.0, 35.0), "fishhook": (3.0, math.inf)}  # fault start, run end
+NODE_WINDOW = (9.0, 12.5)  # normal_driving through the node: fault start, window end
 
 
 def _run(samples):
@@ -79,31 +80,34 @@ def node() -> None:
     sys.path.insert(0, str(REPO / "test"))
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 80))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import numpy as np
     import rclpy
     from rclpy.context import Context
-    from test_faults_node import START, _node_steps, _publish, _window_events
+    from test_faults_node import _node_steps, _plant_drive, _publish
     from test_node import T0, Harness
 
-    sim, samples = _window_events()
-    truth = {**sim.truth, "t": np.asarray(sim.truth["t"]) + T0}
-    clean, _ = _run(samples)
-    print(f"\nnormal_driving window, fault at {START:g} s, {len(clean)} IMU samples (node)\n")
-    print(HEADER)
-    for fault in faults.FAULTS:
-        ctx = Context()
-        rclpy.init(args=[], context=ctx)
-        h = Harness(ctx, steering="joint_state", speed="twist_stamped")
-        try:
-            _publish(h, list(faults.inject(samples, fault, T0 + START)))
-            result = faults.recovery(clean, _node_steps(h), T0 + START,
-                                     T0 + START + fault.duration, truth)
-            errors = sum(h.node.errors.values())
-            print(_row(fault, result, f"{_actions(h.node.pipeline)}; callback errors "
-                                      f"{errors}"), flush=True)
-        finally:
-            h.close()
-            ctx.try_shutdown()
+    for drive, (start, end), window in (("normal_driving", NODE_WINDOW, (7.0, 12.5)),
+                                        ("fishhook", DRIVES["fishhook"], (0.0, math.inf))):
+        samples, truth = _plant_drive(drive, *window)
+        clean, _ = _run(samples)
+        print(f"\n{drive} {window[0]:g}-{min(window[1], end):g} s, fault at {start:g} s, "
+              f"{len(clean)} IMU samples (node)\n")
+        print(HEADER)
+        for fault in faults.FAULTS:
+            if drive == "fishhook" and "in range: steering" in fault.name:
+                continue
+            ctx = Context()
+            rclpy.init(args=[], context=ctx)
+            h = Harness(ctx, steering="joint_state", speed="twist_stamped")
+            try:
+                _publish(h, list(faults.inject(samples, fault, T0 + start)))
+                result = faults.recovery(clean, _node_steps(h), T0 + start,
+                                         T0 + start + fault.duration, truth)
+                errors = sum(h.node.errors.values())
+                print(_row(fault, result, f"{_actions(h.node.pipeline)}; callback errors "
+                                          f"{errors}"), flush=True)
+            finally:
+                h.close()
+                ctx.try_shutdown()
 
 
 def main(argv: list[str] | None = None) -> int:
