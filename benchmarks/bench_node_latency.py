@@ -323,9 +323,10 @@ def main(argv: list[str] | None = None) -> int:
     for f, res in nodes.items():  # issue 15: a 1 kHz IMU below half a core
         r = res[1000.0]
         share_ok = r["cpu_pct"] < 50.0 and r["rx_hz"] >= 0.95 * 1000.0
+        per_msg = 1e4 * r["cpu_pct"] / r["rx_hz"] if r["rx_hz"] > 0 else math.nan
         print(f"node CPU at 1 kHz, filter.rate={f:g}: {r['cpu_pct']:.1f} % of one core at "
-              f"{r['rx_hz']:.0f} Imu/s received (goal < 50 % at >= 950/s): "
-              f"{'met' if share_ok else 'NOT met'}")
+              f"{r['rx_hz']:.0f} Imu/s received, {per_msg:.0f} us per message received "
+              f"(goal < 50 % at >= 950/s): {'met' if share_ok else 'NOT met'}")
     for rate in rates:
         ratio = node[rate]["p50_ms"] / echo[rate]["p50_ms"]
         ok &= ratio <= 1.5
