@@ -400,6 +400,7 @@ class RollPipeline:
                                                         t - self._steer.t)
         if implausible:
             self.health["steering"].drop("out-of-range", t, implausible)
+            self._open_coast()
             return False
         self.health["steering"].last_stamp = t
         if math.isfinite(self._steer.t):
@@ -716,12 +717,17 @@ class RollPipeline:
                     self._coast = None
                 return False
         speed, delta = self._speed.value, self._steer.value
-        if self._coast is not None:
-            self._coast.end(delta)
-            self._coast = None
+        coast = self._coast
+        if coast is not None and (self._steer.t > coast.since or not dyn.active
+                                  or kin.active):
+            if dyn.active:
+                coast.end(delta)
+            self._coast = coast = None
         was = (dyn.active, kin.active)
         self.model_blend = model_blend(self._low_passed_speed(dt, speed), dyn.config)
         on_dyn = dyn.predict(dt, speed, delta)
+        if coast is not None and on_dyn:
+            self._widen(dt)
         if self.model_blend < 1.0:
             on_kin = kin.predict(dt, speed, delta)
         else:
@@ -742,21 +748,31 @@ class RollPipeline:
         return True
 
     def _ride_out(self, t: float, dt: float) -> bool:
-        """Predict the 3-DOF filter over a steering outage (:mod:`roll_predictor.steering_coast`).
+        """Predict the 3-DOF filter while the steering is stale (a steering outage).
 
-        Only while the speed is fresh and the 3-DOF filter alone runs; returns whether it does.
+        See :mod:`roll_predictor.steering_coast`. Only while the speed is fresh and the 3-DOF
+        filter alone runs; returns whether it does.
         """
         dyn = self.estimator
         if (self.input_age("speed", t) > self.inputs.input_timeout or not dyn.active
                 or self.kinematic.active):
             return False
-        if self._coast is None:
-            self._coast = SteeringCoast(self.vehicle, dyn, self._steer.value)
+        self._open_coast()
         if not dyn.predict(dt, self._speed.value, self._coast.delta):
             return False
+        self._widen(dt)
+        return True
+
+    def _open_coast(self) -> None:
+        """Start a steering outage at the latest accepted sample, unless one is open."""
+        if self._coast is None and self.estimator.active and not self.kinematic.active:
+            self._coast = SteeringCoast(self.vehicle, self.estimator, self._steer.value,
+                                        self._steer.t)
+
+    def _widen(self, dt: float) -> None:
+        """Widen the open outage's steering error over ``dt`` [s] (its random walk)."""
         limits = self.inputs.plausibility
         self._coast.widen(dt, limits.max_steering_rate ** 2 * self.inputs.input_timeout)
-        return True
 
     def _stale_reason(self, name: str, t: float) -> str:
         """Why held input ``name`` is stale at IMU time ``t`` [s], the real cause first."""

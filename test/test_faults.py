@@ -42,18 +42,18 @@ def _events(scenario="normal_driving", imu_rate=100.0):
     return [e for e in events(_sim(scenario, imu_rate)) if e[0] < end]
 
 
-#: Known failures since the anchored horizon (prediction.friction: anchored) learns the axles
-#: from the filter's disturbances: the estimate recovers at once (roll error < 0.03 deg), but the
-#: warning level differs from the clean run's for 2.15-2.45 s after the fault (docs/faults.md).
+#: Known failures: the yaw-rate faults in the fishhook, where the estimate recovers at once
+#: (roll error < 0.03 deg) but the critical level, on since before the fault, ends one
+#: prediction.period (20 ms) before the clean run's, 2.15 s after the fault (docs/faults.md).
 SLOW_WARNING_RECOVERY = {
-    "normal_driving": {"in range: steering 0.8 rad, 2 s"},
+    "normal_driving": set(),
     "fishhook": {"yaw rate 10 rad/s, 1 s", "in range: yaw rate 1.5 rad/s, 1 s"},
 }
 
 
 def _cases(scenario, faults_):
-    known = pytest.mark.xfail(reason="warning level recovers in 2.15-2.45 s with the anchored "
-                              "horizon", strict=False)
+    known = pytest.mark.xfail(reason="the critical level ends 20 ms before the clean run's, "
+                              "2.15 s after the fault", strict=False)
     return [pytest.param(f, id=f.name, marks=known if f.name in SLOW_WARNING_RECOVERY[scenario]
                          else ()) for f in faults_]
 
@@ -108,8 +108,9 @@ def test_one_absurd_steering_sample_has_no_effect():
     fault = faults.FAULTS[0]
     assert fault.value == 1e12 and fault.duration == 0.0
     steps, pipeline = _run(faults.inject(_events(), fault, START))
-    for a, b in zip(steps, _clean(), strict=True):  # the previous sample held 20 ms longer
-        np.testing.assert_allclose(a.state, b.state, atol=1e-4)
+    # The previous sample held 20 ms longer, as a steering outage (its error unknown):
+    for a, b in zip(steps, _clean(), strict=True):
+        np.testing.assert_allclose(a.state, b.state, atol=1e-3)
         assert a.warning_level == b.warning_level
     health = pipeline.health["steering"]
     assert health.dropped == {"out-of-range": 1}
