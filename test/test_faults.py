@@ -76,8 +76,7 @@ def test_every_fault_class_recovers_within_2_s(fault):
         assert result.outputs_lost == 0, result  # the other channels carry on
 
 
-@pytest.mark.parametrize("fault", _cases("fishhook", [f for f in faults.FAULTS
-                                                      if "in range: steering" not in f.name]))
+@pytest.mark.parametrize("fault", _cases("fishhook", faults.FAULTS))
 def test_faults_in_a_fishhook_recover_within_2_s(fault):
     sim = _sim("fishhook")
     steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
