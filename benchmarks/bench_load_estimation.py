@@ -81,7 +81,7 @@ def step_peak(result, config: LoadEstimationConfig, vehicle) -> tuple[float, int
         t0 = time.perf_counter()
         feed(pipeline, t, name, value)
         worst = max(worst, time.perf_counter() - t0)
-        replayed = max(replayed, getattr(pipeline, "rebuild_replayed", 0))
+        replayed = max(replayed, pipeline.adaptation.replayed)
     return 1e3 * worst, replayed
 
 

@@ -351,6 +351,15 @@ def roll_moment_noise_psd(vehicle: VehicleParams, moment_std: float, specific_fo
     return 2.0 * vehicle.roll_damping / stiffness * moment * moment
 
 
+@dataclass(frozen=True)
+class FilterState:
+    """A filter's state ``x``, covariance ``P`` and whether it was active (copies)."""
+
+    x: np.ndarray
+    P: np.ndarray
+    active: bool
+
+
 class RollEstimator:
     """Kalman filter on the discretised 3-DOF model with bias states.
 
@@ -465,6 +474,30 @@ class RollEstimator:
         self.P[:, fresh] = 0.0
         self.P[fresh, fresh] = self._initial_variances()[fresh]
 
+    def snapshot(self) -> FilterState:
+        """Copy of the state, covariance and activity (for :meth:`restore` or :meth:`resume`)."""
+        return FilterState(self.x.copy(), self.P.copy(), self.active)
+
+    def restore(self, state: FilterState) -> None:
+        """Return to ``state`` of this filter or one of the same layout (model unchanged)."""
+        self.x, self.P, self.active = state.x.copy(), state.P.copy(), state.active
+
+    def resume(self, state: FilterState) -> None:
+        """Continue, active, from ``state`` of a filter built for another vehicle.
+
+        The means are kept; the model-dependent states (side slip, yaw and roll, tyre-force
+        disturbances) restart with the initial covariance around them, road bank and sensor
+        biases keep their learned covariance.
+        """
+        self.reset()
+        self.x[:] = state.x
+        self.P[N_DYNAMIC:, N_DYNAMIC:] = state.P[N_DYNAMIC:, N_DYNAMIC:]
+        self.active = True
+
+    def deactivate(self) -> None:
+        """Stop estimating (stale inputs) until :meth:`predict` starts the filter again."""
+        self.active = False
+
     def predict(self, dt: float, speed: float, delta: float) -> bool:
         """Propagate over ``dt`` [s] at ``speed`` [m/s] with steer ``delta`` [rad] held.
 
@@ -543,7 +576,8 @@ class RollEstimator:
     def take_over(self, other: "RollEstimator") -> None:
         """Continue from the state and covariance of ``other`` (same layout).
 
-        Used at a switch between the 3-DOF and the kinematic filter.
+        Used at a switch between the 3-DOF and the kinematic filter, and when a rebuilt shadow
+        filter (:class:`roll_predictor.adaptation.Rebuild`) replaces the live one.
         """
         self.x, self.P = other.x.copy(), other.P.copy()
 

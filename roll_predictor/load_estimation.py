@@ -47,20 +47,19 @@ forgetting, no random walk) unless the exponentially weighted RMS (time constant
 filter's ``|LTR|`` exceeds ``max_ltr`` (near wheel lift the roll equation no longer holds). The
 estimate is clipped to ``[min_roll_moment_arm, max_roll_moment_arm]``.
 
-No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it and swaps the vehicle.
+No rclpy here; :class:`roll_predictor.adaptation.Adaptation` feeds it and swaps the vehicle.
 """
 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict, deque
+from collections import OrderedDict
 from dataclasses import dataclass, fields, replace
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 from scipy.linalg import expm
 
-from .estimator import N_DYNAMIC
 from .measurement import ImuMounting, Mounting
 from .ranges import check_settings, setting
 from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
@@ -647,118 +646,6 @@ class EkfLoadEstimator(LoadEstimator):
         self.x = self.x + gain * (roll_rate - float(h @ self.x))
         i_kh = np.eye(4) - np.outer(gain, h)
         self._covariance = i_kh @ p @ i_kh.T + np.outer(gain, gain) * self._GYRO_STD ** 2
-
-
-#: One recorded filter step: ``(dt [s], speed [m/s], steer [rad], channels, channel stds)``.
-Step = tuple[float, float, float, dict, Any]
-
-
-class FilterHistory:
-    """Checkpoint of the main filter at an unexcited step plus the samples since.
-
-    :meth:`restore` puts the checkpoint into a filter built for a new vehicle; replaying the
-    recorded steps on it (:class:`Rebuild`: predict and update, nothing else) gives the
-    estimate a filter configured with that vehicle from the checkpoint on would have had. The
-    checkpoint's model-dependent states (side slip, yaw and roll, tyre-force disturbances)
-    restart with the filter's initial covariance, the sensor biases keep their learned mean and
-    covariance.
-
-    Which steps may become the checkpoint is the caller's choice
-    (:meth:`roll_predictor.pipeline.RollPipeline` takes the last unexcited step once the load
-    estimate is trusted, and before that keeps the first one: the accelerometer bias a filter
-    learns with a wrong vehicle is wrong too, and it is only weakly observable afterwards).
-    """
-
-    def __init__(self, max_time: float) -> None:
-        self.max_time = max_time
-        self.state: tuple[np.ndarray, np.ndarray] | None = None
-        self.steps: list[Step] = []
-        self._span = 0.0
-
-    def checkpoint(self, estimator: Any) -> None:
-        """Remember the filter's state and covariance now; forget older steps."""
-        self.state = (estimator.x.copy(), estimator.P.copy())
-        self.steps.clear()
-        self._span = 0.0
-
-    def record(self, step: Step) -> None:
-        """Record one filter step after the checkpoint (dropped once too long).
-
-        ``step`` is kept as given: its channel dict must not change afterwards.
-        """
-        if self.state is None:
-            return
-        self._span += step[0]
-        if self._span > self.max_time:
-            self.drop()
-            return
-        self.steps.append(step)
-
-    def drop(self) -> None:
-        """Forget the checkpoint (after a filter reset or a too long excitation)."""
-        self.state = None
-        self.steps.clear()
-
-    def restore(self, estimator: Any) -> bool:
-        """Put the checkpoint into ``estimator`` (biases kept, the rest restarted).
-
-        Returns False (``estimator`` untouched) when there is no checkpoint.
-        """
-        if self.state is None:
-            return False
-        x, p = self.state
-        estimator.reset()  # the initial covariance of the model-dependent states ...
-        n = N_DYNAMIC  # ... around the checkpoint's means, which the old vehicle shaped
-        estimator.x[:] = x
-        estimator.P[n:, n:] = p[n:, n:]  # road bank and sensor biases keep what they learned
-        estimator.active = True
-        return True
-
-
-class Rebuild:
-    """Incremental rebuild: a shadow filter replays the history a few steps per live step.
-
-    The shadow starts at the checkpoint of a :class:`FilterHistory` (restored with the new
-    vehicle) with a copy of the steps recorded since; every live filter step is appended
-    (:meth:`push`) and :meth:`advance` replays at most ``steps_per_update`` of the queue. When
-    the queue is empty the shadow has processed exactly the live filter's steps and its state
-    replaces the live one. The backlog of ``B`` steps shrinks by ``steps_per_update - 1`` per
-    live step, so the rebuild takes ``B / (steps_per_update - 1)`` live steps: the same time
-    [s] at any IMU rate, and a per-step cost that does not grow with it.
-    """
-
-    def __init__(self, shadow: Any, history: FilterHistory, steps_per_update: int) -> None:
-        if not history.restore(shadow):
-            raise ValueError("Rebuild needs a checkpoint (FilterHistory.state is None)")
-        self.shadow = shadow
-        self.queue: deque[Step] = deque(history.steps)
-        self.steps_per_update = int(steps_per_update)
-        self.replayed = 0  # steps replayed by the last advance()
-
-    def push(self, step: Step) -> None:
-        """Append one live filter step (as :meth:`FilterHistory.record` takes it)."""
-        self.queue.append(step)
-
-    @property
-    def done(self) -> bool:
-        """Whether the shadow has replayed every step the live filter made."""
-        return not self.queue
-
-    def advance(self, after_predict: Callable[[Any, float], None] | None = None) -> bool:
-        """Replay up to ``steps_per_update`` queued steps; returns :attr:`done`.
-
-        ``after_predict(shadow, dt)`` runs after each replayed prediction (extra process noise).
-        """
-        shadow, queue = self.shadow, self.queue
-        count = min(self.steps_per_update, len(queue))
-        for _ in range(count):
-            dt, speed, delta, z, std = queue.popleft()
-            if shadow.predict(dt, speed, delta):
-                if after_predict is not None:
-                    after_predict(shadow, dt)
-                shadow.update(z, std)
-        self.replayed = count
-        return self.done
 
 
 _CLASSES = {"rls": RlsLoadEstimator, "ekf": EkfLoadEstimator}

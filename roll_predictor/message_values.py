@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .pipeline import StepResult
+from .pipeline import Estimate, StepResult
 
 UNKNOWN_VARIANCE = 1.0e6
 
@@ -155,7 +155,7 @@ class StateFields:
     quaternion: tuple[float, float, float, float]
 
     @classmethod
-    def of(cls, result: StepResult) -> StateFields:
+    def of(cls, result: Estimate) -> StateFields:
         """Return the fields of an (active) step's estimate."""
         beta, r, phi_dot, phi = (float(v) for v in result.state)
         speed = float(result.speed)

@@ -34,20 +34,15 @@ from typing import Mapping
 
 import numpy as np
 
+from .adaptation import Adaptation, NoAdaptation, Step, make_adaptation
 from .divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
-from .estimator import (
-    MODEL_MODES,
-    EstimatorConfig,
-    RollEstimator,
-    model_blend,
-    roll_moment_noise_psd,
-)
+from .estimator import MODEL_MODES, EstimatorConfig, RollEstimator, model_blend
 from .horizon_anchor import HorizonAnchor
-from .load_estimation import FilterHistory, LoadEstimationConfig, Rebuild, relative_change
+from .load_estimation import LoadEstimationConfig
 from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
 from .ranges import check_settings, setting
-from .roll_adaptation import Learner, make_learner, roll_gradient
+from .roll_adaptation import Learner
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
@@ -128,21 +123,16 @@ def check_min_speeds(estimator: EstimatorConfig, prediction: PredictionConfig) -
             f"wherever the estimate is active)")
 
 
-@dataclass
-class StepResult:
-    """Everything one filter step produces (SI units, radians, seconds).
+@dataclass(frozen=True)
+class Estimate:
+    """The filter part of one step (SI units, radians, seconds): :meth:`RollPipeline.estimate`.
 
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
-    ``ltr``, ``prediction`` (None while inactive) and ``warning_level`` are filled in by
-    :meth:`RollPipeline.finish`.
-    ``roll_moment_arm`` [m] is the online estimate of h_s with its standard deviation
-    ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is disabled it is the
-    configured vehicle's h_s and the standard deviation is NaN (not estimated).
-    ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case) are NaN
-    when load estimation is disabled. ``accel_bias`` [m/s²] is the filter's lateral
-    accelerometer bias state and ``model_blend`` the share of the 3-DOF model in the step's
-    model (1 above ``filter.min_speed``, 0 in the kinematic low-speed model; both NaN while
-    inactive).
+    ``accel_bias`` [m/s²] is the filter's lateral accelerometer bias state and ``model_blend``
+    the share of the 3-DOF model in the step's model (1 above ``filter.min_speed``, 0 in the
+    kinematic low-speed model; both NaN while inactive). ``record`` is the step's filter input
+    ``(dt, speed, steer, channels, channel stds)`` that :meth:`RollPipeline.finish` gives to
+    the learner.
     """
 
     t: float
@@ -151,20 +141,36 @@ class StepResult:
     covariance: np.ndarray
     ay: float
     ay_var: float
-    ltr: float
-    prediction: Prediction | None
-    warning_level: int
     nis: float
     accepted: tuple[str, ...]
     rejected: tuple[str, ...]
     speed: float
     steer: float
+    accel_bias: float = math.nan
+    model_blend: float = math.nan
+    record: Step = field(default=(math.nan, math.nan, math.nan, {}, None), repr=False,
+                         compare=False)
+
+
+@dataclass(frozen=True)
+class StepResult(Estimate):
+    """Everything one filter step produces: its :class:`Estimate` completed by ``finish``.
+
+    ``ltr`` and ``prediction`` are NaN and None while inactive or below
+    ``prediction.min_speed``. ``roll_moment_arm`` [m] is the online estimate of h_s with its
+    standard deviation ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is
+    disabled it is the configured vehicle's h_s and the standard deviation is NaN (not
+    estimated). ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case)
+    are NaN when load estimation is disabled.
+    """
+
+    ltr: float = math.nan
+    prediction: Prediction | None = None
+    warning_level: int = 0
     roll_moment_arm: float = math.nan
     roll_moment_arm_std: float = math.nan
     load_fraction: float = math.nan
     load_fraction_std: float = math.nan
-    accel_bias: float = math.nan
-    model_blend: float = math.nan
 
 
 @dataclass
@@ -283,17 +289,17 @@ class RollPipeline:
         # bias state -> (first, last) time of the current episode of divergences implicating it
         self._suspects: dict[int, tuple[float, float]] = {}
         self._prediction: tuple[float, Prediction] | None = None
-        self._pending: tuple = (math.nan, {}, None)
         self.health = {name: InputHealth() for name in INPUTS}
         self.resets: Counter = Counter()
         self.inactive_reason = "waiting for inputs"
-        # --- load estimation (roll_predictor.load_estimation): None when disabled ---
-        self.load: Learner | None = make_learner(load_estimation, vehicle, estimator.mounting)
-        self._load_t = math.nan  # time of the last sample fed to the load estimator
-        self._load_fed_back = math.nan  # time the vehicle was last fed back
-        self._history = FilterHistory(load_estimation.max_rebuild_time)
-        self.rebuild: Rebuild | None = None  # the incremental rebuild in progress
-        self.rebuild_replayed = 0  # filter steps the rebuild replayed in the last step
+        #: Load estimation or roll adaptation (:mod:`roll_predictor.adaptation`).
+        self.adaptation: Adaptation | NoAdaptation = make_adaptation(
+            load_estimation, vehicle, estimator.mounting, self._swap_vehicle)
+
+    @property
+    def load(self) -> Learner | None:
+        """The learner of load estimation or roll adaptation, None when disabled."""
+        return self.adaptation.learner
 
     @property
     def rotation(self) -> np.ndarray:
@@ -315,16 +321,12 @@ class RollPipeline:
         """
         check_min_speeds(estimator or self.estimator.config, prediction or self.predictor.config)
         if vehicle is not None or estimator is not None:
-            self.rebuild = None  # built for the previous vehicle (_feed_back starts anew)
-            old = self.estimator
+            self.adaptation.cancel()
             self.vehicle = vehicle or self.vehicle
-            self.estimator = RollEstimator(self.vehicle, estimator or old.config)
+            config = estimator or self.estimator.config
+            self.estimator = _rebuilt(self.estimator, RollEstimator(self.vehicle, config))
             self.kinematic = _rebuilt(self.kinematic, RollEstimator(
-                self.vehicle, self.estimator.config, kinematic=True))
-            if self.estimator.n == old.n:
-                self.estimator.x, self.estimator.P = old.x.copy(), old.P.copy()
-                self.estimator.active = old.active
-                self.estimator.model = None
+                self.vehicle, config, kinematic=True))
         if vehicle is not None or estimator is not None or prediction is not None:
             self.predictor = Predictor(self.vehicle, prediction or self.predictor.config,
                                        noise=self.estimator.config.noise)
@@ -338,8 +340,13 @@ class RollPipeline:
         if warning is not None:
             self.warning = WarningLogic(warning, self.inputs.backward_jump)
         self._guard = DivergenceGuard(self.vehicle, self.inputs.plausibility, self.estimator.n)
-        if load_estimation is not None and self.load is not None:
-            self.load.config = load_estimation
+        if load_estimation is not None:
+            self.adaptation.reconfigure(load_estimation)
+
+    def _swap_vehicle(self, vehicle: VehicleParams) -> RollEstimator:
+        """Continue with ``vehicle`` (learned); the new 3-DOF filter."""
+        self.configure(vehicle=vehicle)
+        return self.estimator
 
     def reset(self, reason: str, now: float | None = None, detail: str = "") -> None:
         """Re-initialise filter and warning logic (keeping sensor biases); count the reason.
@@ -368,9 +375,7 @@ class RollPipeline:
         self._prediction = None
         self.inactive_reason = f"reset: {self.last_reset}"
         self.model_blend = self._blend_speed = math.nan
-        if self.load is not None:
-            self.load.restart()
-            self.rebuild = None
+        self.adaptation.restart()
 
     # ----------------------------------------------------------------------- held inputs
     def _accept_held(self, name: str, held: _Held, t: float, value: float) -> bool:
@@ -436,15 +441,15 @@ class RollPipeline:
         the stamps should follow (the node clock), NaN if unknown: stamps ahead of it are
         named as the cause when steering or speed look stale against them.
         """
-        step = self.estimate(t, angular_velocity, linear_acceleration, std, received)
-        return None if step is None else self.finish(step)
+        estimate = self.estimate(t, angular_velocity, linear_acceleration, std, received)
+        return None if estimate is None else self.finish(estimate)
 
     def estimate(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
                  std: Mapping[str, float] | None = None, received: float = math.nan
-                 ) -> StepResult | None:
+                 ) -> Estimate | None:
         """Run the filter part of :meth:`on_imu`: state and a_y; no LTR or prediction yet.
 
-        Must be followed by :meth:`finish` with the returned step before the next sample.
+        Must be followed by :meth:`finish` with the returned estimate before the next sample.
         :attr:`sample_dropped` tells a dropped sample from an accumulated one (both None).
         """
         health = self.health["imu"]
@@ -482,8 +487,8 @@ class RollPipeline:
         if not active and math.isfinite(step_dt) and self._at_rest():
             for est in (self.estimator, self.kinematic):
                 est.standstill_update(step_dt, z, std)
-        self._pending = (step_dt, z, std)
-        return self._result(t, active, report)
+        return self._estimate(t, active, report, (step_dt, self._speed.value,
+                                                  self._steer.value, z, std))
 
     def _filter_step(self, t: float, dt: float, z: dict[str, float],
                      std: Mapping[str, float] | None) -> tuple[bool, object]:
@@ -516,12 +521,12 @@ class RollPipeline:
     def _guarded_update(self, est: RollEstimator, t: float, z: dict[str, float],
                         std: Mapping[str, float] | None):
         """Update ``est``; the report, or the :class:`Divergence` it was restarted for."""
-        predicted = est.x, est.P
+        predicted = est.snapshot()
         report = est.update(z, std)
         fault = self._guard.check(est.x, est.P, report)
         if fault is None:
             return report
-        est.x, est.P = predicted
+        est.restore(predicted)
         forget = self._implicated(t, fault)
         if fault.channels and set(report.accepted) - set(fault.channels):
             self.health["imu"].drop("inconsistent channel", t, fault.detail)
@@ -552,104 +557,23 @@ class RollPipeline:
                 del self._suspects[i]
         return forget
 
-    def finish(self, step: StepResult) -> StepResult:
-        """Complete a step from :meth:`estimate`: prediction, warning level, load learning.
+    def finish(self, estimate: Estimate) -> StepResult:
+        """Complete ``estimate`` from :meth:`estimate`: prediction, warning level, learning.
 
         Below ``prediction.min_speed`` (the low-speed estimate of the filter) there is no LTR
         and no prediction: the step stays active with ``prediction`` None.
         """
-        est = self.estimator
-        if step.active and est.active and est.model.speed >= self.predictor.config.min_speed:
-            x, p = self.estimator.dynamic_state
-            speed = self.estimator.model.speed
-            now = self.predictor.ltr_now(x, p, speed, step.steer)
-            step.ltr = now[0]
-            step.prediction = self._predict(step.t, x, p, speed, step.steer, now)
-        step.warning_level = self.warning.update(step.t, step.prediction)
-        self._learn_load(step.t, *self._pending, step)
-        return step
-
-    # ----------------------------------------------------------------------- load estimation
-    def _learn_load(self, t: float, dt: float, z: Mapping[str, float],
-                    std: Mapping[str, float] | None, step: StepResult) -> None:
-        """Feed the load estimator after an accepted update; feed the vehicle back."""
-        load = self.load
-        if load is None:
-            step.roll_moment_arm = self.vehicle.roll_moment_arm
-            return
-        self.rebuild_replayed = 0
-        if not (step.active and self.estimator.active):  # learning needs the 3-DOF filter
-            load.restart()
-            self._history.drop()
-            self.rebuild = None
-            self._load_t = math.nan
-        else:
-            record = (dt, self._speed.value, self._steer.value, z, std)  # z: fresh per step
-            self._history.record(record)
-            self._advance_rebuild(record)
-            if {"roll_rate", "lateral_accel"} <= set(step.accepted):
-                if math.isfinite(self._load_t):
-                    load.update(t - self._load_t, z["roll_rate"], z["lateral_accel"],
-                                step.speed, step.ltr)
-                self._load_t = t
-            if self._may_checkpoint(step):
-                self._history.checkpoint(self.estimator)
-            self._feed_back(t)
-        step.roll_moment_arm = load.roll_moment_arm
-        step.roll_moment_arm_std = load.roll_moment_arm_std
-        step.load_fraction = load.load_fraction
-        step.load_fraction_std = load.load_fraction_std
-
-    def _may_checkpoint(self, step: StepResult) -> bool:
-        """Whether this step's filter state may become the rebuild checkpoint.
-
-        Only without lateral excitation (the model-dependent states are then close to straight
-        ahead whatever the vehicle), and only once the learner is ``settled`` (its h_s or
-        roll-gradient uncertainty within ``checkpoint_std``): until then the accelerometer bias
-        the filter learns depends on a vehicle that may be wrong, so the checkpoint stays where
-        it was, at the start of the drive, or, once that is older than ``max_rebuild_time``
-        (dropped), the next unexcited step. Never during a rebuild: the live state then still
-        carries what the old vehicle taught it.
-        """
-        load = self.load
-        if self.rebuild is not None:  # the live state is not rebuilt yet
-            return False
-        if load.excited or abs(step.ay) >= load.config.min_lateral_excitation:
-            return False
-        return self._history.state is None or load.settled
-
-    def _feed_back(self, t: float) -> None:
-        """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
-        cfg = self.load.config
-        if math.isfinite(self._load_fed_back) and t - self._load_fed_back < cfg.update_period:
-            return
-        self._load_fed_back = t
-        vehicle = self.load.vehicle()
-        if relative_change(self.vehicle, vehicle) > cfg.min_relative_change:
-            change = abs(roll_gradient(vehicle) / roll_gradient(self.vehicle) - 1.0)
-            rebuilding = self.rebuild is not None
-            self.configure(vehicle=vehicle)  # cancels a rebuild in progress
-            if (change > cfg.rebuild_change or rebuilding) and self._history.state is not None:
-                self.rebuild = Rebuild(self.estimator.twin(), self._history,
-                                       cfg.rebuild_steps_per_update)
-
-    def _advance_rebuild(self, record: tuple) -> None:
-        """Give the live step to the rebuild in progress and replay a bounded share of it.
-
-        At most ``rebuild_steps_per_update`` recorded steps per live step; once the shadow
-        filter has caught up, its state and covariance replace the live filter's.
-        """
-        rebuild = self.rebuild
-        if rebuild is None:
-            return
-        rebuild.push(record)
-        rebuild.steps_per_update = self.load.config.rebuild_steps_per_update
-        done = rebuild.advance(self._roll_moment_noise)
-        self.rebuild_replayed = rebuild.replayed
-        if done:
-            shadow, live = rebuild.shadow, self.estimator
-            live.x, live.P = shadow.x, shadow.P
-            self.rebuild = None
+        est, ltr, prediction = self.estimator, math.nan, None
+        if estimate.active and est.active and est.model.speed >= self.predictor.config.min_speed:
+            x, p = est.dynamic_state
+            speed = est.model.speed
+            now = self.predictor.ltr_now(x, p, speed, estimate.steer)
+            ltr = now[0]
+            prediction = self._predict(estimate.t, x, p, speed, estimate.steer, now)
+        level = self.warning.update(estimate.t, prediction)
+        learned = self.adaptation.learn(estimate, ltr, est)
+        return StepResult(**vars(estimate), ltr=ltr, prediction=prediction,
+                          warning_level=level, **learned._asdict())
 
     def _channels(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
                   ) -> dict[str, float]:
@@ -704,7 +628,8 @@ class RollPipeline:
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
                 self.inactive_reason = self._stale_reason(name, t)
-                dyn.active = kin.active = False
+                dyn.deactivate()
+                kin.deactivate()
                 self.model_blend = math.nan
                 return False
         speed, delta = self._speed.value, self._steer.value
@@ -714,7 +639,8 @@ class RollPipeline:
         if self.model_blend < 1.0:
             on_kin = kin.predict(dt, speed, delta)
         else:
-            kin.active, on_kin = False, False
+            kin.deactivate()
+            on_kin = False
         if on_dyn and on_kin:
             if not was[1] and was[0]:
                 kin.take_over(dyn)
@@ -725,8 +651,8 @@ class RollPipeline:
             self.inactive_reason = STANDSTILL
             return False
         self.model_blend = self.model_blend if on_dyn and on_kin else float(on_dyn)
-        if self.load is not None and on_dyn:
-            self._roll_moment_noise(dyn, dt)
+        if on_dyn:
+            self.adaptation.widen(dyn, dt)
         self.inactive_reason = ""
         return True
 
@@ -759,16 +685,6 @@ class RollPipeline:
             return "inactive"
         return MODEL_MODES[0] if w == 0.0 else MODEL_MODES[2] if w == 1.0 else MODEL_MODES[1]
 
-    def _roll_moment_noise(self, est: RollEstimator, dt: float) -> None:
-        """Widen filter ``est`` for the uncertain roll moment over the last step ``dt`` [s].
-
-        The load estimate's roll-moment standard deviation as white roll-moment noise of the
-        same stationary roll variance (:func:`roll_predictor.estimator.roll_moment_noise_psd`);
-        it acts only in turns (``a_y + g phi`` != 0), so straight driving is unchanged.
-        """
-        est.add_roll_moment_noise(roll_moment_noise_psd(
-            self.vehicle, self.load.roll_moment_std, est.specific_force()), dt)
-
     def _predict(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float,
                  now: tuple[float, float]) -> Prediction:
         """Horizon prediction, recomputed at most every ``prediction.period`` of message time.
@@ -778,7 +694,7 @@ class RollPipeline:
         last = self._prediction
         if last is not None and 0.0 <= t - last[0] < self.predictor.config.period - 1e-9:
             return last[1].aged(t - last[0], *now)
-        moment_std = 0.0 if self.load is None else self.load.roll_moment_std
+        moment_std = self.adaptation.roll_moment_std
         residual = axles = None
         if self.predictor.config.friction == "anchored":
             step = self.predictor.horizon_model(speed).step
@@ -789,16 +705,15 @@ class RollPipeline:
         self._prediction = (t, pred)
         return pred
 
-    def _result(self, t: float, active: bool, report) -> StepResult:
+    def _estimate(self, t: float, active: bool, report, record: Step) -> Estimate:
+        """Return the step's :class:`Estimate` (``report``: the leading filter's update)."""
+        _, speed, steer, _, _ = record
         if not active:
-            nan4 = np.full(4, math.nan)
-            return StepResult(t, False, nan4, np.full((4, 4), math.nan), math.nan, math.nan,
-                              math.nan, None, 0, math.nan, (), (), self._speed.value,
-                              self._steer.value)
+            return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
+                            math.nan, math.nan, (), (), speed, steer, record=record)
         x, p, ay, ay_var, bias = self._published()
-        return StepResult(t, True, x, p, ay, ay_var, math.nan, None, 0, report.nis,
-                          report.accepted, report.rejected, self._speed.value,
-                          self._steer.value, accel_bias=bias, model_blend=self.model_blend)
+        return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
+                        report.rejected, speed, steer, bias, self.model_blend, record)
 
     def _published(self) -> tuple[np.ndarray, np.ndarray, float, float, float]:
         """State, covariance, a_y and its variance, accelerometer bias of the estimate.
@@ -826,5 +741,5 @@ class RollPipeline:
 def _rebuilt(old: RollEstimator, new: RollEstimator) -> RollEstimator:
     """Return ``new`` continuing ``old``'s state where the layout allows (after a change)."""
     if new.n == old.n:
-        new.x, new.P, new.active = old.x.copy(), old.P.copy(), old.active
+        new.restore(old.snapshot())
     return new

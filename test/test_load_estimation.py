@@ -225,8 +225,12 @@ class _CountingFilter:
     def __init__(self):
         self.x, self.P, self.active, self.steps = np.zeros(10), np.eye(10), False, 0
 
-    def reset(self):
-        self.x, self.P = np.zeros(10), np.eye(10)
+    def snapshot(self):
+        from roll_predictor.estimator import FilterState
+        return FilterState(self.x.copy(), self.P.copy(), self.active)
+
+    def resume(self, state):
+        self.x, self.P, self.active = state.x.copy(), np.eye(10), True
 
     def predict(self, dt, speed, delta):
         self.steps += 1
@@ -237,7 +241,7 @@ class _CountingFilter:
 
 
 def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
-    from roll_predictor.load_estimation import FilterHistory, Rebuild
+    from roll_predictor.adaptation import FilterHistory, Rebuild
     history = FilterHistory(30.0)
     history.checkpoint(_CountingFilter())
     step = (0.001, 20.0, 0.0, {"roll_rate": 0.0}, None)
@@ -260,8 +264,8 @@ def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
 
 
 def test_incremental_rebuild_ends_in_the_state_of_the_synchronous_replay():
+    from roll_predictor.adaptation import FilterHistory, Rebuild
     from roll_predictor.estimator import RollEstimator
-    from roll_predictor.load_estimation import FilterHistory, Rebuild
     rng = np.random.default_rng(0)
     steps = [(0.01, 20.0, 0.02 * math.sin(0.05 * k),
               {"yaw_rate": float(rng.normal(0, 0.01)), "roll_rate": float(rng.normal(0, 0.01)),
@@ -295,10 +299,10 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
     for t, name, value in events(_sim("normal_driving", "paper_loaded", 1)):
         if feed(pipeline, t, name, value) is None:
             continue
-        replayed.append(pipeline.rebuild_replayed)
-        now = pipeline.rebuild
+        replayed.append(pipeline.adaptation.replayed)
+        now = pipeline.adaptation.rebuild
         started += now is not None and now is not was
-        finished += was is not None and now is None and pipeline.rebuild_replayed > 0
+        finished += was is not None and now is None and pipeline.adaptation.replayed > 0
         was = now
     replayed = np.array(replayed)
     assert replayed.max() == bound  # backlogs beyond the bound were spread over steps

@@ -40,7 +40,7 @@ from ..message_values import (  # noqa: F401  (re-exported: the node's and tests
     twist_speed,
     unknown_covariance,
 )
-from ..pipeline import StepResult
+from ..pipeline import Estimate, StepResult
 
 ODOM_FRAME = "odom"
 
@@ -51,7 +51,7 @@ def seconds_stamp(t: float) -> Time:
     return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def state_message(result: StepResult, stamp: Any, frame_id: str,
+def state_message(result: Estimate, stamp: Any, frame_id: str,
                   odom_frame: str = ODOM_FRAME) -> Odometry:
     """``nav_msgs/Odometry`` of an (active) estimate (:class:`StateFields`).
 
@@ -77,7 +77,7 @@ def state_message(result: StepResult, stamp: Any, frame_id: str,
     return msg
 
 
-def lateral_acceleration_message(result: StepResult, stamp: Any, frame_id: str
+def lateral_acceleration_message(result: Estimate, stamp: Any, frame_id: str
                                  ) -> AccelWithCovarianceStamped:
     """``AccelWithCovarianceStamped`` with ``accel.linear.y = a_y`` and its variance.
 

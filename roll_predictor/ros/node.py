@@ -37,7 +37,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..configs import Configs
-from ..pipeline import INPUTS, StepResult
+from ..pipeline import INPUTS, Estimate, StepResult
 from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
@@ -181,15 +181,14 @@ class RollPredictorNode(Node):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
         std = conversions.imu_std(msg, self.pipeline.rotation)
-        result = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
-        if result is None:
+        estimate = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
+        if estimate is None:
             if self.pipeline.sample_dropped:
                 self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
                            "stamp); see /diagnostics")
             return  # else averaged into the next filter step (filter.rate)
-        self.publish_estimate(result, stamp)  # first, so its latency excludes the prediction
-        self.pipeline.finish(result)
-        self.publish_step(result, stamp)
+        self.publish_estimate(estimate, stamp)  # first, so its latency excludes the prediction
+        self.publish_step(self.pipeline.finish(estimate), stamp)
 
     def _on_steering_float(self, msg: Float64) -> None:
         self._steering(self.now_seconds(), float(msg.data))
@@ -222,7 +221,7 @@ class RollPredictorNode(Node):
                        f"{self.pipeline.health['speed'].last_drop}")
 
     # ------------------------------------------------------------------ outputs
-    def publish_estimate(self, result: StepResult, stamp: Any) -> None:
+    def publish_estimate(self, result: Estimate, stamp: Any) -> None:
         """Publish the estimate of a step (state and a_y), when active."""
         if result.active:
             self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
