@@ -107,9 +107,10 @@ def test_one_absurd_steering_sample_has_no_effect():
     fault = faults.FAULTS[0]
     assert fault.value == 1e12 and fault.duration == 0.0
     steps, pipeline = _run(faults.inject(_events(), fault, START))
-    # The previous sample held 20 ms longer, as a steering outage (its error unknown):
+    # The previous sample held 20 ms longer, as a steering outage (its error unknown for 20 ms:
+    # 1.6e-3 rad of side slip at most, docs/faults.md):
     for a, b in zip(steps, _clean(), strict=True):
-        np.testing.assert_allclose(a.state, b.state, atol=1e-3)
+        np.testing.assert_allclose(a.state, b.state, atol=3e-3)
         assert a.warning_level == b.warning_level
     health = pipeline.health["steering"]
     assert health.dropped == {"out-of-range": 1}
