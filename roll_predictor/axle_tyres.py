@@ -50,6 +50,7 @@ from .vehicle import GRAVITY, VehicleParams
 #: above: while a transient builds slip faster than the filter's disturbances follow, the
 #: force now looks unsaturated and would otherwise be read as more grip than the road has.
 _LOG_GRID = np.linspace(math.log(0.3), math.log(1.3), 41)
+_GRID = np.exp(_LOG_GRID)
 #: Range of the residual scale.
 SCALE_RANGE = (0.5, 2.0)
 
@@ -65,14 +66,15 @@ def pair_force(alpha: float, stiffness: float, grip: float, ltr: float, k2: floa
     return float(_pair_grid(alpha, stiffness, np.array([grip]), ltr, k2, load)[0])
 
 
-def _pair_grid(alpha: float, stiffness: float, grips: np.ndarray, ltr: float, k2: float,
-               load: float = 1.0) -> np.ndarray:
+def _pair_grid(alpha, stiffness, grips: np.ndarray, ltr: float, k2: float, load=1.0
+               ) -> np.ndarray:
+    """Return the forces of :func:`pair_force` at every grip of ``grips`` (broadcast)."""
     share = min(abs(ltr), 1.0)
-    base = stiffness * abs(alpha) / (3.0 * grips)
-    total = np.zeros_like(grips)
+    base = stiffness * np.abs(alpha) / (3.0 * grips)
+    total = 0.0
     for x in (load * (1.0 + share), load * (1.0 - share)):
-        q = np.minimum(base * max(1.0 - k2 * (x - 1.0), 0.0), 1.0)
-        total += x * (1.0 - (1.0 - q) ** 3)
+        free = 1.0 - np.minimum(base * np.maximum(1.0 - k2 * (x - 1.0), 0.0), 1.0)
+        total = total + x * (1.0 - free * free * free)
     return -np.sign(alpha) * 0.5 * grips * total
 
 
@@ -85,24 +87,28 @@ class Axle:
     scale: float
 
 
-def learn_axle(alpha: float, force: float, force_var: float, stiffness: float,
-               prior_grip: float, spread: float, ltr: float, k2: float, load: float = 1.0
-               ) -> Axle:
-    """Axle characteristic through the measured ``force`` [N] at slip ``alpha`` [rad].
+def learn_axles(alpha: np.ndarray, force: np.ndarray, force_var: np.ndarray,
+                stiffness: np.ndarray, prior_grip: np.ndarray, spread: float, ltr: float,
+                k2: float, load: np.ndarray) -> list[Axle]:
+    """Axle characteristics through the measured ``force`` [N] at slip ``alpha`` [rad].
 
-    ``force_var`` [N²]: variance of the measured force; ``prior_grip`` [N] and ``spread``
-    (log standard deviation) the prior on the grip; ``stiffness`` [N/rad] the configured
-    small-slip stiffness of the axle; ``ltr`` the current load transfer ratio and ``k2`` the
-    load degression, ``load`` the axle's relative load (see the module docstring).
+    One row per axle in every (m, 1) array: ``force_var`` [N²] the variance of the measured
+    force; ``stiffness`` [N/rad] the configured small-slip stiffness of the axle;
+    ``prior_grip`` [N] the prior on the grip, ``spread`` its log standard deviation; ``ltr``
+    the current load transfer ratio and ``k2`` the load degression, ``load`` the axle's
+    relative load (see the module docstring).
     """
-    var = max(force_var, 1.0)
-    grips = prior_grip * np.exp(_LOG_GRID)
+    var = np.maximum(force_var, 1.0)
+    grips = prior_grip * _GRID
     model_forces = _pair_grid(alpha, stiffness, grips, ltr, k2, load)
     cost = (model_forces - force) ** 2 / var + (_LOG_GRID / spread) ** 2
-    best = int(np.argmin(cost))
-    grip, model = float(grips[best]), float(model_forces[best])
-    scale = 1.0 + (force - model) * model / (model * model + var)
-    return Axle(stiffness, grip, min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1]))
+    axles = []
+    for i, best in enumerate(np.argmin(cost, axis=1).tolist()):
+        model, measured, v = float(model_forces[i, best]), float(force[i, 0]), float(var[i, 0])
+        scale = 1.0 + (measured - model) * model / (model * model + v)
+        axles.append(Axle(float(stiffness[i, 0]), float(grips[i, best]),
+                          min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1])))
+    return axles
 
 
 class AxleSplit:
@@ -129,6 +135,8 @@ class AxleSplit:
         self.pitch_r = h_cg / (GRAVITY * self.lf)
         # d_F, d_M -> front, rear axle force rows
         self.split = np.array([[self.lr, 1.0], [self.lf, -1.0]]) / self.wheelbase
+        self._stiffness = np.array([[self.kf], [self.kr]])
+        self._prior = np.array([[self.grip_f], [self.grip_r]])
 
     def slips(self, beta: float, r: float, phi: float, speed: float, delta: float
               ) -> tuple[float, float]:
@@ -147,12 +155,12 @@ class AxleSplit:
         a_x = -x[1] * x[0] * speed
         d_f, d_r = self.split @ x[DIST_F:DIST_M + 1]
         # the measured axle force -2 K alpha + dF: gradients over [beta, r, phi_dot, phi, d]
-        rows = np.zeros((2, 6))
-        rows[0, :4] = -self.kf * np.array([1.0, self.lf / speed, 0.0, -self.ef])
-        rows[1, :4] = -self.kr * np.array([1.0, -self.lr / speed, 0.0, -self.er])
-        rows[:, DIST_F:DIST_M + 1] = self.split
-        var_f, var_r = np.einsum("ij,jk,ik->i", rows, p[:6, :6], rows)
-        return (learn_axle(a_f, -self.kf * a_f + d_f, var_f, self.kf, self.grip_f, self.spread,
-                           ltr, self.k2, 1.0 - self.pitch_f * a_x),
-                learn_axle(a_r, -self.kr * a_r + d_r, var_r, self.kr, self.grip_r, self.spread,
-                           ltr, self.k2, 1.0 + self.pitch_r * a_x))
+        kf, kr = self.kf, self.kr
+        rows = np.array([[-kf, -kf * self.lf / speed, 0.0, kf * self.ef, *self.split[0]],
+                         [-kr, kr * self.lr / speed, 0.0, kr * self.er, *self.split[1]]])
+        var = ((rows @ p[:6, :6]) * rows).sum(axis=1, keepdims=True)
+        front, rear = learn_axles(
+            np.array([[a_f], [a_r]]), np.array([[-self.kf * a_f + d_f], [-self.kr * a_r + d_r]]),
+            var, self._stiffness, self._prior, self.spread, ltr, self.k2,
+            np.array([[1.0 - self.pitch_f * a_x], [1.0 + self.pitch_r * a_x]]))
+        return front, rear

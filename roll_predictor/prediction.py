@@ -25,7 +25,8 @@ The steering ``u_j`` over step ``j`` is given by the steering assumption:
     values.
 
 Per speed bin the powers ``F^k``, the input responses ``F^(k-1-j) G`` and ``Q_k`` are
-precomputed, so one prediction is a handful of batched matrix products (no Python loop over the
+projected once on the outputs (LTR, roll angle, ``a_y + g phi``) and only the projections kept,
+so one linear prediction is a handful of small matrix products (no Python loop over the
 horizon). The LTR (:mod:`roll_predictor.load_transfer`) along the horizon is Gaussian with mean
 ``row . x_k + feed delta(t_k)`` and variance ``row P_k row'``; the process noise is the filter's
 noise model (:class:`roll_predictor.estimator.FilterNoise`), so the spread grows with the
@@ -235,49 +236,26 @@ class Prediction:
 
 
 @dataclass(frozen=True)
-class Horizon:
-    """State mean and covariance along the horizon.
-
-    Attributes:
-        t: (N+1,) times [s]; ``x[0]``, ``P[0]`` are the initial estimate.
-        x: (N+1, 6) state means ``[beta, r, phi_dot, phi, d_F, d_M]``.
-        P: (N+1, 6, 6) state covariances.
-        steer: (N+1,) road-wheel angle [rad] at ``t`` (feed-through of the outputs).
-        inputs: (N,) road-wheel angle [rad] held over each step.
-    """
-
-    t: np.ndarray
-    x: np.ndarray
-    P: np.ndarray
-    steer: np.ndarray
-    inputs: np.ndarray
-
-
-@dataclass(frozen=True)
 class HorizonModel:
     """Precomputed horizon matrices at one speed (bin centre ``speed`` [m/s]).
 
     Attributes:
         step: the discrete model over one step.
-        powers: (N+1, n, n) ``F^k``.
-        responses: (N+1, n, N) ``F^(k-1-j) G`` in ``[k, :, j]`` for ``j < k``, zero otherwise.
-        noise: (N+1, n, n) ``Q_k``.
         ltr: LTR output at this speed.
         cornering: steady turn on brush tyres (the friction limit) at this speed.
         along: the LTR and the roll angle, in this order, projected on the horizon (what
             :meth:`Predictor.predict` needs, without propagating the full state covariance).
         force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
             acts on (for the uncertainty of the roll moment arm).
-        rows: ``F[:4, :6]`` and ``G[:4]`` of a *double* step as nested tuples of floats (the
-            nonlinear horizon's loop runs at twice the step and interpolates between).
+        rows: ``F[:4, :6]`` and ``G[:4]`` of a *double* step, then the LTR row, as flat tuples
+            of floats with the disturbance columns ``d_F, d_M`` turned into the front and rear
+            axle force columns (``d_F = dF_f + dF_r``, ``d_M = l_f dF_f - l_r dF_r``): the
+            nonlinear horizon's loop runs at twice the step and interpolates between.
         forcing: (4, 4) ``int_0^(2 step) e^(A s) ds`` of the model states: a double step's
             response to a constant forcing of their derivatives (the held model residual).
     """
 
     step: DiscreteModel
-    powers: np.ndarray
-    responses: np.ndarray
-    noise: np.ndarray
     ltr: LinearOutput
     cornering: CorneringTable
     along: "OutputAlong"
@@ -332,22 +310,27 @@ class OutputAlong:
 
         ``moment_psd`` (N,): extra white roll-moment PSD [(N m)² s] held over each step.
         """
-        mean = self.mean(x0, inputs, steer)
+        return self.mean(x0, inputs, steer), self.spread(p0, moment_psd)
+
+    def spread(self, p0: np.ndarray, moment_psd: np.ndarray | None = None) -> np.ndarray:
+        """(m, N+1) standard deviations of the outputs (``moment_psd`` as in :meth:`along`)."""
         var = ((self.gains @ p0) * self.gains).sum(axis=2) + self.noise
         if moment_psd is not None:
             for row, moment in zip(var, self.moment):
                 row[1:] += np.convolve(moment_psd, moment)[:len(moment_psd)]
-        return mean, np.sqrt(np.maximum(var, 0.0))
+        return np.sqrt(np.maximum(var, 0.0))
 
 
 def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
-                        cornering: CorneringTable, forcing: np.ndarray | None = None
-                        ) -> HorizonModel:
-    """Stack ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` for ``k = 0..n_steps`` from one step model.
+                        cornering: CorneringTable, arms: tuple[float, float],
+                        forcing: np.ndarray | None = None) -> HorizonModel:
+    """Project ``F^k``, ``F^(k-1-j) G`` and ``Q_k`` (``k = 0..n_steps``) on the outputs.
 
+    ``arms``: ``(l_f, l_r)`` [m], the CG to axle distances (the loop's axle force columns).
     ``forcing`` (4,): response of the model state to a unit roll moment
     (:func:`roll_predictor.estimator.roll_forcing`), for the extra roll-moment noise of an
-    uncertain roll moment arm (none: that noise is not available).
+    uncertain roll moment arm (none: that noise is not available). The stacked matrices are
+    only needed here, once per speed bin: the model keeps their projections.
     """
     f, g, q = step.F, step.G, step.Q
     n = f.shape[0]
@@ -371,15 +354,20 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     ay[PHI] += GRAVITY
     force = LinearOutput(row=ay, feed=ay_feed)
     f2 = f @ f  # the nonlinear horizon's loop steps twice the step (its cost, ~halved)
-    rows = (tuple(tuple(float(v) for v in row[:N_DYNAMIC]) for row in f2[:4]),
-            tuple(float(v) for v in (f @ step.G + step.G)[:4]))
+    lf, lr = arms
+    axle_columns = np.array([[1.0, 1.0], [lf, -lr]])  # (d_F, d_M) per (dF_f, dF_r)
+    to_axles = np.zeros((N_DYNAMIC, 6))
+    to_axles[:4, :4] = np.eye(4)
+    to_axles[4:, 4:] = axle_columns
+    loop = np.concatenate([(f2[:4, :N_DYNAMIC] @ to_axles).ravel(), (f @ step.G + step.G)[:4],
+                           ltr.row[:N_DYNAMIC] @ to_axles])
     block = np.zeros((2 * n, 2 * n))
     block[:n, :n], block[:n, n:] = step.A, np.eye(n)
     forcing_step = expm(block * 2.0 * step.dt)[:4, n:n + 4]
-    return HorizonModel(step, powers, responses, noise, ltr, cornering,
+    return HorizonModel(step, ltr, cornering,
                         OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
-                        OutputAlong.project((force,), powers, responses, noise, unit), rows,
-                        forcing_step)
+                        OutputAlong.project((force,), powers, responses, noise, unit),
+                        tuple(float(v) for v in loop), forcing_step)
 
 
 class Predictor:
@@ -439,6 +427,7 @@ class Predictor:
         model = build_horizon_model(step, self.config.n_steps,
                                     ltr_output(self.vehicle, step.A, step.B, step.speed),
                                     cornering_table(self.vehicle, step.speed, self.config.mu),
+                                    (self.axles.lf, self.axles.lr),
                                     roll_forcing(self.vehicle, step.speed))
         self._models[step.speed] = model
         if len(self._models) > self.max_entries:
@@ -453,31 +442,6 @@ class Predictor:
         tau = cfg.steer_rate_time_constant
         return delta + delta_rate * tau * -np.expm1(-self.t / tau)
 
-    def propagate(self, x: np.ndarray, P: np.ndarray, speed: float, delta: float,
-                  delta_rate: float = 0.0, residual: np.ndarray | None = None,
-                  axles: tuple[Axle, Axle] | None = None) -> Horizon:
-        """State mean and covariance along the horizon (vectorised).
-
-        Args:
-            x: state ``[beta, r, phi_dot, phi]``, optionally followed by the filter's
-                disturbances ``d_F, d_M`` (further bias entries are ignored).
-            P: its covariance (the matching leading block is used).
-            speed: forward speed [m/s], held over the horizon.
-            delta: current road-wheel angle [rad] (> 0 left).
-            delta_rate: current steering rate [rad/s] (used by ``'extrapolate'``).
-            residual: (4,) the model residual held along an ``'anchored'`` horizon
-                (:mod:`roll_predictor.horizon_anchor`; None: zero).
-            axles: front and rear axle characteristics of an ``'anchored'`` horizon (None:
-                learned from ``x``, ``P`` alone).
-        """
-        model = self.horizon_model(speed)
-        x0, p0 = _dynamic(x, P, self._with_disturbances)
-        steer, inputs = self._inputs(model, delta, delta_rate)
-        means = (self._anchored_states(model, x0, p0, steer, inputs, residual, axles)
-                 if self._anchored else model.powers @ x0 + model.responses @ inputs)
-        covs = model.powers @ p0 @ model.powers.transpose(0, 2, 1) + model.noise
-        return Horizon(self.t, means, covs, steer, inputs)
-
     def _inputs(self, model: HorizonModel, delta: float, delta_rate: float
                 ) -> tuple[np.ndarray, np.ndarray]:
         """Assumed steer at the horizon times and held over each step (friction applied)."""
@@ -488,76 +452,79 @@ class Predictor:
     def _with_disturbances(self) -> bool:
         return self._anchored or self.config.disturbance != "ignore"
 
-    def _anchored_states(self, model: HorizonModel, x0: np.ndarray, p0: np.ndarray,
-                         steer: np.ndarray, inputs: np.ndarray,
-                         residual: np.ndarray | None, axles: tuple[Axle, Axle] | None
-                         ) -> np.ndarray:
-        """(N+1, 6) states along the horizon with the learned nonlinear axle forces.
+    def _anchored_outputs(self, model: HorizonModel, x0: np.ndarray, p0: np.ndarray,
+                          steer: np.ndarray, inputs: np.ndarray, residual: np.ndarray | None,
+                          axles: tuple[Axle, Axle] | None) -> tuple[np.ndarray, np.ndarray]:
+        """(N+1,) LTR and roll angle [rad] along the horizon with the learned axle forces.
 
         ``x_k+2 = F^2 x_k + (F + I) G u`` with ``d_F, d_M`` of ``x_k`` set from the axle
         characteristics (see the module docstring) and held over the double step, ``u`` the
-        mean input of the two steps; the states in between are interpolated linearly.
+        mean input of the two steps; the states in between are interpolated linearly (the
+        LTR's state part with them, its steer feed-through at every step).
         """
-        ltr_row, ltr_feed = model.ltr.row, model.ltr.feed
-        ltr = float(ltr_row @ x0 + ltr_feed * steer[0])
+        ltr_feed = model.ltr.feed
+        ltr = float(model.ltr.row @ x0 + ltr_feed * steer[0])
         front, rear = axles or self.axles.learn(x0, p0, model.step.speed, float(steer[0]), ltr)
-        axles = self.axles
-        (f0, f1, f2, f3), g = model.rows
-        lf, lr, kf, kr, k2 = axles.lf, axles.lr, axles.kf, axles.kr, axles.k2
-        pitch_f, pitch_r, speed = axles.pitch_f, axles.pitch_r, model.step.speed
-        ef, er, inv_v = axles.ef, axles.er, 1.0 / model.step.speed
+        ax = self.axles
+        (f00, f01, f02, f03, f0f, f0r, f10, f11, f12, f13, f1f, f1r,
+         f20, f21, f22, f23, f2f, f2r, f30, f31, f32, f33, f3f, f3r,
+         g0, g1, g2, g3, w0, w1, w2, w3, wf, wr) = model.rows
+        kf, kr, k2 = ax.kf, ax.kr, ax.k2
+        speed = model.step.speed
+        lfv, lrv, ef, er = ax.lf / speed, ax.lr / speed, ax.ef, ax.er
+        pitch_f, pitch_r = ax.pitch_f * speed, ax.pitch_r * speed  # per r * beta
         # pair forces inlined (axle_tyres.pair_force): the loop is the horizon's cost
         hf, qf = 0.5 * front.scale * front.grip, kf / (3.0 * front.grip)
         hr, qr = 0.5 * rear.scale * rear.grip, kr / (3.0 * rear.grip)
-        w0, w1, w2, w3, w4, w5 = (float(v) for v in ltr_row)
         b, r, pd, ph = (float(v) for v in x0[:4])
-        c0, c1, c2, c3 = (0.0,) * 4 if residual is None else (
-            float(v) for v in model.forcing @ np.asarray(residual, dtype=float)[:4])
-        out = []
         n_steps = len(inputs)
         last = (n_steps + 1) // 2
         coarse = steer[np.minimum(np.arange(last + 1) * 2, n_steps)]
         pairs = np.append(inputs, inputs[-1])
-        means = 0.5 * (pairs[0:2 * last:2] + pairs[1:2 * last:2])
+        held = np.outer(0.5 * (pairs[0:2 * last:2] + pairs[1:2 * last:2]), (g0, g1, g2, g3))
+        if residual is not None:
+            held += model.forcing @ np.asarray(residual, dtype=float)[:4]
+        held = held.tolist()  # Python floats: numpy scalars would make the loop ~3x slower
+        states, rolls = [], []  # the LTR's state part, the roll angle
         for k, d in enumerate(coarse.tolist()):
-            a_f = b + lf * r * inv_v - d - ef * ph
-            a_r = b - lr * r * inv_v - er * ph
-            share = min(abs(ltr), 1.0)
-            a_x = -r * b * speed
-            z = 1.0 - pitch_f * a_x
+            share = ltr if ltr >= 0.0 else -ltr
+            if share > 1.0:
+                share = 1.0
+            rb = r * b
+            # front axle: a_x = -r beta V unloads it by pitch_f a_x
+            a_f = b + lfv * r - d - ef * ph
+            z = 1.0 + pitch_f * rb
             x1, x2 = z * (1.0 + share), z * (1.0 - share)
-            q = abs(a_f) * qf
-            q1 = 1.0 - min(q * max(1.0 - k2 * (x1 - 1.0), 0.0), 1.0)
-            q2 = 1.0 - min(q * max(1.0 - k2 * (x2 - 1.0), 0.0), 1.0)
+            q = (a_f if a_f >= 0.0 else -a_f) * qf
+            s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
+            q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
+            q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
             pair = hf * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
             df = kf * a_f - pair if a_f > 0.0 else kf * a_f + pair
-            z = 1.0 + pitch_r * a_x
+            # rear axle
+            a_r = b - lrv * r - er * ph
+            z = 1.0 - pitch_r * rb
             x1, x2 = z * (1.0 + share), z * (1.0 - share)
-            q = abs(a_r) * qr
-            q1 = 1.0 - min(q * max(1.0 - k2 * (x1 - 1.0), 0.0), 1.0)
-            q2 = 1.0 - min(q * max(1.0 - k2 * (x2 - 1.0), 0.0), 1.0)
+            q = (a_r if a_r >= 0.0 else -a_r) * qr
+            s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
+            q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
+            q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
             pair = hr * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
             dr = kr * a_r - pair if a_r > 0.0 else kr * a_r + pair
-            dF, dM = df + dr, lf * df - lr * dr
-            out.append((b, r, pd, ph, dF, dM))
-            ltr = w0 * b + w1 * r + w2 * pd + w3 * ph + w4 * dF + w5 * dM + ltr_feed * d
+            state = w0 * b + w1 * r + w2 * pd + w3 * ph + wf * df + wr * dr
+            states.append(state)
+            rolls.append(ph)
+            ltr = state + ltr_feed * d
             if k == last:
                 break
-            u = means[k]
+            c0, c1, c2, c3 = held[k]
             b, r, pd, ph = (
-                f0[0] * b + f0[1] * r + f0[2] * pd + f0[3] * ph + f0[4] * dF + f0[5] * dM
-                + g[0] * u + c0,
-                f1[0] * b + f1[1] * r + f1[2] * pd + f1[3] * ph + f1[4] * dF + f1[5] * dM
-                + g[1] * u + c1,
-                f2[0] * b + f2[1] * r + f2[2] * pd + f2[3] * ph + f2[4] * dF + f2[5] * dM
-                + g[2] * u + c2,
-                f3[0] * b + f3[1] * r + f3[2] * pd + f3[3] * ph + f3[4] * dF + f3[5] * dM
-                + g[3] * u + c3)
-        states = np.array(out)
-        fine = np.empty((2 * last + 1, N_DYNAMIC))
-        fine[0::2] = states
-        fine[1::2] = 0.5 * (states[:-1] + states[1:])
-        return fine[:n_steps + 1]
+                f00 * b + f01 * r + f02 * pd + f03 * ph + f0f * df + f0r * dr + c0,
+                f10 * b + f11 * r + f12 * pd + f13 * ph + f1f * df + f1r * dr + c1,
+                f20 * b + f21 * r + f22 * pd + f23 * ph + f2f * df + f2r * dr + c2,
+                f30 * b + f31 * r + f32 * pd + f33 * ph + f3f * df + f3r * dr + c3)
+        return (_interpolated(states, n_steps) + ltr_feed * steer,
+                _interpolated(rolls, n_steps))
 
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
         if self.config.friction in ("none", "anchored"):
@@ -574,7 +541,13 @@ class Predictor:
                 now: tuple[float, float] | None = None,
                 residual: np.ndarray | None = None,
                 axles: tuple[Axle, Axle] | None = None) -> Prediction:
-        """Predict LTR, time to rollover and exceedance probability (see :meth:`propagate`).
+        """Predict LTR, time to rollover and exceedance probability (module docstring).
+
+        ``x``: state ``[beta, r, phi_dot, phi]``, optionally followed by the filter's
+        disturbances ``d_F, d_M`` (further bias entries are ignored); ``P`` its covariance (the
+        matching leading block is used); ``speed`` [m/s] held over the horizon; ``delta`` the
+        current road-wheel angle [rad] (> 0 left) and ``delta_rate`` [rad/s] its rate (used by
+        ``'extrapolate'``).
 
         ``moment_std`` [kg m]: standard deviation of the roll moment ``m_s h_s`` (online load
         estimation); it adds the white roll-moment noise of the filter
@@ -582,18 +555,21 @@ class Predictor:
         ``a_y + g phi`` of every step, so the LTR and roll spread, and with them the
         exceedance probability, grow with the uncertainty of the load. 0: none.
         ``now`` is :meth:`ltr_now` of the same arguments when the caller has it already;
-        ``residual`` and ``axles`` as in :meth:`propagate`.
+        ``residual``: (4,) the model residual held along an ``'anchored'`` horizon
+        (:mod:`roll_predictor.horizon_anchor`; None: zero); ``axles``: front and rear axle
+        characteristics of an ``'anchored'`` horizon (None: learned from ``x``, ``P`` alone).
         """
         model = self.horizon_model(speed)
         x0, p0 = _dynamic(x, P, self._with_disturbances)
         steer, inputs = self._inputs(model, delta, delta_rate)
         psd = self._moment_psd(model, x0, inputs, steer, moment_std)
-        (ltr_mean, roll_mean), (ltr_std, roll_std) = model.along.along(x0, p0, inputs, steer,
-                                                                        psd)
         if self._anchored:
-            states = self._anchored_states(model, x0, p0, steer, inputs, residual, axles)
-            ltr_mean = states @ model.ltr.row + model.ltr.feed * steer
-            roll_mean = states[:, PHI]
+            ltr_std, roll_std = model.along.spread(p0, psd)
+            ltr_mean, roll_mean = self._anchored_outputs(model, x0, p0, steer, inputs, residual,
+                                                         axles)
+        else:
+            (ltr_mean, roll_mean), (ltr_std, roll_std) = model.along.along(x0, p0, inputs,
+                                                                            steer, psd)
         if self.config.limit == "ltr":
             risk_mean, risk_std, limit = ltr_mean, ltr_std, self.config.ltr_limit
         else:
@@ -634,6 +610,15 @@ def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarr
     x0[:m] = x[:m]
     p0[:m, :m] = P[:m, :m]
     return x0, p0
+
+
+def _interpolated(coarse: list[float], n_steps: int) -> np.ndarray:
+    """(n_steps+1,) values at every step from ``coarse`` at every other one (linear)."""
+    values = np.array(coarse)
+    fine = np.empty(2 * len(values) - 1)
+    fine[0::2] = values
+    fine[1::2] = 0.5 * (values[:-1] + values[1:])
+    return fine[:n_steps + 1]
 
 
 def first_crossing(t: np.ndarray, magnitude: np.ndarray, limit: float) -> float | None:

@@ -192,10 +192,12 @@ def test_larger_arm_uncertainty_gives_larger_roll_and_ltr_spread():
 
 
 def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty():
+    from roll_predictor.model import steady_state
     from roll_predictor.prediction import Predictor
     predictor = Predictor(LOADED)
     speed, delta = 20.0, 0.06
-    turn = predictor.propagate(np.zeros(6), np.zeros((6, 6)), speed, delta).x[-1]
+    ss = steady_state(LOADED, predictor.horizon_model(speed).step.speed)
+    turn = delta * np.array([ss.sideslip_gain, ss.yaw_rate_gain, 0.0, ss.roll_gain, 0.0, 0.0])
     p0 = np.diag([1e-5, 1e-5, 1e-5, 1e-5, 1e4, 1e4])
     preds = [predictor.predict(turn, p0, speed, delta, moment_std=std)
              for std in (0.0, 300.0, 1500.0)]

@@ -1,4 +1,4 @@
-"""Horizon prediction: vectorised propagation, LTR, time to rollover, probability, friction."""
+"""Horizon prediction: projected propagation, LTR, time to rollover, probability, friction."""
 
 import math
 
@@ -34,26 +34,30 @@ def _loop(predictor, x, p, speed, inputs):
     return np.array(xs), np.array(ps)
 
 
+def _held_inputs(pred):
+    """Return the inputs held over each step: the mean of the assumed steer at its ends."""
+    return 0.5 * (pred.steer[:-1] + pred.steer[1:])
+
+
 @pytest.mark.parametrize("steering, disturbance", [
     ("hold", "hold"), ("extrapolate", "hold"), ("hold", "decay"), ("hold", "ignore")])
-def test_vectorised_equals_loop(steering, disturbance):
+def test_projected_horizon_equals_loop(steering, disturbance):
     # the linear horizon's machinery (the 'anchored' default shares its spread, not its mean)
     predictor = Predictor(LOADED, PredictionConfig(steering=steering, disturbance=disturbance,
                                                    friction="brush"))
-    hz = predictor.propagate(X6, P6, SPEED, 0.04, delta_rate=0.1)
+    pred = predictor.predict(X6, P6, SPEED, 0.04, delta_rate=0.1)
     x0, p0 = X6.copy(), P6.copy()
     if disturbance == "ignore":
         x0[4:] = 0.0
         p0[4:, :] = p0[:, 4:] = 0.0
-    xs, ps = _loop(predictor, x0, p0, SPEED, hz.inputs)
-    np.testing.assert_allclose(hz.x, xs, rtol=1e-12, atol=1e-10)
-    np.testing.assert_allclose(hz.P, ps, rtol=1e-12, atol=1e-10)
-    pred = predictor.predict(X6, P6, SPEED, 0.04, delta_rate=0.1)
+    xs, ps = _loop(predictor, x0, p0, SPEED, _held_inputs(pred))
     out = predictor.horizon_model(SPEED).ltr
-    ltr_loop = xs @ out.row + out.feed * hz.steer
+    ltr_loop = xs @ out.row + out.feed * pred.steer
     std_loop = np.sqrt([out.variance(pk) for pk in ps])
     np.testing.assert_allclose(pred.ltr_mean, ltr_loop, atol=1e-10)
     np.testing.assert_allclose(pred.ltr_std, std_loop, atol=1e-10)
+    np.testing.assert_allclose(pred.roll_mean, xs[:, 3], atol=1e-12)
+    np.testing.assert_allclose(pred.roll_std, np.sqrt(ps[:, 3, 3]), rtol=1e-9, atol=1e-12)
     assert pred.ltr_now == pytest.approx(out.value(X6, 0.04))  # disturbances always included
     assert pred.t[0] == 0 and pred.t[-1] == pytest.approx(3.0) and len(pred.t) == 61
 
@@ -70,13 +74,16 @@ def test_extra_bias_states_are_ignored():
 def test_long_horizon_reaches_steady_state():
     predictor = Predictor(LOADED, PredictionConfig(horizon=30.0, step=0.05, friction="none"))
     delta = 0.01
-    hz = predictor.propagate(np.zeros(4), np.zeros((4, 4)), SPEED, delta)
-    centre = predictor.horizon_model(SPEED).step.speed
-    ss = steady_state(LOADED, centre)
+    pred = predictor.predict(np.zeros(4), np.zeros((4, 4)), SPEED, delta)
+    model = predictor.horizon_model(SPEED)
+    ss = steady_state(LOADED, model.step.speed)
     expected = delta * np.array([ss.sideslip_gain, ss.yaw_rate_gain, 0.0, ss.roll_gain])
-    np.testing.assert_allclose(hz.x[-1, :4], expected, rtol=1e-6, atol=1e-9)
-    # The covariance converges too (stable model): the last steps barely change.
-    assert np.max(np.abs(hz.P[-1] - hz.P[-2])) < 1e-9 * np.max(np.abs(hz.P[-1]))
+    assert pred.roll_mean[-1] == pytest.approx(expected[3], rel=1e-6)
+    assert pred.ltr_mean[-1] == pytest.approx(model.ltr.value(np.r_[expected, 0.0, 0.0], delta),
+                                              rel=1e-6)
+    # The spread converges too (stable model): the last steps barely change.
+    assert abs(pred.ltr_std[-1] - pred.ltr_std[-2]) < 1e-9 * pred.ltr_std[-1]
+    assert abs(pred.roll_std[-1] - pred.roll_std[-2]) < 1e-9 * pred.roll_std[-1]
 
 
 def test_time_to_rollover_monotone_in_steer_amplitude():
@@ -237,12 +244,12 @@ def test_roll_moment_uncertainty_equals_the_loop_with_extra_noise():
     # the linear horizon's spread, checked on its own mean ('brush')
     predictor, std, delta = Predictor(LOADED, PredictionConfig(friction="brush")), 800.0, 0.04
     pred = predictor.predict(X6, P6, SPEED, delta, moment_std=std)
-    hz = predictor.propagate(X6, P6, SPEED, delta)
+    xs, _ = _loop(predictor, X6, P6, SPEED, _held_inputs(pred))
     step = predictor.horizon_model(SPEED).step
     g = np.r_[roll_forcing(LOADED, step.speed), 0.0, 0.0]
     unit = van_loan(step.A, np.outer(g, g), step.dt)
     row, feed = ay_row(step.A, step.B, step.speed)
-    force = hz.x @ row + GRAVITY * hz.x[:, 3] + feed * hz.steer
+    force = xs @ row + GRAVITY * xs[:, 3] + feed * pred.steer
     psd = roll_moment_noise_psd(LOADED, std, 1.0) * 0.5 * (force[:-1] ** 2 + force[1:] ** 2)
     p, ps = P6.copy(), [P6.copy()]
     for q in psd:
