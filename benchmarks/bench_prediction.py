@@ -50,24 +50,36 @@ FRICTION = ("brush", "anchored")
 
 
 def timing(repeats: int = 5000) -> None:
-    """Median and 99th percentile of one prediction (warm cache) and one cache miss."""
-    predictor = Predictor(PRESETS["paper_loaded"])
+    """Median and 99th percentile of one prediction (warm cache) and one cache miss.
+
+    Per friction model, interleaved in one run (the ratio is the figure that survives a loaded
+    machine); the 'anchored' prediction learns its axles from the state (as the pipeline's
+    anchor does once per horizon).
+    """
+    predictors = {friction: Predictor(PRESETS["paper_loaded"], PredictionConfig(friction=friction))
+                  for friction in FRICTION}
     x, p = np.array([0.01, 0.1, 0.02, 0.03]), np.diag([1e-4, 1e-4, 1e-3, 1e-4])
-    predictor.predict(x, p, 22.2, 0.05)
-    costs = []
+    costs: dict[str, list[float]] = {friction: [] for friction in FRICTION}
+    for predictor in predictors.values():
+        predictor.predict(x, p, 22.2, 0.05)
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        predictor.predict(x, p, 22.2, 0.05, 0.01)
-        costs.append(time.perf_counter() - t0)
-    miss = []
-    for speed in np.arange(10.0, 30.0, 2.0):
-        t0 = time.perf_counter()
-        predictor.horizon_model(speed)
-        miss.append(time.perf_counter() - t0)
-    costs_us = 1e6 * np.array(costs)
-    print(f"one prediction ({predictor.config.n_steps} steps, covariance): median "
-          f"{np.median(costs_us):.1f} us, p99 {np.percentile(costs_us, 99):.1f} us; "
-          f"new speed bin: median {1e3 * np.median(miss):.2f} ms")
+        for friction, predictor in predictors.items():
+            t0 = time.perf_counter()
+            predictor.predict(x, p, 22.2, 0.05, 0.01)
+            costs[friction].append(time.perf_counter() - t0)
+    medians = {}
+    for friction, predictor in predictors.items():
+        miss = []
+        for speed in np.arange(10.0, 30.0, 2.0):
+            t0 = time.perf_counter()
+            predictor.horizon_model(speed)
+            miss.append(time.perf_counter() - t0)
+        costs_us = 1e6 * np.array(costs[friction])
+        medians[friction] = float(np.median(costs_us))
+        print(f"{friction}: one prediction ({predictor.config.n_steps} steps, covariance): "
+              f"median {medians[friction]:.1f} us, p99 {np.percentile(costs_us, 99):.1f} us; "
+              f"new speed bin: median {1e3 * np.median(miss):.2f} ms")
+    print(f"anchored / brush: {medians['anchored'] / medians['brush']:.2f}")
 
 
 def reactive(run: dict[str, np.ndarray]) -> np.ndarray:
