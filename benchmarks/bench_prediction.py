@@ -2,6 +2,7 @@
 
     PYTHONPATH=. python benchmarks/bench_prediction.py [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --oracle [--family nominal|mismatch|all]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --attribution
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
@@ -31,7 +32,11 @@ from multiprocessing import Pool
 
 import numpy as np
 
-from roll_predictor.offline import AHEAD, first_time, lead_times, run_core
+from roll_predictor.estimator import EstimatorConfig
+from roll_predictor.horizon_anchor import HorizonAnchor
+from roll_predictor.load_estimation import LoadEstimationConfig
+from roll_predictor.offline import AHEAD, collect, events, feed, first_time, lead_times, run_core
+from roll_predictor.pipeline import InputConfig, RollPipeline
 from roll_predictor.plant import (
     PlantConfig,
     fishhook,
@@ -87,16 +92,18 @@ def reactive(run: dict[str, np.ndarray]) -> np.ndarray:
     return np.nan_to_num(np.abs(run["ltr"])) >= LIMIT
 
 
-def soak(minutes: float, seed: int = 7) -> None:
+def soak(minutes: float, seed: int = 7, frictions: tuple[str, ...] = FRICTION,
+         presets: tuple[str, ...] = tuple(PRESETS)) -> None:
     """Print the false warnings per hour on randomised normal driving."""
     scenario = random_normal_driving(60.0 * minutes, seed=seed)
-    for name, vehicle in PRESETS.items():
+    for name in presets:
+        vehicle = PRESETS[name]
         t0 = time.perf_counter()
         print(f"  soak {name}: simulating {minutes:.0f} min ...", flush=True)
         result = simulate(scenario, vehicle, seed=seed)
         print(f"  soak {name}: running the core ({time.perf_counter() - t0:.0f} s so far) ...",
               flush=True)
-        for friction in FRICTION:
+        for friction in frictions:
             run = run_core(result, vehicle, prediction_config=PredictionConfig(friction=friction))
             hours = (run["t"][-1] - run["t"][0]) / 3600.0
             caution = len(runs(run["level"] >= 1))
@@ -296,16 +303,99 @@ def _oracle_line(preset: str, family: str, name: str, s: dict, peak: str) -> str
             + " ".join(f"{p:5.1f}%" for p in pct))
 
 
+NO_RESIDUAL = "no held model residual"
+LOAD_ESTIMATION = "load_estimation.enabled (filter too)"
+#: Attribution of the false criticals on mismatched plants: (plant, variant, plant vehicle
+#: factors, plant config changes, predictor vehicle factors, prediction config changes).
+#: The variants give the *horizon* (not the filter) what the plant is, one cause at a time.
+ATTRIBUTION: tuple[tuple[str, str, dict, dict, dict, dict], ...] = (
+    ("nominal", "shipped", {}, {}, {}, {}),
+    ("h_s -10%", "shipped", {"roll_moment_arm": 0.9}, {}, {}, {}),
+    ("h_s -10%", "horizon with the plant's h_s", {"roll_moment_arm": 0.9}, {},
+     {"roll_moment_arm": 0.9}, {}),
+    ("h_s -10%", NO_RESIDUAL, {"roll_moment_arm": 0.9}, {}, {}, {}),
+    ("h_s -10%", LOAD_ESTIMATION, {"roll_moment_arm": 0.9}, {}, {}, {}),
+    ("mu 0.6", "shipped", {}, {"mu": 0.6}, {}, {}),
+    ("mu 0.6", "prediction.mu 0.6", {}, {"mu": 0.6}, {}, {"mu": 0.6}),
+    ("degression 0.4", "shipped", {}, {"load_degression": 0.4}, {}, {}),
+    ("degression 0.4", "prediction.load_degression 0.4", {}, {"load_degression": 0.4}, {},
+     {"load_degression": 0.4}),
+)
+
+
+class _NoResidual(HorizonAnchor):
+    """Anchor whose model residual stays zero (the attribution's 'no held model residual')."""
+
+    def update(self, *args, **kwargs) -> None:
+        """Learn the axles as usual, then drop the residual."""
+        super().update(*args, **kwargs)
+        self.residual = np.zeros_like(self.residual)
+
+
+def attribution_job(job: tuple) -> tuple[str, str, dict]:
+    """Run the loaded 1.1 x smallest-lift fishhook on one plant with one horizon variant."""
+    plant_name, variant, plant_factors, plant_changes, horizon_factors, pcfg_changes = job
+    configured = PRESETS["paper_loaded"]
+    amplitude = 1.1 * smallest_lift_amplitude(configured, 65.0 * KMH)
+    scenario = fishhook(amplitude=amplitude, speed=65.0 * KMH)
+    plant_vehicle = mismatched(configured, plant_factors)
+    config = PlantConfig(**plant_changes)
+    pcfg, wcfg = PredictionConfig(**pcfg_changes), WarningConfig()
+    result = simulate(scenario, plant_vehicle, config=config)
+    pipeline = RollPipeline(configured, EstimatorConfig(), pcfg, wcfg, InputConfig(),
+                            LoadEstimationConfig(enabled=variant == LOAD_ESTIMATION))
+    pipeline.predictor = Predictor(mismatched(configured, horizon_factors), pcfg,
+                                   noise=pipeline.estimator.config.noise)
+    anchor = _NoResidual if variant == NO_RESIDUAL else HorizonAnchor
+    pipeline.anchor = anchor(pipeline.predictor.axles, pcfg.residual_time_constant)
+    run = collect([step for t, name, value in events(result)
+                   if (step := feed(pipeline, t, name, value)) is not None])
+    oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=pcfg.horizon,
+                             limit=pcfg.ltr_limit)
+    forks = oracle.forks(result, fork_window(result, 0.1))
+    row = compare(forks, run, wcfg.critical_time, wcfg.caution_time)
+    # forks whose prediction is a crossing *now*: the filter's current |LTR| >= the limit
+    row["now"] = np.nan_to_num(row["predicted"], nan=1.0) == 0.0
+    row["peak"] = float(np.max(np.abs(result.truth["ltr"])))
+    return plant_name, variant, row
+
+
+def attribution(workers: int) -> None:
+    """Print the false criticals of the attribution variants (forks every 0.1 s)."""
+    with Pool(workers) as pool:
+        done = pool.map(attribution_job, ATTRIBUTION, chunksize=1)
+    for plant_name, variant, row in done:
+        peak, now = row.pop("peak"), row.pop("now")
+        s = summary([row])
+        false_now = np.mean(now & ~row["oracle_critical"])
+        print(f"  {plant_name:15s} {variant:32s} peak {peak:.2f} forks {s['forks']:3d} false "
+              f"crit {100 * s['false_critical']:5.1f}% (of which current |LTR| >= limit "
+              f"{100 * false_now:4.1f}%), missed {100 * s['missed_critical']:4.1f}%")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-minutes", type=float, default=30.0)
     parser.add_argument("--oracle", action="store_true",
                         help="compare the prediction with the held-steer oracle only")
+    parser.add_argument("--soak-only", choices=tuple(PRESETS),
+                        help="only the soak, of this preset, with the shipped horizon")
+    parser.add_argument("--attribution", action="store_true",
+                        help="false criticals on mismatched plants, one cause at a time")
     parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
     parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args(argv)
+    if args.soak_only:
+        print(f"== {args.soak_minutes:.0f} min of random normal driving")
+        soak(args.soak_minutes, frictions=(PredictionConfig().friction,),
+             presets=(args.soak_only,))
+        return 0
+    if args.attribution:
+        print("== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause")
+        attribution(args.workers)
+        return 0
     if args.oracle:
         print("== held-steer oracle")
         oracle_table(args.family, args.fork_period, args.workers)
