@@ -2,7 +2,8 @@
 
     PYTHONPATH=. python benchmarks/bench_prediction.py [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --oracle [--family nominal|mismatch|all]
-    PYTHONPATH=. python benchmarks/bench_prediction.py --attribution
+    PYTHONPATH=. python benchmarks/bench_prediction.py --attribution | --critical-runs
+    PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
@@ -48,7 +49,7 @@ from roll_predictor.plant.oracle import HeldSteerOracle, compare, fork_window, s
 from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
 from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
-from roll_predictor.warning import WarningConfig, runs
+from roll_predictor.warning import CRITICAL, WarningConfig, runs
 
 LIMIT = 0.9
 FRICTION = ("brush", "anchored")
@@ -373,6 +374,43 @@ def attribution(workers: int) -> None:
               f"{100 * false_now:4.1f}%), missed {100 * s['missed_critical']:4.1f}%")
 
 
+def critical_runs_job(job: tuple) -> str:
+    """One run's uninterrupted spells of the critical raise condition and its critical lead."""
+    label, spec, factors, changes = job
+    configured = PRESETS["paper_loaded"]
+    scenario = make_scenario(*spec)
+    result = simulate(scenario, mismatched(configured, factors), config=PlantConfig(**changes))
+    pipeline = RollPipeline(configured, EstimatorConfig(), PredictionConfig(), WarningConfig(),
+                            InputConfig(), LoadEstimationConfig())
+    t, raised = [], []
+    for when, name, value in events(result):
+        step = feed(pipeline, when, name, value)
+        if step is not None:
+            t.append(step.t)
+            raised.append(pipeline.warning.raise_condition(CRITICAL, step.prediction))
+    t = np.array(t)
+    spells = [t[b] - t[a] for a, b in runs(np.array(raised))]
+    truth = np.abs(np.interp(t, result.truth["t"], result.truth["ltr"]))
+    t_limit = first_time(t, truth >= LIMIT)
+    first = first_time(t, np.array(raised))
+    lead = f"{t_limit - first:.2f} s" if math.isfinite(t_limit - first) else "-"
+    return (f"  {label:36s} peak {truth.max():.2f}  spells of the critical raise "
+            f"[s]: {' '.join(f'{d:.2f}' for d in spells) or '-':28s} first-raise lead {lead}")
+
+
+def critical_runs(workers: int) -> None:
+    """Print the critical raise spells on the loaded lane changes and fishhook sweep."""
+    lift = smallest_lift_amplitude(PRESETS["paper_loaded"], 65.0 * KMH)
+    jobs = [(f"fishhook {f:.2f} x lift nominal", ("fishhook", (lift * f, 65.0 * KMH, "fh")),
+             {}, {}) for f in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)]
+    for name, factors, changes in (("nominal", {}, {}),) + MISMATCH:
+        jobs += [(f"{sc} {name}", (sc, ()), factors, changes)
+                 for sc in ("lane_change_80", "lane_change_120")]
+    with Pool(workers) as pool:
+        for line in pool.map(critical_runs_job, jobs, chunksize=1):
+            print(line, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-minutes", type=float, default=30.0)
@@ -380,6 +418,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="compare the prediction with the held-steer oracle only")
     parser.add_argument("--soak-only", choices=tuple(PRESETS),
                         help="only the soak, of this preset, with the shipped horizon")
+    parser.add_argument("--critical-runs", action="store_true",
+                        help="spells of the critical raise condition, loaded lane changes and "
+                             "fishhooks")
     parser.add_argument("--attribution", action="store_true",
                         help="false criticals on mismatched plants, one cause at a time")
     parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
@@ -391,6 +432,10 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== {args.soak_minutes:.0f} min of random normal driving")
         soak(args.soak_minutes, frictions=(PredictionConfig().friction,),
              presets=(args.soak_only,))
+        return 0
+    if args.critical_runs:
+        print("== uninterrupted spells of the critical raise condition, loaded truck")
+        critical_runs(args.workers)
         return 0
     if args.attribution:
         print("== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause")
