@@ -9,7 +9,9 @@ the clean run, step by step (same IMU stamps), both against the truth of the pla
 * a step *deviates* when the clean run has an active estimate and the faulted one has none, or
   its roll angle error exceeds the clean run's by more than :data:`ROLL_TOLERANCE`, its LTR
   error the clean run's by more than :data:`LTR_TOLERANCE`, or its warning level differs
-  from the clean run's;
+  from every level of the clean run within :data:`LEVEL_TIME_TOLERANCE` of the step (a level
+  change that comes that much earlier or later than in the clean run is timing, not a fault's
+  effect: the level is re-decided at each prediction, every ``prediction.period``);
 * **recovery time**: from the end of the fault to the end of the last deviating step (0 if
   none after the fault; infinite if the run ends deviating);
 * **outputs lost**: steps from the start of the fault on without an estimate where the clean
@@ -28,6 +30,7 @@ import numpy as np
 #: Tolerances of a recovered output (against the clean run).
 ROLL_TOLERANCE = math.radians(0.5)  # rad
 LTR_TOLERANCE = 0.05
+LEVEL_TIME_TOLERANCE = 0.05  # s, 2.5 prediction periods at the default 20 ms
 
 #: IMU field -> (vector: 0 angular velocity, 1 linear acceleration; component).
 IMU_FIELDS = {"gyro_x": (0, 0), "gyro_y": (0, 1), "gyro_z": (0, 2),
@@ -110,6 +113,7 @@ def recovery(clean: Sequence[Any], faulted: Sequence[Any], start: float, end: fl
     has arrays ``t`` [s], ``roll`` [rad] and ``ltr`` of the plant.
     """
     stamps = np.array([ref.t for ref in clean])
+    levels = np.array([ref.warning_level for ref in clean])
     true_roll = np.interp(stamps, truth["t"], truth["roll"])
     true_ltr = np.interp(stamps, truth["t"], truth["ltr"])
     by_t = {step.t: step for step in faulted}
@@ -132,7 +136,7 @@ def recovery(clean: Sequence[Any], faulted: Sequence[Any], start: float, end: fl
         if ref.t > end:
             worst = max(worst, roll_error)
         if (not roll_error <= ROLL_TOLERANCE or ltr_error > LTR_TOLERANCE
-                or level != ref.warning_level):
+                or not _level_near(level, ref.t, stamps, levels)):
             last_bad = ref.t
     final = clean[-1].t
     if last_bad >= final:
@@ -140,3 +144,10 @@ def recovery(clean: Sequence[Any], faulted: Sequence[Any], start: float, end: fl
     else:
         time = max(0.0, last_bad - end) if math.isfinite(last_bad) else 0.0
     return Recovery(time, lost, false_warnings, worst, n)
+
+
+def _level_near(level: int, t: float, stamps: np.ndarray, levels: np.ndarray) -> bool:
+    """Whether the clean run has warning ``level`` within :data:`LEVEL_TIME_TOLERANCE` of ``t``."""
+    lo = np.searchsorted(stamps, t - LEVEL_TIME_TOLERANCE, side="left")
+    hi = np.searchsorted(stamps, t + LEVEL_TIME_TOLERANCE, side="right")
+    return bool(np.any(levels[lo:hi] == level))

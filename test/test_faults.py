@@ -42,28 +42,12 @@ def _events(scenario="normal_driving", imu_rate=100.0):
     return [e for e in events(_sim(scenario, imu_rate)) if e[0] < end]
 
 
-#: Known failures: the yaw-rate faults in the fishhook, where the estimate recovers at once
-#: (roll error < 0.03 deg) but the critical level, on since before the fault, ends one
-#: prediction.period (20 ms) before the clean run's, 2.15 s after the fault (docs/faults.md).
-SLOW_WARNING_RECOVERY = {
-    "normal_driving": set(),
-    "fishhook": {"yaw rate 10 rad/s, 1 s", "in range: yaw rate 1.5 rad/s, 1 s"},
-}
-
-
-def _cases(scenario, faults_):
-    known = pytest.mark.xfail(reason="the critical level ends 20 ms before the clean run's, "
-                              "2.15 s after the fault", strict=False)
-    return [pytest.param(f, id=f.name, marks=known if f.name in SLOW_WARNING_RECOVERY[scenario]
-                         else ()) for f in faults_]
-
-
 @lru_cache(maxsize=None)
 def _clean(scenario="normal_driving"):
     return _run(_events(scenario))[0]
 
 
-@pytest.mark.parametrize("fault", _cases("normal_driving", faults.FAULTS))
+@pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
 def test_every_fault_class_recovers_within_2_s(fault):
     sim = _sim()
     steps, pipeline = _run(faults.inject(_events(), fault, START))
@@ -76,7 +60,7 @@ def test_every_fault_class_recovers_within_2_s(fault):
         assert result.outputs_lost == 0, result  # the other channels carry on
 
 
-@pytest.mark.parametrize("fault", _cases("fishhook", faults.FAULTS))
+@pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
 def test_faults_in_a_fishhook_recover_within_2_s(fault):
     sim = _sim("fishhook")
     steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
@@ -266,3 +250,22 @@ def test_filter_rate_averages_a_fast_imu():
                                               ** 2)))
     assert roll_rmse(averaged) <= 1.2 * roll_rmse(per_sample) + 0.05
     assert pipeline.health["imu"].received == len(sim.imu["t"])
+
+
+def test_a_warning_level_counts_as_recovered_only_near_the_clean_runs_level():
+    """A level change shifted by <= LEVEL_TIME_TOLERANCE is timing; a longer one deviates."""
+    from types import SimpleNamespace as Step
+    dt = 0.01
+    t = np.arange(0.0, 6.0, dt)
+    truth = {"t": t, "roll": np.zeros_like(t), "ltr": np.zeros_like(t)}
+    state = np.zeros(4)
+
+    def run(critical_until):
+        return [Step(t=float(s), active=True, state=state, ltr=0.0,
+                     warning_level=2 if s < critical_until else 0) for s in t]
+
+    clean = run(4.00)
+    shifted = faults.recovery(clean, run(4.00 - 2 * dt), 1.0, 2.0, truth)
+    assert shifted.recovery_time == 0.0
+    late = faults.recovery(clean, run(4.00 + 0.2), 1.0, 2.0, truth)
+    assert late.recovery_time == pytest.approx(4.2 - dt - 2.0)
