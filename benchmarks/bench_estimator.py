@@ -12,7 +12,7 @@ roll RMSE of the filter, of the correctly configured filter and of the calibrate
 estimate, the ratios the acceptance asks for, the active share of the moving time and the
 largest step of the published roll.
 
-    .venv/bin/python benchmarks/bench_estimator.py [--seeds 3]
+    .venv/bin/python benchmarks/bench_estimator.py [--seeds 3] [--learning on|off]
     .venv/bin/python benchmarks/bench_estimator.py --family [--groups parameter,cab,low_speed]
 """
 
@@ -26,6 +26,7 @@ import numpy as np
 
 from roll_predictor.accuracy import ALTERNATIVES, case_accuracy, roll_accuracy
 from roll_predictor.estimator import RollEstimator
+from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.offline import events, feed
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
@@ -36,14 +37,15 @@ SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "
              "normal_driving", "straight", "banked_straight")
 
 
-def accuracy_table(seeds: int) -> None:
-    """Print the accuracy table (RMSE in degrees, mean over ``seeds``)."""
+def accuracy_table(seeds: int, **configs) -> None:
+    """Print the accuracy table (RMSE in degrees, mean over ``seeds``; ``configs`` as
+    :func:`family_table`)."""
     head = (f"{'preset':15s} {'scenario':16s} {'roll':>6s} {'beta':>6s} "
             + " ".join(f"{n:>12s}" for n in ALTERNATIVES) + f" {'filter/best':>11s}")
     print(head)
     for name, vehicle in PRESETS.items():
         for scenario in SCENARIOS:
-            rows = [roll_accuracy(simulate(scenario, vehicle, seed=s), vehicle)
+            rows = [roll_accuracy(simulate(scenario, vehicle, seed=s), vehicle, **configs)
                     for s in range(seeds)]
             mean = {k: statistics.fmean(r[k] for r in rows) for k in rows[0]}
             alts = " ".join(f"{mean[n]:12.3f}" for n in ALTERNATIVES)
@@ -115,11 +117,15 @@ def main() -> None:
                         help="print the mismatch family instead of the standard table")
     parser.add_argument("--groups", default="parameter,cab,low_speed",
                         help="family groups (comma-separated: parameter, cab, low_speed)")
+    parser.add_argument("--learning", choices=("on", "off"), default="on",
+                        help="load_estimation.enabled (default on, the shipped default)")
     args = parser.parse_args()
+    configs = {"load_estimation_config": LoadEstimationConfig(enabled=args.learning == "on")}
     if args.family:
-        family_table(args.seeds, tuple(args.groups.split(",")))
+        family_table(args.seeds, tuple(args.groups.split(",")), f"learning {args.learning}",
+                     **configs)
         return
-    accuracy_table(args.seeds)
+    accuracy_table(args.seeds, **configs)
     step_costs()
 
 

@@ -18,7 +18,8 @@ the preset, the plant off-nominal, a cab-mounted IMU, low-speed turns) with load
 and on (``--models``, default the default ``configured``), per case the roll RMSE of each, of
 the correctly configured filter and of the calibrated kinematic estimate, the ratios the
 acceptance asks for (on / correct <= 1.5, on <= calibrated kinematic, cab cases <= 0.3 deg,
-on / off), what was learned (roll gradient per m/s² of a_y [deg/(m/s²)], h_s, K_phi), and a
+on / off), the RMSE with it on over the whole run ("whole": including the learning before the
+errors count), what was learned (roll gradient per m/s² of a_y [deg/(m/s²)], h_s, K_phi), and a
 summary of every criterion.
 
     PYTHONPATH=. python benchmarks/bench_load_estimation.py --family [--seeds 1] \
@@ -34,7 +35,9 @@ from typing import Iterator
 
 import numpy as np
 
-from roll_predictor.accuracy import case_accuracy, rmse_deg
+import dataclasses
+
+from roll_predictor.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
 from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig, make_estimator
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
@@ -113,7 +116,7 @@ def one_run(config: LoadEstimationConfig, truth: str, configured: str, seed: int
     t0 = time.perf_counter()
     run = run_core(result, PRESETS[configured], load_estimation_config=config)
     t1 = time.perf_counter()
-    reference = run_core(result, PRESETS[truth])
+    reference = run_core(result, PRESETS[truth], load_estimation_config=LEARNING_OFF)
     t2 = time.perf_counter()
     h_true = PRESETS[truth].roll_moment_arm
     return (convergence_time(run["t"], run["roll_moment_arm"], h_true),
@@ -160,15 +163,20 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
              if not only or any(name in case.name for name in only)]
     for case in cases:
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
-        correct = run_core(result, case.plant)
-        off = correct if case.plant == vehicle else None  # the same run: nothing to learn
+        correct = run_core(result, case.plant, load_estimation_config=LEARNING_OFF)
+        off = (correct if case.plant == vehicle  # the same run: nothing to learn
+               else run_core(result, vehicle, load_estimation_config=LEARNING_OFF))
         row = {"preset": preset, "case": case, "off": case_accuracy(
             case, vehicle, seed, result=result, correct=correct, run=off)}
+        whole = dataclasses.replace(case, since=0.0)
         for model in models:
             config = LoadEstimationConfig(enabled=True, model=model)
+            run = run_core(result, vehicle, load_estimation_config=config)
             row[model] = case_accuracy(case, vehicle, seed, result=result, correct=correct,
-                                       load_estimation_config=config)
-            row[model].update(gradient=math.nan, h_s=math.nan, K_phi=math.nan)
+                                       run=run)
+            row[model].update(whole=case_accuracy(whole, vehicle, seed, result=result,
+                                                  correct=correct, run=run)["filter"],
+                              gradient=math.nan, h_s=math.nan, K_phi=math.nan)
             if learned:
                 pipeline = RollPipeline(vehicle, load_estimation=config)
                 for t, name, value in events(result):
@@ -185,7 +193,8 @@ def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
     print(f"mismatch family, seed {seed}; roll RMSE [deg] from 30 s on (parameter, cab and "
           "nominal cases, normal driving), whole run (low speed); against the IMU body's roll")
     print(f"{'preset':15s} {'case':28s} {'model':10s} {'off':>6s} {'on':>6s} {'correct':>7s} "
-          f"{'cal.kin':>7s} {'on/corr':>7s} {'on/kin':>6s} {'on/off':>6s} {'grad':>5s} "
+          f"{'cal.kin':>7s} {'on/corr':>7s} {'on/kin':>6s} {'on/off':>6s} {'whole':>6s} "
+          f"{'grad':>5s} "
           f"{'true':>5s} {'h_s':>5s} {'K_phi':>7s}")
     failures: list[str] = []
     for preset in presets:
@@ -199,7 +208,8 @@ def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
                 print(f"{preset:15s} {case.name:28s} {model:10s} {off['filter']:6.3f} "
                       f"{on['filter']:6.3f} {on['correct']:7.3f} "
                       f"{on['calibrated_kinematic']:7.3f} {ratio:7.2f} {kin:6.2f} "
-                      f"{on['filter'] / off['filter']:6.2f} {on['gradient']:5.2f} {true:5.2f} "
+                      f"{on['filter'] / off['filter']:6.2f} {on['whole']:6.3f} "
+                      f"{on['gradient']:5.2f} {true:5.2f} "
                       f"{on['h_s']:5.3f} {on['K_phi']:7.0f}", flush=True)
                 failures += _failures(f"{preset} {case.name} {model}", case.group, on, off)
     print(f"\nacceptance: on/correct <= {MAX_RATIO}, on <= calibrated kinematic, cab cases <= "

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from . import baselines
+from .load_estimation import LoadEstimationConfig
 from .offline import run_core
 from .vehicle import VehicleParams
 
@@ -23,6 +24,8 @@ ALTERNATIVES: tuple[str, ...] = ("kinematic", "calibrated_kinematic", "quasi_sta
 MOVING_SPEED = 0.2
 #: Seconds after each start of the estimate before :func:`case_accuracy` checks its steps.
 SETTLE_AFTER_START = 3.0
+#: Load estimation off: the correctly configured reference has nothing to learn.
+LEARNING_OFF = LoadEstimationConfig(enabled=False)
 
 
 def rmse_deg(estimate: np.ndarray, truth: np.ndarray) -> float:
@@ -94,8 +97,8 @@ def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
     if run is None:
         run = run_core(result, configured, **configs)
     if correct is None:
-        correct = run_core(result, case.plant, **{k: v for k, v in configs.items()
-                                                  if k != "load_estimation_config"})
+        correct = run_core(result, case.plant, **{**configs,
+                                                  "load_estimation_config": LEARNING_OFF})
     truth = result.truth
     frame = np.interp(run["t"], truth["t"], truth["roll"])
     body = frame + np.interp(run["t"], truth["t"], truth["cab_roll"])

@@ -83,8 +83,9 @@ class LoadEstimationConfig:
     PREFIX = "load_estimation"
 
     enabled: bool = setting(
-        "learn the load online (off: the configured vehicle is used as is)", read_only=True,
-        default=False)
+        "learn the configured truck's roll parameters (or load) online; off without a "
+        "roll-rate gyro (imu.mounting chassis or imu.use_roll_rate false); off: the configured "
+        "vehicle is used as is", read_only=True, default=True)
     model: str = setting(
         "what is learned: configured (the configured vehicle's h_s, roll stiffness and roll "
         "damping) or presets (the load fraction between empty_preset and full_preset); see "
@@ -166,6 +167,11 @@ class LoadEstimationConfig:
     damping_prior_std: float = setting(
         "relative prior standard deviation of the roll damping (model configured)", "", 0.01,
         2.0, read_only=True, default=0.7)
+    significance: float = setting(
+        "model configured: keep the configured vehicle until the learned roll gradient is more "
+        "than this many of its standard deviations from the configured one (0: always the "
+        "learned vehicle); see docs/load_estimation.md",
+        "", 0.0, 10.0, default=2.0)
     roll_noise_std: float = setting(
         "floor of the regression's band-passed roll error per sample (model configured; the "
         "RMS of its residuals is used above it)", "rad", 1.0e-6, 0.1, default=2.0e-4)

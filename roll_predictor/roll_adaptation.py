@@ -61,10 +61,14 @@ MAX_FACTOR = 4.0
 MIN_STABILITY = 1.2
 
 
+def gradient(moment: float, stiffness: float) -> float:
+    """Roll gradient [rad/(m/s²)] of roll moment ``m_s h_s`` [kg m] and ``K_phi`` [N m/rad]."""
+    return moment / (stiffness - moment * GRAVITY)
+
+
 def roll_gradient(vehicle: VehicleParams) -> float:
     """Steady-state roll gradient ``m_s h_s / (K_phi - m_s g h_s)`` [rad/(m/s²)]."""
-    moment = vehicle.sprung_mass * vehicle.roll_moment_arm
-    return moment / (vehicle.roll_stiffness - moment * GRAVITY)
+    return gradient(vehicle.sprung_mass * vehicle.roll_moment_arm, vehicle.roll_stiffness)
 
 
 class RollAdaptation:
@@ -131,10 +135,32 @@ class RollAdaptation:
         return q, jac
 
     def vehicle(self) -> VehicleParams:
-        """Return the configured vehicle with the learned h_s, K_phi, C_phi (and I_phi)."""
-        h, k, c, i = self._values(self.p)
+        """Return the configured vehicle with the learned h_s, K_phi, C_phi (and I_phi).
+
+        Only the part of the learned change that the data show: :meth:`significant_p`.
+        """
+        h, k, c, i = self._values(self.significant_p)
         return self.base.with_values(roll_moment_arm=h, roll_stiffness=k, roll_damping=c,
                                      roll_inertia=i)
+
+    @property
+    def significant_p(self) -> np.ndarray:
+        """The posterior mode ``p`` where the data reject the configured roll gradient, else 0.
+
+        Rejected: the learned roll gradient is more than ``significance`` of its standard
+        deviations from the configured one. On a correctly configured truck the learned
+        gradient scatters within its uncertainty (a few per cent on the unloaded truck, whose
+        roll is small), and feeding that scatter back costs the filter accuracy it had; a wrong
+        configured gradient is many standard deviations away once learned.
+        """
+        change = abs(self._log_gradient(self.p))
+        rejected = change > self.config.significance * self.log_gradient_std
+        return self.p if rejected else np.zeros(3)
+
+    def _log_gradient(self, p: np.ndarray) -> float:
+        """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
+        h, k, _, _ = self._values(p)
+        return math.log(gradient(self.base.sprung_mass * h, k) / roll_gradient(self.base))
 
     # ----------------------------------------------------------------------- per step
     def restart(self) -> None:
@@ -247,8 +273,8 @@ class RollAdaptation:
 
     @property
     def roll_moment_arm(self) -> float:
-        """Learned h_s [m]."""
-        return self._values(self.p)[0]
+        """Learned h_s [m] (fed back: :meth:`significant_p`)."""
+        return self._values(self.significant_p)[0]
 
     @property
     def roll_moment_arm_std(self) -> float:
@@ -257,8 +283,8 @@ class RollAdaptation:
 
     @property
     def roll_stiffness(self) -> float:
-        """Learned K_phi [N m/rad]."""
-        return self._values(self.p)[1]
+        """Learned K_phi [N m/rad] (fed back: :meth:`significant_p`)."""
+        return self._values(self.significant_p)[1]
 
     @property
     def roll_gradient(self) -> float:
@@ -275,8 +301,12 @@ Learner = LoadEstimator | RollAdaptation
 
 def make_learner(config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting()) -> Learner | None:
-    """Make the configured learner (``load_estimation.model``); None when disabled."""
-    if not config.enabled:
+    """Make the configured learner (``load_estimation.model``).
+
+    None when disabled or without a roll-rate gyro (``imu.mounting: chassis``): the roll
+    equation the learners fit needs it.
+    """
+    if not config.enabled or not mounting.has_roll_rate:
         return None
     if config.model == "configured":
         return RollAdaptation(config, vehicle, mounting)

@@ -18,6 +18,7 @@ from roll_predictor.vehicle import PRESETS
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ON = LoadEstimationConfig(enabled=True)
+OFF = LoadEstimationConfig(enabled=False)
 SOFT = off_nominal(LOADED, "roll_stiffness", 0.6)  # roll gradient 2.1x the configured one
 
 
@@ -39,12 +40,14 @@ def _learn(result, configured, config=ON):
     return learner, history
 
 
-def test_default_is_the_configured_model_and_disabled_is_no_learner():
+def test_default_is_on_with_the_configured_model_and_disabled_is_no_learner():
     assert LoadEstimationConfig().model == "configured"
-    assert make_learner(LoadEstimationConfig(), LOADED) is None
+    assert LoadEstimationConfig().enabled
+    assert make_learner(LoadEstimationConfig(enabled=False), LOADED) is None
     assert isinstance(make_learner(ON, LOADED), RollAdaptation)
+    assert make_learner(ON, LOADED, ImuMounting("chassis")) is None  # no roll-rate gyro
     with pytest.raises(ValueError, match="roll-rate"):
-        make_learner(ON, LOADED, ImuMounting("chassis"))
+        RollAdaptation(ON, LOADED, ImuMounting("chassis"))
 
 
 def test_learns_a_roll_gradient_twice_the_configured_one_within_15_s():
@@ -101,7 +104,7 @@ def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
     result = _sim("normal_driving", SOFT)
     late = lambda run: run["t"] >= 30.0  # noqa: E731
     runs = {name: run_core(result, vehicle, load_estimation_config=config) for name, vehicle,
-            config in (("off", LOADED, None), ("on", LOADED, ON), ("correct", SOFT, None))}
+            config in (("off", LOADED, OFF), ("on", LOADED, ON), ("correct", SOFT, OFF))}
     rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
     assert rmse["on"] <= 1.5 * rmse["correct"], rmse
     assert rmse["on"] < 0.5 * rmse["off"], rmse

@@ -18,7 +18,7 @@ damping ×0.5 / ×2. How a factor is applied (:func:`off_nominal`):
 
 Cab cases (:data:`CAB_CASES`): the nominal vehicle with the IMU on an air-suspended cab
 (:mod:`.cab`), cab roll gradient 0.4-1.5 deg/(m/s²), cab roll mode 1.5-3 Hz, on
-``normal_driving`` and on a low-speed turn. Low-speed cases (:data:`LOW_SPEED_SCENARIOS`):
+``normal_driving`` and on six low-speed turns (errors after 30 s of driving). Low-speed cases (:data:`LOW_SPEED_SCENARIOS`):
 3-8 m/s, radius 10-30 m, from rest to rest (:func:`.scenarios.low_speed_turns`).
 """
 
@@ -30,7 +30,7 @@ from typing import Iterator, Optional
 
 from ..vehicle import VehicleParams
 from .cab import CabConfig
-from .scenarios import Scenario, low_speed_turns
+from .scenarios import LOW_SPEED_TIMES, Scenario, low_speed_turns
 
 #: Factors of :func:`off_nominal` that the family applies, one at a time.
 FACTORS: tuple[str, ...] = ("roll_stiffness", "roll_moment_arm", "cornering_stiffness",
@@ -62,6 +62,12 @@ LOW_SPEED_SCENARIOS: tuple[Scenario, ...] = tuple(low_speed_turns(v, r) for v, r
 #: Scenario of the parameter and cab cases, and the time [s] from which errors count.
 DRIVING = "normal_driving"
 SETTLE = 30.0
+#: The cab cases' low-speed manoeuvre: six 90 deg left turns at 5 m/s on R 13 m from rest (the
+#: issue's recording: tight turns at 3-6 m/s), so that errors can count after 30 s of driving
+#: (:data:`CAB_LOW_SPEED_SINCE`: the standstill at the start plus :data:`SETTLE`), as the
+#: acceptance has it, and still cover turns; the whole run is reported too.
+CAB_LOW_SPEED = low_speed_turns(5.0, 13.0, turns=6)
+CAB_LOW_SPEED_SINCE = LOW_SPEED_TIMES["rest"] + SETTLE
 
 
 def off_nominal(vehicle: VehicleParams, name: str, factor: float) -> VehicleParams:
@@ -112,8 +118,8 @@ def family(nominal: VehicleParams, groups: tuple[str, ...] = ("parameter", "cab"
     if "cab" in groups:
         for name, cab in CAB_CASES:
             yield MismatchCase("cab", name, nominal, DRIVING, cab, since=SETTLE)
-            yield MismatchCase("cab", f"{name} {LOW_SPEED_SCENARIOS[1].name}", nominal,
-                               LOW_SPEED_SCENARIOS[1], cab)
+            yield MismatchCase("cab", f"{name} {CAB_LOW_SPEED.name} x6", nominal,
+                               CAB_LOW_SPEED, cab, since=CAB_LOW_SPEED_SINCE)
     if "low_speed" in groups:
         for scenario in LOW_SPEED_SCENARIOS:
             yield MismatchCase("low_speed", scenario.name, nominal, scenario)
