@@ -149,12 +149,15 @@ MAX_RATIO, MAX_CAB, MAX_NOMINAL = 1.5, 0.3, 1.10
 
 
 def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[str, ...],
-                learned: bool, only: tuple[str, ...] = ()) -> Iterator[dict]:
+                learned: bool, only: tuple[str, ...] = (), with_off: bool = True
+                ) -> Iterator[dict]:
     """Per case of the family (and, with the parameter group, the nominal case): RMSE off / on.
 
     One simulation and one correctly configured run per case, shared by all configurations;
     ``learned``: one more run per model for the learned vehicle at the end (else nan);
-    ``only``: the cases whose names contain one of these (all if empty).
+    ``only``: the cases whose names contain one of these (all if empty); ``with_off``: also
+    the run with load estimation off (else its RMSE is nan; with the plant the configured
+    vehicle it is the correctly configured run anyway).
     """
     vehicle = PRESETS[preset]
     nominal = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE)]
@@ -165,9 +168,10 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
         correct = run_core(result, case.plant, load_estimation_config=LEARNING_OFF)
         off = (correct if case.plant == vehicle  # the same run: nothing to learn
-               else run_core(result, vehicle, load_estimation_config=LEARNING_OFF))
-        row = {"preset": preset, "case": case, "off": case_accuracy(
-            case, vehicle, seed, result=result, correct=correct, run=off)}
+               else run_core(result, vehicle, load_estimation_config=LEARNING_OFF)
+               if with_off else None)
+        row = {"preset": preset, "case": case, "off": {"filter": math.nan} if off is None else
+               case_accuracy(case, vehicle, seed, result=result, correct=correct, run=off)}
         whole = dataclasses.replace(case, since=0.0)
         for model in models:
             config = LoadEstimationConfig(enabled=True, model=model)
@@ -188,7 +192,8 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
 
 
 def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
-                 models: tuple[str, ...], learned: bool, only: tuple[str, ...] = ()) -> None:
+                 models: tuple[str, ...], learned: bool, only: tuple[str, ...] = (),
+                 with_off: bool = True) -> None:
     """Print the family table and the acceptance summary."""
     print(f"mismatch family, seed {seed}; roll RMSE [deg] from 30 s on (parameter, cab and "
           "nominal cases, normal driving), whole run (low speed); against the IMU body's roll")
@@ -198,7 +203,7 @@ def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
           f"{'true':>5s} {'h_s':>5s} {'K_phi':>7s}")
     failures: list[str] = []
     for preset in presets:
-        for row in family_rows(preset, groups, seed, models, learned, only):
+        for row in family_rows(preset, groups, seed, models, learned, only, with_off):
             case, off = row["case"], row["off"]
             true = math.degrees(roll_gradient(case.plant))
             for model in models:
@@ -247,13 +252,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0, help="seed of --family")
     parser.add_argument("--cases", default="",
                         help="--family: only cases whose names contain one of these (comma-sep.)")
+    parser.add_argument("--no-off", action="store_true",
+                        help="--family: skip the runs with load estimation off (column nan)")
     parser.add_argument("--learned", action="store_true",
                         help="--family: also the learned roll gradient, h_s, K_phi (slower)")
     args = parser.parse_args()
     if args.family:
         print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),
                      tuple(args.models.split(",")), args.learned,
-                     tuple(n for n in args.cases.split(",") if n))
+                     tuple(n for n in args.cases.split(",") if n), not args.no_off)
         return
     compare(args.seeds)
     straight_drift(args.straight_minutes)

@@ -178,7 +178,7 @@
       # largest forward speed magnitude; [1, 1000] m/s
       max_speed: 50.0
     load_estimation:
-      # learn the load online (off: the configured vehicle is used as is) (read-only)
+      # learn the configured truck's roll parameters (or load) online; off without a roll-rate gyro (imu.mounting chassis or imu.use_roll_rate false); off: the configured vehicle is used as is (read-only)
       enabled: true
       # what is learned: configured (the configured vehicle's h_s, roll stiffness and roll damping) or presets (the load fraction between empty_preset and full_preset); see docs/load_estimation.md; configured | presets (read-only)
       model: configured
@@ -234,7 +234,7 @@
       stiffness_prior_std: 0.5
       # relative prior standard deviation of the roll damping (model configured); [0.01, 2] (read-only)
       damping_prior_std: 0.7
-      # model configured: keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
+      # model configured: keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one, the learned one from then on (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
       significance: 2.0
       # floor of the regression's band-passed roll error per sample (model configured; the RMS of its residuals is used above it); [1e-06, 0.1] rad
       roll_noise_std: 0.0002

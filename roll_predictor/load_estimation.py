@@ -169,8 +169,8 @@ class LoadEstimationConfig:
         2.0, read_only=True, default=0.7)
     significance: float = setting(
         "model configured: keep the configured vehicle until the learned roll gradient is more "
-        "than this many of its standard deviations from the configured one (0: always the "
-        "learned vehicle); see docs/load_estimation.md",
+        "than this many of its standard deviations from the configured one, the learned one "
+        "from then on (0: always the learned vehicle); see docs/load_estimation.md",
         "", 0.0, 10.0, default=2.0)
     roll_noise_std: float = setting(
         "floor of the regression's band-passed roll error per sample (model configured; the "

@@ -82,6 +82,8 @@ class RollAdaptation:
     _STEP_STD = (0.01, 0.3)
     #: Gauss-Newton iterations of the posterior per learned sample (warm-started).
     _ITERATIONS = 3
+    #: Step halvings before a Gauss-Newton step that does not lower the cost is dropped.
+    _HALVINGS = 6
 
     def __init__(self, config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting()) -> None:
@@ -115,6 +117,8 @@ class RollAdaptation:
         self.updates = 0
         self._since_sample = 0.0
         self.residual_std = math.nan
+        #: Whether the data have rejected the configured roll gradient (:meth:`_test_configured`)
+        self.rejected = False
 
     # ----------------------------------------------------------------------- parameters
     def _values(self, p: np.ndarray) -> tuple[float, float, float, float]:
@@ -145,17 +149,24 @@ class RollAdaptation:
 
     @property
     def significant_p(self) -> np.ndarray:
-        """The posterior mode ``p`` where the data reject the configured roll gradient, else 0.
+        """The posterior mode ``p`` once the data have rejected the configured roll gradient,
+        else 0 (the configured vehicle): :attr:`rejected`."""
+        return self.p if self.rejected else np.zeros(3)
 
-        Rejected: the learned roll gradient is more than ``significance`` of its standard
-        deviations from the configured one. On a correctly configured truck the learned
-        gradient scatters within its uncertainty (a few per cent on the unloaded truck, whose
-        roll is small), and feeding that scatter back costs the filter accuracy it had; a wrong
-        configured gradient is many standard deviations away once learned.
+    def _test_configured(self) -> None:
+        """Reject the configured roll gradient for good once the learned one is more than
+        ``significance`` of its standard deviations from it.
+
+        On a correctly configured truck the learned gradient scatters within its uncertainty (a
+        few per cent on the unloaded truck, whose roll is small), and feeding that scatter back
+        costs the filter accuracy it had; a wrong configured gradient is many standard
+        deviations away once learned. Once rejected the learned vehicle stays, also where its
+        distance to the configured gradient is near the threshold (a 20 % error on the
+        unloaded truck): going back and forth would rebuild the filter every time.
         """
-        change = abs(self._log_gradient(self.p))
-        rejected = change > self.config.significance * self.log_gradient_std
-        return self.p if rejected else np.zeros(3)
+        if not self.rejected:
+            self.rejected = (abs(self._log_gradient(self.p))
+                             > self.config.significance * self.log_gradient_std)
 
     def _log_gradient(self, p: np.ndarray) -> float:
         """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
@@ -189,6 +200,7 @@ class RollAdaptation:
             return False
         self._accumulate(bp)
         self._solve()
+        self._test_configured()
         self.updates += 1
         return True
 
@@ -217,11 +229,15 @@ class RollAdaptation:
                                                                        self.residual_std ** 2)
 
     def _solve(self) -> None:
-        """Posterior mode and covariance of ``p``: Gauss-Newton on prior plus data.
+        """Posterior mode and covariance of ``p``: damped Gauss-Newton on prior plus data.
 
         ``-log posterior = 1/2 p' S0^-1 p + 1/2 (q(p)' A q(p) - 2 b' q(p)) / s²`` with the
         marginal normal equations ``A q = b`` and ``s²`` the residual variance, divided by
         the samples per independent one (band-limited data: ``2 band_high sample_period``).
+        A step that does not lower it is halved (at most :data:`_HALVINGS` times, else not
+        taken): the posterior of a one-mode fit to a truck with a second roll mode (a cab) can
+        have a second, distant mode (h_s at its bound, K_phi doubled), and full Gauss-Newton
+        steps from the warm start jumped between the two.
         """
         a, b = self._marginal()
         independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
@@ -233,13 +249,30 @@ class RollAdaptation:
             scale = independent / self._noise_var()
             info = np.diag(self._prior_info) + scale * jac.T @ a @ jac
             grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
-            p = np.clip(p - np.linalg.solve(info, grad), self._lower, self._upper)
-            h, k, _, _ = self._values(p)
-            floor = MIN_STABILITY * self.base.sprung_mass * GRAVITY * h
-            if k < floor:
-                p[1] = math.log(floor / self.base.roll_stiffness)
+            step, cost = np.linalg.solve(info, grad), self._cost(p, a, b, scale)
+            for _ in range(self._HALVINGS):
+                trial = self._project(p - step)
+                if self._cost(trial, a, b, scale) <= cost:
+                    p = trial
+                    break
+                step = 0.5 * step
         self.p = p
         self.P = np.linalg.inv(info)
+
+    def _cost(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float) -> float:
+        """Negative log posterior of ``p`` (up to a constant), see :meth:`_solve`."""
+        q, _ = self.ratios(p)
+        return 0.5 * float(self._prior_info @ (p * p)) + 0.5 * scale * float(q @ a @ q
+                                                                            - 2.0 * b @ q)
+
+    def _project(self, p: np.ndarray) -> np.ndarray:
+        """``p`` within the bounds and statically stable (``K_phi >= MIN_STABILITY m_s g h_s``)."""
+        p = np.clip(p, self._lower, self._upper)
+        h, k, _, _ = self._values(p)
+        floor = MIN_STABILITY * self.base.sprung_mass * GRAVITY * h
+        if k < floor:
+            p[1] = math.log(floor / self.base.roll_stiffness)
+        return p
 
     # ----------------------------------------------------------------------- outputs
     @property
@@ -262,8 +295,14 @@ class RollAdaptation:
 
         ``m_s h_s`` times the relative standard deviation of the roll gradient: what the filter
         and the prediction take as the uncertain roll moment
-        (:func:`roll_predictor.estimator.roll_moment_noise_psd`).
+        (:func:`roll_predictor.estimator.roll_moment_noise_psd`), once the learned vehicle is
+        fed back (:attr:`rejected`). Before, the configured vehicle is used as configured, as
+        with learning off: the prior's wide uncertainty made the filter lean on the gravity
+        term of the specific force and cost 10-18 % of roll RMSE on correctly configured
+        trucks in 15-30 s manoeuvres, and 86 % on the banked straight.
         """
+        if not self.rejected:
+            return 0.0
         return self.base.sprung_mass * self._values(self.p)[0] * self.log_gradient_std
 
     @property

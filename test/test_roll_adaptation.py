@@ -92,12 +92,16 @@ def test_restart_keeps_what_was_learned():
     assert learner.log_gradient_std == pytest.approx(std, rel=1e-6)
 
 
-def test_uncertainty_feed_is_wide_before_and_narrow_after_learning():
+def test_configured_vehicle_and_no_uncertainty_feed_until_the_data_reject_it():
     fresh = RollAdaptation(ON, LOADED)
-    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
     moment = LOADED.sprung_mass * LOADED.roll_moment_arm
-    assert fresh.roll_moment_std > 0.5 * moment  # the priors: the gradient is a guess
-    assert learned.roll_moment_std < 0.05 * moment
+    assert not fresh.rejected and fresh.roll_moment_std == 0.0  # used as configured
+    assert fresh.log_gradient_std > 0.5  # the priors: the gradient is a guess
+    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+    assert learned.rejected and 0.0 < learned.roll_moment_std < 0.05 * moment
+    assert learned.vehicle().roll_stiffness < 0.8 * LOADED.roll_stiffness  # fed back
+    right, _ = _learn(_sim("normal_driving", LOADED), LOADED)
+    assert not right.rejected and right.vehicle() == LOADED  # nothing shown to be wrong
 
 
 def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
