@@ -117,8 +117,8 @@ def main() -> None:
                         help="print the mismatch family instead of the standard table")
     parser.add_argument("--groups", default="parameter,cab,low_speed",
                         help="family groups (comma-separated: parameter, cab, low_speed)")
-    parser.add_argument("--learning", choices=("on", "off"), default="on",
-                        help="load_estimation.enabled (default on, the shipped default)")
+    parser.add_argument("--learning", choices=("on", "off"), default="off",
+                        help="load_estimation.enabled (default off, the shipped default)")
     args = parser.parse_args()
     configs = {"load_estimation_config": LoadEstimationConfig(enabled=args.learning == "on")}
     if args.family:

@@ -163,7 +163,7 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
     nominal = [MismatchCase("nominal", "nominal", vehicle, DRIVING, since=SETTLE)]
     cases = [case for case in (*(nominal if "parameter" in groups else []),
                                *family(vehicle, groups))
-             if not only or any(name in case.name for name in only)]
+             if not only or any(name in case.name or name == f"{case.name}$" for name in only)]
     for case in cases:
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
         correct = run_core(result, case.plant, load_estimation_config=LEARNING_OFF)
@@ -251,7 +251,8 @@ def main() -> None:
     parser.add_argument("--models", default="configured", help=f"among {MODELS}")
     parser.add_argument("--seed", type=int, default=0, help="seed of --family")
     parser.add_argument("--cases", default="",
-                        help="--family: only cases whose names contain one of these (comma-sep.)")
+                        help="--family: only cases whose names contain one of these (comma-sep.; "
+                             "NAME$: that case only)")
     parser.add_argument("--no-off", action="store_true",
                         help="--family: skip the runs with load estimation off (column nan)")
     parser.add_argument("--learned", action="store_true",

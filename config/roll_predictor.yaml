@@ -178,8 +178,8 @@
       # largest forward speed magnitude; [1, 1000] m/s
       max_speed: 50.0
     load_estimation:
-      # learn the configured truck's roll parameters (or load) online; off without a roll-rate gyro (imu.mounting chassis or imu.use_roll_rate false); off: the configured vehicle is used as is (read-only)
-      enabled: true
+      # learn the load online (off: the configured vehicle is used as is) (read-only)
+      enabled: false
       # what is learned: configured (the configured vehicle's h_s, roll stiffness and roll damping) or presets (the load fraction between empty_preset and full_preset); see docs/load_estimation.md; configured | presets (read-only)
       model: configured
       # estimator of the roll moment with model presets: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)

@@ -83,9 +83,8 @@ class LoadEstimationConfig:
     PREFIX = "load_estimation"
 
     enabled: bool = setting(
-        "learn the configured truck's roll parameters (or load) online; off without a "
-        "roll-rate gyro (imu.mounting chassis or imu.use_roll_rate false); off: the configured "
-        "vehicle is used as is", read_only=True, default=True)
+        "learn the load online (off: the configured vehicle is used as is)", read_only=True,
+        default=False)
     model: str = setting(
         "what is learned: configured (the configured vehicle's h_s, roll stiffness and roll "
         "damping) or presets (the load fraction between empty_preset and full_preset); see "

@@ -280,8 +280,14 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
     when a value or a combination is invalid.
     """
     p = checked_parameters(flat)
-    if p["imu.mounting"] == Mounting.CHASSIS.value or not p["imu.use_roll_rate"]:
-        p["load_estimation.enabled"] = False  # learning needs the roll-rate gyro: off without
+    if p["load_estimation.enabled"] and (p["imu.mounting"] == Mounting.CHASSIS.value
+                                         or not p["imu.use_roll_rate"]):
+        raise ValueError(
+            f"load_estimation.enabled = true needs the roll-rate gyro on the sprung mass, "
+            f"not imu.mounting = {p['imu.mounting']!r} with imu.use_roll_rate = "
+            f"{str(p['imu.use_roll_rate']).lower()}: use imu.mounting 'body' or "
+            f"'gravity_compensated' with imu.use_roll_rate true, or load_estimation.enabled "
+            f"false")
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
     check_min_speeds(configs.estimator, configs.prediction)
     load = configs.load_estimation

@@ -340,12 +340,8 @@ Learner = LoadEstimator | RollAdaptation
 
 def make_learner(config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting()) -> Learner | None:
-    """Make the configured learner (``load_estimation.model``).
-
-    None when disabled or without a roll-rate gyro (``imu.mounting: chassis``): the roll
-    equation the learners fit needs it.
-    """
-    if not config.enabled or not mounting.has_roll_rate:
+    """Make the configured learner (``load_estimation.model``); None when disabled."""
+    if not config.enabled:
         return None
     if config.model == "configured":
         return RollAdaptation(config, vehicle, mounting)

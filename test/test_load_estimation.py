@@ -20,7 +20,6 @@ from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ENABLED = LoadEstimationConfig(enabled=True)  # the default model: the configured truck adapted
-DISABLED = LoadEstimationConfig(enabled=False)
 #: The load model between the two presets (what the tests of the load fraction need).
 PRESET_MODEL = LoadEstimationConfig(enabled=True, model="presets")
 
@@ -33,7 +32,7 @@ def _sim(name, preset, seed=0):
 
 @functools.lru_cache(maxsize=None)
 def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED):
-    config = config if enabled else DISABLED
+    config = config if enabled else None
     return run_core(_sim(name, truth, seed), PRESETS[configured], load_estimation_config=config)
 
 
@@ -89,12 +88,13 @@ def test_chassis_mounting_is_rejected():
 # --------------------------------------------------------------------------- pipeline
 
 
-def test_disabled_reports_the_configured_arm_and_the_default_learns():
+def test_disabled_changes_nothing_and_reports_the_configured_arm():
     off = _run("fishhook", "paper_loaded", "paper_loaded", enabled=False)
+    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)
+    for name in ("phi", "ltr", "time_to_rollover", "level"):
+        np.testing.assert_array_equal(off[name], default[name])
     assert np.all(off["roll_moment_arm"] == LOADED.roll_moment_arm)
     assert np.all(np.isnan(off["roll_moment_arm_std"]))
-    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)
-    assert np.isfinite(default["roll_moment_arm_std"]).any()
 
 
 # The seeds on which the roll RMSE ratio was worst (1.83x and 1.97x) while the rebuild still

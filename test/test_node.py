@@ -480,7 +480,7 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
 
 
 def test_diagnostics_timer_runs_on_ros_time(make_harness):
-    h = make_harness(sim_time=True, diagnostics_period=0.5, **{"load_estimation.enabled": False})
+    h = make_harness(sim_time=True, diagnostics_period=0.5)
     assert h.node.roll_moment_arm_pub is None  # load estimation disabled: no ~/roll_moment_arm
     h.set_clock(T0)
     for k in range(1, 5):  # sim time advances: the timer fires, no wall-clock dependence

@@ -83,11 +83,15 @@ def test_load_estimation_parameters():
         params.configs_from_parameters({"load_estimation.max_ltr": 3.0})
 
 
-@pytest.mark.parametrize("mounting", ["chassis", "body"])
-def test_load_estimation_is_off_without_the_roll_rate_gyro(mounting):
-    flat = {"load_estimation.enabled": True, "imu.mounting": mounting, "imu.use_roll_rate": False}
-    assert not params.configs_from_parameters(flat).load_estimation.enabled
-    assert params.configs_from_parameters({}).load_estimation.enabled  # the default: on
+@pytest.mark.parametrize("use_roll_rate", [True, False])
+def test_load_estimation_rejected_with_a_chassis_imu(use_roll_rate):
+    flat = {"load_estimation.enabled": True, "imu.mounting": "chassis",
+            "imu.use_roll_rate": use_roll_rate}
+    with pytest.raises(ValueError, match=r"load_estimation\.enabled = true .*imu\.mounting "
+                                         r"= 'chassis'"):
+        params.configs_from_parameters(flat)
+    params.configs_from_parameters({**flat, "load_estimation.enabled": False,
+                                    "imu.use_roll_rate": False})
 
 
 def test_preset_sets_vehicle_defaults_and_explicit_values_override():

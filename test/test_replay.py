@@ -72,9 +72,8 @@ def test_csv_roll_moment_arm_columns(node_rows):
     assert csvout.COLUMNS[-2:] == ("roll_moment_arm", "roll_moment_arm_std")
     table = np.array(node_rows)
     arm = table[:, csvout.COLUMNS.index("roll_moment_arm")]
-    # learning is on by default; the truck is configured right, so h_s stays near its value
-    np.testing.assert_allclose(arm, PRESETS["paper_loaded"].roll_moment_arm, rtol=0.1)
-    assert np.all(table[:, csvout.COLUMNS.index("roll_moment_arm_std")] > 0.0)
+    assert np.all(arm == PRESETS["paper_loaded"].roll_moment_arm)  # configured, not estimated
+    assert np.all(np.isnan(table[:, csvout.COLUMNS.index("roll_moment_arm_std")]))
 
 
 def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):
