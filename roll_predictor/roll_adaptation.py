@@ -298,8 +298,8 @@ class RollAdaptation:
         (:func:`roll_predictor.estimator.roll_moment_noise_psd`), once the learned vehicle is
         fed back (:attr:`rejected`). Before, the configured vehicle is used as configured, as
         with learning off: the prior's wide uncertainty made the filter lean on the gravity
-        term of the specific force and cost 10-18 % of roll RMSE on correctly configured
-        trucks in 15-30 s manoeuvres, and 86 % on the banked straight.
+        term of the specific force and cost 10-18 % of roll RMSE on the correctly configured
+        loaded truck in short manoeuvres (docs/load_estimation.md).
         """
         if not self.rejected:
             return 0.0
