@@ -38,8 +38,10 @@ SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "
 
 
 def accuracy_table(seeds: int, **configs) -> None:
-    """Print the accuracy table (RMSE in degrees, mean over ``seeds``; ``configs`` as
-    :func:`family_table`)."""
+    """Print the accuracy table (RMSE in degrees, mean over ``seeds``).
+
+    ``configs`` go to :func:`run_core`, as in :func:`family_table`.
+    """
     head = (f"{'preset':15s} {'scenario':16s} {'roll':>6s} {'beta':>6s} "
             + " ".join(f"{n:>12s}" for n in ALTERNATIVES) + f" {'filter/best':>11s}")
     print(head)

@@ -29,13 +29,12 @@ summary of every criterion.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import time
 from typing import Iterator
 
 import numpy as np
-
-import dataclasses
 
 from roll_predictor.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
 from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig, make_estimator

@@ -149,14 +149,17 @@ class RollAdaptation:
 
     @property
     def significant_p(self) -> np.ndarray:
-        """The posterior mode ``p`` once the data have rejected the configured roll gradient,
-        else 0 (the configured vehicle): :attr:`rejected`."""
+        """Return ``p`` once the data rejected the configured gradient, else 0 (:attr:`rejected`).
+
+        0 is the configured vehicle.
+        """
         return self.p if self.rejected else np.zeros(3)
 
     def _test_configured(self) -> None:
-        """Reject the configured roll gradient for good once the learned one is more than
-        ``significance`` of its standard deviations from it.
+        """Reject the configured roll gradient for good once the data show it is wrong.
 
+        Rejected: the learned gradient is more than ``significance`` of its standard
+        deviations from it.
         On a correctly configured truck the learned gradient scatters within its uncertainty (a
         few per cent on the unloaded truck, whose roll is small), and feeding that scatter back
         costs the filter accuracy it had; a wrong configured gradient is many standard

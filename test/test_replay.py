@@ -77,7 +77,10 @@ def test_csv_roll_moment_arm_columns(node_rows):
 
 
 def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):
+    # significance 0: every learned change is fed back (the bag's truck is the configured one,
+    # so the default test would keep the configured vehicle throughout)
     plan = make_plan(bag, load_parameters() | {"load_estimation.enabled": True,
+                                               "load_estimation.significance": 0.0,
                                                "vehicle_preset": "paper_unloaded"})
     node, _ = run_node(plan, out_bag=str(tmp_path / "outputs"))
     fast, _ = run_fast(plan)

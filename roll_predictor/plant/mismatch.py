@@ -18,8 +18,9 @@ damping ×0.5 / ×2. How a factor is applied (:func:`off_nominal`):
 
 Cab cases (:data:`CAB_CASES`): the nominal vehicle with the IMU on an air-suspended cab
 (:mod:`.cab`), cab roll gradient 0.4-1.5 deg/(m/s²), cab roll mode 1.5-3 Hz, on
-``normal_driving`` and on six low-speed turns (errors after 30 s of driving). Low-speed cases (:data:`LOW_SPEED_SCENARIOS`):
-3-8 m/s, radius 10-30 m, from rest to rest (:func:`.scenarios.low_speed_turns`).
+``normal_driving`` and on six low-speed turns (errors after 30 s of driving). Low-speed cases
+(:data:`LOW_SPEED_SCENARIOS`): 3-8 m/s, radius 10-30 m, from rest to rest
+(:func:`.scenarios.low_speed_turns`).
 """
 
 from __future__ import annotations
