@@ -18,6 +18,7 @@ from roll_predictor.vehicle import PRESETS
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ON = LoadEstimationConfig(enabled=True)
+OFF = LoadEstimationConfig(enabled=False)
 SOFT = off_nominal(LOADED, "roll_stiffness", 0.6)  # roll gradient 2.1x the configured one
 
 
@@ -89,19 +90,21 @@ def test_restart_keeps_what_was_learned():
     assert learner.log_gradient_std == pytest.approx(std, rel=1e-6)
 
 
-def test_uncertainty_feed_is_wide_before_and_narrow_after_learning():
+def test_configured_vehicle_and_no_uncertainty_feed_until_the_data_reject_it():
     fresh = RollAdaptation(ON, LOADED)
-    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
     moment = LOADED.sprung_mass * LOADED.roll_moment_arm
-    assert fresh.roll_moment_std > 0.5 * moment  # the priors: the gradient is a guess
-    assert learned.roll_moment_std < 0.05 * moment
+    assert not fresh.rejected and fresh.roll_moment_std == 0.0  # used as configured
+    assert fresh.log_gradient_std > 0.5  # the priors: the gradient is a guess
+    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+    assert learned.rejected and 0.0 < learned.roll_moment_std < 0.05 * moment
+    assert learned.vehicle().roll_stiffness < 0.8 * LOADED.roll_stiffness  # fed back
 
 
 def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
     result = _sim("normal_driving", SOFT)
     late = lambda run: run["t"] >= 30.0  # noqa: E731
     runs = {name: run_core(result, vehicle, load_estimation_config=config) for name, vehicle,
-            config in (("off", LOADED, None), ("on", LOADED, ON), ("correct", SOFT, None))}
+            config in (("off", LOADED, OFF), ("on", LOADED, ON), ("correct", SOFT, OFF))}
     rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
     assert rmse["on"] <= 1.5 * rmse["correct"], rmse
     assert rmse["on"] < 0.5 * rmse["off"], rmse
