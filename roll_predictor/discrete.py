@@ -46,13 +46,17 @@ class DiscreteModel:
 
 
 def zoh(a: np.ndarray, b: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact zero-order-hold ``(F, G)`` of ``x' = A x + B u`` over ``dt`` [s]."""
-    n = a.shape[0]
-    block = np.zeros((n + 1, n + 1))
-    block[:n, :n] = a
-    block[:n, n] = b
+    """Exact zero-order-hold ``(F, G)`` of ``x' = A x + B u`` over ``dt`` [s].
+
+    ``a`` (..., n, n) and ``b`` (..., n) may be stacks of models: one batched matrix
+    exponential then discretises them all (much faster than one call each for small ``n``).
+    """
+    n = a.shape[-1]
+    block = np.zeros(a.shape[:-2] + (n + 1, n + 1))
+    block[..., :n, :n] = a
+    block[..., :n, n] = b
     e = expm(block * dt)
-    return e[:n, :n], e[:n, n]
+    return e[..., :n, :n], e[..., :n, n]
 
 
 def van_loan(a: np.ndarray, qc: np.ndarray, dt: float) -> np.ndarray:

@@ -14,7 +14,6 @@ from roll_predictor.identify import (
     identify,
     load_recording,
     parse_assignments,
-    zoh_batch,
 )
 from roll_predictor.model import continuous_matrices
 from roll_predictor.offline import run_core
@@ -102,7 +101,7 @@ def test_batched_model_matches_model_and_discrete():
     vehicle = PRESETS["paper_loaded"]
     speeds = np.array([8.0, 20.0, 31.0])
     a, b, *_ = continuous_batch(vehicle, speeds)
-    f, g = zoh_batch(a, b, 0.02)
+    f, g = zoh(a, b, 0.02)  # the stack in one batched exponential
     for i, v in enumerate(speeds):
         a1, b1 = continuous_matrices(vehicle, v)
         f1, g1 = zoh(a1, b1, 0.02)

@@ -1,0 +1,196 @@
+"""The steady-state roll gradient from quasi-steady turns, and its use for the roll parameters."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, Sequence
+
+import numpy as np
+
+from ..vehicle import GRAVITY
+from .config import Z95, IdentifyConfig
+from .fit import autocorrelation_time
+from .recording import (
+    Recording,
+    StandstillEstimate,
+    moving_average,
+    speed_at,
+    time_runs,
+)
+
+if TYPE_CHECKING:
+    from .report import IdentificationResult
+
+
+@dataclass(frozen=True)
+class RollGradientFit:
+    """Steady-state roll gradient ``k = phi / a_y`` [rad/(m/s²)] from quasi-steady turns.
+
+    No tyre model and no speed limit: in a quasi-steady turn ``a_y = V r`` (constant side
+    slip) and an IMU on the sprung mass measures ``acc_y = a_y + g phi + offset``, so
+    ``acc_y - V gyro_z = g k V gyro_z + offset`` is a straight line through the turns and the
+    straights between them (one offset per recording: accelerometer offset and mean road bank).
+    The roll-rate gyro, integrated over each moving run, gives an independent value
+    (``phi = k V gyro_z + phi_0 + drift t`` per run). A cab-mounted IMU sees cab and frame
+    roll together, and so does this gradient (what the filter needs for such an IMU).
+
+    Attributes:
+        value, std: the accelerometer estimate and its standard deviation [rad/(m/s²)] (residual
+            variance and autocorrelation included); nan when not fitted.
+        gyro_value, gyro_std: the roll-rate-gyro estimate (nan without a roll-rate channel).
+        duration: quasi-steady samples used [s]; ``excitation``: their std(V gyro_z) [m/s²];
+            ``max_ay``: their largest |V gyro_z| [m/s²]; ``speeds``: their speed range [m/s].
+        reason: why it is not identifiable (empty when it is).
+        applied_to: the vehicle field it set (empty if none).
+    """
+
+    value: float
+    std: float
+    gyro_value: float
+    gyro_std: float
+    duration: float
+    excitation: float
+    max_ay: float
+    speeds: tuple[float, float]
+    reason: str
+    applied_to: str = ""
+
+    @property
+    def identifiable(self) -> bool:
+        """Whether the data determine the roll gradient."""
+        return not self.reason
+
+    def lines(self, model_gradient: float) -> list[str]:
+        """Report lines; ``model_gradient`` is the identified vehicle's gradient [rad/(m/s²)]."""
+        deg = math.degrees
+        head = (f"roll gradient from quasi-steady turns ({self.duration:.1f} s, "
+                f"{self.speeds[0]:.1f}-{self.speeds[1]:.1f} m/s, |a_y| <= {self.max_ay:.2f}, "
+                f"std {self.excitation:.2f} m/s^2):")
+        if not self.identifiable:
+            return [head, f"  not fitted: {self.reason}"]
+        out = [head, f"  accelerometer {deg(self.value):.3f} +- {deg(Z95 * self.std):.3f} "
+                     f"deg/(m/s^2) (95 %)"]
+        if math.isfinite(self.gyro_value):
+            out.append(f"  roll-rate gyro {deg(self.gyro_value):.3f} +- "
+                       f"{deg(Z95 * self.gyro_std):.3f} deg/(m/s^2) (check)")
+        where = (f"set {self.applied_to}" if self.applied_to
+                 else "not applied (fit neither roll_stiffness nor roll_moment_arm, or the "
+                      "3-DOF fit identified them)")
+        out.append(f"  {where}; the vehicle's gradient m_s h_s/(K_phi - m_s g h_s) is "
+                   f"{deg(model_gradient):.3f} deg/(m/s^2)")
+        return out
+
+
+def _turn_rows(rec: Recording, offsets: Sequence[StandstillEstimate], config: IdentifyConfig
+               ) -> list[dict[str, np.ndarray]]:
+    """Per moving run of ``rec``: quasi-steady ``a = V gyro_z``, ``acc_y - a``, integrated roll."""
+    t = rec.imu["t"]
+    inside = (t >= rec.speed["t"][0]) & (t <= rec.speed["t"][-1])
+    speed = speed_at(rec, t)
+    gz0 = float(np.mean([s.gyro_z_offset for s in offsets])) if offsets else 0.0
+    gx0 = float(np.mean([s.gyro_x_offset for s in offsets])) if offsets else 0.0
+    runs = []
+    for i0, i1 in time_runs(t, inside & (speed >= config.turn_min_speed), config.max_gap,
+                            config.turn_min_duration):
+        tt = t[i0:i1]
+        a = moving_average(tt, speed[i0:i1] * (rec.imu["gyro_z"][i0:i1] - gz0),
+                           config.turn_smoothing)
+        y = moving_average(tt, rec.imu["acc_y"][i0:i1], config.turn_smoothing) - a
+        rate = rec.imu["gyro_x"][i0:i1] - gx0
+        roll = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(tt))]
+        steady = np.abs(np.gradient(a, tt)) <= config.turn_max_jerk
+        runs.append({"t": tt[steady] - tt[0], "a": a[steady], "y": y[steady],
+                     "roll": moving_average(tt, roll, config.turn_smoothing)[steady],
+                     "speed": speed[i0:i1][steady], "dt": np.full(steady.sum(),
+                                                                  float(np.median(np.diff(tt))))})
+    return runs
+
+
+def _line_fit(y: np.ndarray, x: np.ndarray, max_lag: int) -> tuple[float, float]:
+    """Least-squares slope of column 0 of ``x`` and its std (coloured residuals allowed)."""
+    coef, *_ = np.linalg.lstsq(x, y, rcond=None)
+    resid = y - x @ coef
+    dof = max(len(y) - x.shape[1], 1)
+    cov = np.linalg.pinv(x.T @ x) * float(resid @ resid) / dof
+    tau = autocorrelation_time(resid, max_lag)
+    return float(coef[0]), float(math.sqrt(max(cov[0, 0] * tau, 0.0)))
+
+
+def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[StandstillEstimate],
+                      config: IdentifyConfig) -> RollGradientFit:
+    """Fit the roll gradient from the quasi-steady parts of every moving run (class doc)."""
+    runs = [(i, run) for i, rec in enumerate(recs)
+            for run in _turn_rows(rec, [s for s in standstill if s.recording == i], config)]
+    runs = [(i, run) for i, run in runs if run["a"].size >= 2]
+    if not runs:
+        return RollGradientFit(math.nan, math.nan, math.nan, math.nan, 0.0, math.nan, math.nan,
+                               (math.nan, math.nan),
+                               f"no moving run of >= {config.turn_min_duration:g} s at >= "
+                               f"{config.turn_min_speed:g} m/s")
+    a = np.concatenate([run["a"] for _, run in runs])
+    speed = np.concatenate([run["speed"] for _, run in runs])
+    duration = float(sum(run["dt"].sum() for _, run in runs))
+    excitation = float(np.std(a))
+    dt = float(np.median(np.concatenate([run["dt"] for _, run in runs])))
+    lag = max(1, int(5.0 * config.turn_smoothing / dt))
+    rec_ids = sorted({i for i, _ in runs})
+    offsets = np.column_stack([np.concatenate([np.full(run["a"].size, float(i == j))
+                                               for i, run in runs]) for j in rec_ids])
+    slope, slope_std = _line_fit(np.concatenate([run["y"] for _, run in runs]),
+                                 np.column_stack([a, offsets]), lag)
+    value, std = slope / GRAVITY, slope_std / GRAVITY
+    gyro_value = gyro_std = math.nan
+    if config.mounting.has_roll_rate:
+        per_run = [np.concatenate([np.c_[np.ones(r["a"].size), r["t"]] if k == m
+                                   else np.zeros((r["a"].size, 2))
+                                   for m, (_, r) in enumerate(runs)]) for k in range(len(runs))]
+        gyro_value, gyro_std = _line_fit(np.concatenate([run["roll"] for _, run in runs]),
+                                         np.column_stack([a, *per_run]), lag)
+    reason = ""
+    if duration < config.turn_min_duration or excitation < config.turn_min_excitation:
+        reason = (f"too little quasi-steady turning: {duration:.1f} s with std(V gyro_z) "
+                  f"{excitation:.2f} m/s^2 (needs >= {config.turn_min_duration:g} s and "
+                  f">= {config.turn_min_excitation:g} m/s^2, |d(V gyro_z)/dt| <= "
+                  f"{config.turn_max_jerk:g} m/s^3)")
+    elif not value > 0.0 or Z95 * std > config.max_relative_ci * value:
+        reason = (f"95 % interval +-{100 * Z95 * std / abs(value):.0f} % is wider than "
+                  f"+-{100 * config.max_relative_ci:.0f} % (or the slope is not positive)")
+    return RollGradientFit(value, std, gyro_value, gyro_std, duration, excitation,
+                           float(np.max(np.abs(a))), (float(speed.min()), float(speed.max())),
+                           reason)
+
+
+def apply_roll_gradient(result: "IdentificationResult", fit: RollGradientFit,
+                         config: IdentifyConfig) -> None:
+    """Set roll_stiffness (else roll_moment_arm) from the gradient where the 3-DOF fit did not.
+
+    ``k = m_s h_s / (K_phi - m_s g h_s)`` fixes one of the two given the other.
+    """
+    result.roll_gradient = fit
+    if not fit.identifiable:
+        return
+    todo = {p.name: i for i, p in enumerate(result.parameters) if not p.identifiable}
+    name = next((n for n in ("roll_stiffness", "roll_moment_arm") if n in todo), None)
+    if name is None:
+        return
+    v = result.vehicle
+    ks = [fit.value - Z95 * fit.std, fit.value, fit.value + Z95 * fit.std]
+    if name == "roll_stiffness":
+        values = [v.sprung_mass * v.roll_moment_arm * (1.0 / k + GRAVITY) if k > 0 else math.inf
+                  for k in ks]
+    else:
+        values = [v.roll_stiffness / (v.sprung_mass * (1.0 / k + GRAVITY)) if k > 0 else 0.0
+                  for k in ks]
+    lower, value, upper = sorted(values)[0], values[1], sorted(values)[2]
+    old = result.parameters[todo[name]]
+    result.parameters[todo[name]] = replace(old, value=value, lower=lower, upper=upper,
+                                            identifiable=True, reason="")
+    result.vehicle = v.with_values(**{name: value})
+    result.roll_gradient = replace(fit, applied_to=name)
+    other = "roll_moment_arm" if name == "roll_stiffness" else "roll_stiffness"
+    if other in todo:
+        p = result.parameters[todo[other]]
+        result.parameters[todo[other]] = replace(
+            p, reason=f"{p.reason}; quasi-steady turns fix only the roll gradient, which set "
+                      f"{name}")
