@@ -19,6 +19,18 @@ import pytest  # noqa: E402
 REPO = Path(__file__).resolve().parents[1]
 
 
+def _estimate_only():
+    from roll_predictor.prediction import PredictionConfig
+
+    return PredictionConfig(period=1.0)
+
+
+#: For tests that assert on estimates only (state, roll moment arm, LTR now, activity): the
+#: horizon at most once a second, which changes no estimate
+#: (``test_load_estimation.py::test_the_horizon_period_changes_no_estimate``) and halves the run.
+ESTIMATE_ONLY = _estimate_only()
+
+
 def pytest_configure(config):
     config.addinivalue_line('markers', 'linter: style checks (ruff)')
     config.addinivalue_line('markers', 'packaging: colcon build and install layout checks')

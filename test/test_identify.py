@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ESTIMATE_ONLY
 
 from roll_predictor.cli import main
 from roll_predictor.discrete import zoh
@@ -36,7 +37,7 @@ def driving():
 
 
 def roll_rmse(run, vehicle):
-    core = run_core(run, vehicle)
+    core = run_core(run, vehicle, prediction_config=ESTIMATE_ONLY)
     ok = core["active"]
     return float(np.sqrt(np.mean((core["phi"][ok] - core["truth_roll"][ok]) ** 2)))
 

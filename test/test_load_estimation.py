@@ -8,6 +8,8 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
+from conftest import ESTIMATE_ONLY  # noqa: E402
+
 from roll_predictor.accuracy import rmse_deg  # noqa: E402
 from roll_predictor.load_estimation import (  # noqa: E402
     LoadEstimationConfig,
@@ -31,9 +33,10 @@ def _sim(name, preset, seed=0):
 
 
 @functools.lru_cache(maxsize=None)
-def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED):
+def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED, prediction=None):
     config = config if enabled else None
-    return run_core(_sim(name, truth, seed), PRESETS[configured], load_estimation_config=config)
+    return run_core(_sim(name, truth, seed), PRESETS[configured], prediction_config=prediction,
+                    load_estimation_config=config)
 
 
 def _roll_rmse(run, since):
@@ -103,8 +106,10 @@ def test_disabled_changes_nothing_and_reports_the_configured_arm():
     ("paper_loaded", "paper_unloaded", 1), ("paper_unloaded", "paper_loaded", 3),
 ], ids=["loaded-truck-unloaded-config-seed1", "unloaded-truck-loaded-config-seed3"])
 def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, configured, seed):
-    run = _run("normal_driving", truth, configured, seed=seed, config=PRESET_MODEL)
-    reference = _run("normal_driving", truth, truth, enabled=False, seed=seed)
+    run = _run("normal_driving", truth, configured, seed=seed, config=PRESET_MODEL,
+               prediction=ESTIMATE_ONLY)
+    reference = _run("normal_driving", truth, truth, enabled=False, seed=seed,
+                     prediction=ESTIMATE_ONLY)
     h_true = PRESETS[truth].roll_moment_arm
     late = run["t"] >= 20.0
     error = np.abs(run["roll_moment_arm"][late] / h_true - 1.0)
@@ -117,12 +122,24 @@ def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, confi
 
 @pytest.mark.parametrize("configured", ["paper_unloaded", "paper_loaded"])
 def test_straight_driving_neither_drifts_nor_shrinks_the_uncertainty(configured):
-    run = _run("straight_120", "paper_loaded", configured)
+    run = _run("straight_120", "paper_loaded", configured, prediction=ESTIMATE_ONLY)
     active = run["active"]
     h, std = run["roll_moment_arm"][active], run["roll_moment_arm_std"][active]
     assert np.ptp(h) == 0.0
     assert h[0] == pytest.approx(PRESETS[configured].roll_moment_arm, rel=1e-9)
     assert np.all(std >= std[0])
+
+
+def test_the_horizon_period_changes_no_estimate():
+    """What ESTIMATE_ONLY relies on: learning, rebuilds and estimates ignore the horizon."""
+    shipped = _run("lane_change_80", "paper_loaded", "paper_unloaded", config=PRESET_MODEL)
+    rare = _run("lane_change_80", "paper_loaded", "paper_unloaded", config=PRESET_MODEL,
+                prediction=ESTIMATE_ONLY)
+    assert np.ptp(shipped["roll_moment_arm"]) > 0.0  # it learned (and rebuilt)
+    for name in ("beta", "r", "phi_dot", "phi", "phi_std", "ay", "ltr", "ltr_std", "nis",
+                 "accel_bias", "model_blend", "active", "roll_moment_arm",
+                 "roll_moment_arm_std"):
+        np.testing.assert_array_equal(rare[name], shipped[name], err_msg=name)
 
 
 def test_loaded_fishhook_still_warns_critical_a_second_ahead():
@@ -294,7 +311,7 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
     from roll_predictor.pipeline import RollPipeline
     bound = 10
     config = LoadEstimationConfig(enabled=True, model="presets", rebuild_steps_per_update=bound)
-    pipeline = RollPipeline(UNLOADED, load_estimation=config)
+    pipeline = RollPipeline(UNLOADED, prediction=ESTIMATE_ONLY, load_estimation=config)
     replayed, started, finished, was = [], 0, 0, None
     for t, name, value in events(_sim("normal_driving", "paper_loaded", 1)):
         if feed(pipeline, t, name, value) is None:

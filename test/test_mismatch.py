@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ESTIMATE_ONLY
 
 from roll_predictor.accuracy import case_accuracy
 from roll_predictor.baselines import calibrated_kinematic_roll, standstill_offset
@@ -106,6 +107,6 @@ def test_standstill_offset_and_calibrated_kinematic_roll():
 
 def test_case_accuracy_on_a_correctly_configured_plant():
     case = MismatchCase("parameter", "nominal", LOADED, LOW_SPEED_SCENARIOS[2])
-    out = case_accuracy(case, LOADED)
+    out = case_accuracy(case, LOADED, prediction_config=ESTIMATE_ONLY)
     assert out["filter"] == pytest.approx(out["correct"])
     assert out["filter"] < 0.3

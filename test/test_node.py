@@ -5,6 +5,7 @@ order they were published and the node can be compared sample by sample with the
 :class:`RollPipeline` fed the same samples directly.
 """
 
+import functools
 import math
 import time
 from collections import Counter
@@ -169,12 +170,18 @@ def make_harness(ros_context):
 
 
 # ------------------------------------------------------------------------ plant data
-def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):
-    """Plant samples (lane change at 80 km/h, loaded truck) as time-ordered events."""
+@functools.lru_cache(maxsize=1)
+def _lane_change():
+    """Simulate the loaded truck's 80 km/h lane change (once for the module)."""
     from roll_predictor.plant import simulate
     from roll_predictor.vehicle import PRESETS
 
-    sim = simulate("lane_change_80", PRESETS["paper_loaded"], seed=0)
+    return simulate("lane_change_80", PRESETS["paper_loaded"], seed=0)
+
+
+def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):
+    """Plant samples (lane change at 80 km/h, loaded truck) as time-ordered events."""
+    sim = _lane_change()
     imu, steer, speed = sim.imu, sim.steering, sim.speed_sensor
     n = len(imu["t"]) if n_imu is None else n_imu
     t_end = imu["t"][n - 1]

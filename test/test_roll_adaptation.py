@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ESTIMATE_ONLY
 
 from roll_predictor.accuracy import rmse_deg
 from roll_predictor.load_estimation import LoadEstimationConfig
@@ -100,8 +101,9 @@ def test_uncertainty_feed_is_wide_before_and_narrow_after_learning():
 def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
     result = _sim("normal_driving", SOFT)
     late = lambda run: run["t"] >= 30.0  # noqa: E731
-    runs = {name: run_core(result, vehicle, load_estimation_config=config) for name, vehicle,
-            config in (("off", LOADED, None), ("on", LOADED, ON), ("correct", SOFT, None))}
+    runs = {name: run_core(result, vehicle, prediction_config=ESTIMATE_ONLY,
+                           load_estimation_config=config) for name, vehicle, config in
+            (("off", LOADED, None), ("on", LOADED, ON), ("correct", SOFT, None))}
     rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
     assert rmse["on"] <= 1.5 * rmse["correct"], rmse
     assert rmse["on"] < 0.5 * rmse["off"], rmse
