@@ -43,6 +43,7 @@ from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
 from .ranges import check_settings, setting
 from .roll_adaptation import Learner
+from .steering_coast import SteeringCoast
 from .vehicle import VehicleParams
 from .warning import WarningConfig, WarningLogic
 
@@ -288,6 +289,7 @@ class RollPipeline:
         self.last_reset = ""  # why the filter was last reset, with the detail
         # bias state -> (first, last) time of the current episode of divergences implicating it
         self._suspects: dict[int, tuple[float, float]] = {}
+        self._coast: SteeringCoast | None = None  # the steering outage the filter rides out
         self._prediction: tuple[float, Prediction] | None = None
         self.health = {name: InputHealth() for name in INPUTS}
         self.resets: Counter = Counter()
@@ -322,6 +324,7 @@ class RollPipeline:
         check_min_speeds(estimator or self.estimator.config, prediction or self.predictor.config)
         if vehicle is not None or estimator is not None:
             self.adaptation.cancel()
+            self._coast = None  # the new filter keeps the state; the outage starts anew
             self.vehicle = vehicle or self.vehicle
             config = estimator or self.estimator.config
             self.estimator = _rebuilt(self.estimator, RollEstimator(self.vehicle, config))
@@ -373,6 +376,7 @@ class RollPipeline:
         self.warning.reset()
         self.anchor.reset()
         self._prediction = None
+        self._coast = None
         self.inactive_reason = f"reset: {self.last_reset}"
         self.model_blend = self._blend_speed = math.nan
         self.adaptation.restart()
@@ -401,6 +405,7 @@ class RollPipeline:
                                                         t - self._steer.t)
         if implausible:
             self.health["steering"].drop("out-of-range", t, implausible)
+            self._open_coast()
             return False
         self.health["steering"].last_stamp = t
         if math.isfinite(self._steer.t):
@@ -507,6 +512,8 @@ class RollPipeline:
             return False, None
         try:
             if not self._propagate(t, dt):
+                if self._coast is not None:  # follows the IMU, not published
+                    self._guarded_update(self.estimator, t, z, std)
                 return False, None
             reports = [self._guarded_update(est, t, z, std) if est.active else None
                        for est in (self.estimator, self.kinematic)]
@@ -628,14 +635,24 @@ class RollPipeline:
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
                 self.inactive_reason = self._stale_reason(name, t)
-                dyn.deactivate()
-                kin.deactivate()
                 self.model_blend = math.nan
+                if not (name == "steering" and self._ride_out(t, dt)):
+                    dyn.deactivate()
+                    kin.deactivate()
+                    self._coast = None
                 return False
         speed, delta = self._speed.value, self._steer.value
+        coast = self._coast
+        if coast is not None and (self._steer.t > coast.since or not dyn.active
+                                  or kin.active):
+            if dyn.active:
+                coast.end(delta)
+            self._coast = coast = None
         was = (dyn.active, kin.active)
         self.model_blend = model_blend(self._low_passed_speed(dt, speed), dyn.config)
         on_dyn = dyn.predict(dt, speed, delta)
+        if coast is not None and on_dyn:
+            self._widen(dt)
         if self.model_blend < 1.0:
             on_kin = kin.predict(dt, speed, delta)
         else:
@@ -655,6 +672,33 @@ class RollPipeline:
             self.adaptation.widen(dyn, dt)
         self.inactive_reason = ""
         return True
+
+    def _ride_out(self, t: float, dt: float) -> bool:
+        """Predict the 3-DOF filter while the steering is stale (a steering outage).
+
+        See :mod:`roll_predictor.steering_coast`. Only while the speed is fresh and the 3-DOF
+        filter alone runs; returns whether it does.
+        """
+        dyn = self.estimator
+        if (self.input_age("speed", t) > self.inputs.input_timeout or not dyn.active
+                or self.kinematic.active):
+            return False
+        self._open_coast()
+        if not dyn.predict(dt, self._speed.value, self._coast.delta):
+            return False
+        self._widen(dt)
+        return True
+
+    def _open_coast(self) -> None:
+        """Start a steering outage at the latest accepted sample, unless one is open."""
+        if self._coast is None and self.estimator.active and not self.kinematic.active:
+            self._coast = SteeringCoast(self.vehicle, self.estimator, self._steer.value,
+                                        self._steer.t)
+
+    def _widen(self, dt: float) -> None:
+        """Widen the open outage's steering error over ``dt`` [s] (its random walk)."""
+        limits = self.inputs.plausibility
+        self._coast.widen(dt, limits.max_steering_rate ** 2 * self.inputs.input_timeout)
 
     def _stale_reason(self, name: str, t: float) -> str:
         """Why held input ``name`` is stale at IMU time ``t`` [s], the real cause first."""

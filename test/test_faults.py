@@ -42,28 +42,12 @@ def _events(scenario="normal_driving", imu_rate=100.0):
     return [e for e in events(_sim(scenario, imu_rate)) if e[0] < end]
 
 
-#: Known failures since the anchored horizon (prediction.friction: anchored) learns the axles
-#: from the filter's disturbances: the estimate recovers at once (roll error < 0.03 deg), but the
-#: warning level differs from the clean run's for 2.15-2.45 s after the fault (docs/faults.md).
-SLOW_WARNING_RECOVERY = {
-    "normal_driving": {"in range: steering 0.8 rad, 2 s"},
-    "fishhook": {"yaw rate 10 rad/s, 1 s", "in range: yaw rate 1.5 rad/s, 1 s"},
-}
-
-
-def _cases(scenario, faults_):
-    known = pytest.mark.xfail(reason="warning level recovers in 2.15-2.45 s with the anchored "
-                              "horizon", strict=False)
-    return [pytest.param(f, id=f.name, marks=known if f.name in SLOW_WARNING_RECOVERY[scenario]
-                         else ()) for f in faults_]
-
-
 @lru_cache(maxsize=None)
 def _clean(scenario="normal_driving"):
     return _run(_events(scenario))[0]
 
 
-@pytest.mark.parametrize("fault", _cases("normal_driving", faults.FAULTS))
+@pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
 def test_every_fault_class_recovers_within_2_s(fault):
     sim = _sim()
     steps, pipeline = _run(faults.inject(_events(), fault, START))
@@ -76,21 +60,41 @@ def test_every_fault_class_recovers_within_2_s(fault):
         assert result.outputs_lost == 0, result  # the other channels carry on
 
 
-@pytest.mark.parametrize("fault", _cases("fishhook", [f for f in faults.FAULTS
-                                                      if f.input == "imu"]))
-def test_imu_faults_in_a_fishhook_recover_within_2_s(fault):
+@pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
+def test_faults_in_a_fishhook_recover_within_2_s(fault):
     sim = _sim("fishhook")
     steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
     result = faults.recovery(_clean("fishhook"), steps, 3.0, 3.0 + fault.duration, sim.truth)
     assert result.recovery_time <= 2.0, result
 
 
+def test_a_steering_outage_in_a_fishhook_is_ridden_out():
+    """Steering rejected for 2 s mid-manoeuvre: the filter follows the IMU meanwhile.
+
+    The estimate is not published while the steering is stale, and the first one after is
+    where the truck is (a restart from straight ahead is degrees off at this roll).
+    """
+    fault = next(f for f in faults.FAULTS if f.name == "steering ±3 rad, 2 s")
+    sim = _sim("fishhook")
+    steps, pipeline = _run(faults.inject(_events("fishhook"), fault, 3.0))
+    stale = [s for s in steps if 3.5 < s.t <= 5.0]
+    assert stale and not any(s.active for s in stale)
+    assert pipeline.health["steering"].dropped["out-of-range"] == 100
+    back = next(s for s in steps if s.t > 5.0 and s.active)
+    assert back.t < 5.03
+    true_roll = np.interp(back.t, sim.truth["t"], sim.truth["roll"])
+    assert abs(true_roll) > math.radians(3.0)  # mid-manoeuvre
+    assert abs(back.state[3] - true_roll) < math.radians(0.5)
+
+
 def test_one_absurd_steering_sample_has_no_effect():
     fault = faults.FAULTS[0]
     assert fault.value == 1e12 and fault.duration == 0.0
     steps, pipeline = _run(faults.inject(_events(), fault, START))
-    for a, b in zip(steps, _clean(), strict=True):  # the previous sample held 20 ms longer
-        np.testing.assert_allclose(a.state, b.state, atol=1e-4)
+    # The previous sample held 20 ms longer, as a steering outage (its error unknown for 20 ms:
+    # 1.6e-3 rad of side slip at most, docs/faults.md):
+    for a, b in zip(steps, _clean(), strict=True):
+        np.testing.assert_allclose(a.state, b.state, atol=3e-3)
         assert a.warning_level == b.warning_level
     health = pipeline.health["steering"]
     assert health.dropped == {"out-of-range": 1}
@@ -246,3 +250,22 @@ def test_filter_rate_averages_a_fast_imu():
                                               ** 2)))
     assert roll_rmse(averaged) <= 1.2 * roll_rmse(per_sample) + 0.05
     assert pipeline.health["imu"].received == len(sim.imu["t"])
+
+
+def test_a_warning_level_counts_as_recovered_only_near_the_clean_runs_level():
+    """A level change shifted by <= LEVEL_TIME_TOLERANCE is timing; a longer one deviates."""
+    from types import SimpleNamespace as Step
+    dt = 0.01
+    t = np.arange(0.0, 6.0, dt)
+    truth = {"t": t, "roll": np.zeros_like(t), "ltr": np.zeros_like(t)}
+    state = np.zeros(4)
+
+    def run(critical_until):
+        return [Step(t=float(s), active=True, state=state, ltr=0.0,
+                     warning_level=2 if s < critical_until else 0) for s in t]
+
+    clean = run(4.00)
+    shifted = faults.recovery(clean, run(4.00 - 2 * dt), 1.0, 2.0, truth)
+    assert shifted.recovery_time == 0.0
+    late = faults.recovery(clean, run(4.00 + 0.2), 1.0, 2.0, truth)
+    assert late.recovery_time == pytest.approx(4.2 - dt - 2.0)
