@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ESTIMATE_ONLY
 
 from roll_predictor.cli import main
 from roll_predictor.discrete import zoh
@@ -14,7 +15,6 @@ from roll_predictor.identify import (
     identify,
     load_recording,
     parse_assignments,
-    zoh_batch,
 )
 from roll_predictor.model import continuous_matrices
 from roll_predictor.offline import run_core
@@ -37,7 +37,7 @@ def driving():
 
 
 def roll_rmse(run, vehicle):
-    core = run_core(run, vehicle)
+    core = run_core(run, vehicle, prediction_config=ESTIMATE_ONLY)
     ok = core["active"]
     return float(np.sqrt(np.mean((core["phi"][ok] - core["truth_roll"][ok]) ** 2)))
 
@@ -102,7 +102,7 @@ def test_batched_model_matches_model_and_discrete():
     vehicle = PRESETS["paper_loaded"]
     speeds = np.array([8.0, 20.0, 31.0])
     a, b, *_ = continuous_batch(vehicle, speeds)
-    f, g = zoh_batch(a, b, 0.02)
+    f, g = zoh(a, b, 0.02)  # the stack in one batched exponential
     for i, v in enumerate(speeds):
         a1, b1 = continuous_matrices(vehicle, v)
         f1, g1 = zoh(a1, b1, 0.02)

@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from conftest import ESTIMATE_ONLY
 
 from roll_predictor.accuracy import rmse_deg
 from roll_predictor.load_estimation import LoadEstimationConfig
@@ -103,8 +104,9 @@ def test_configured_vehicle_and_no_uncertainty_feed_until_the_data_reject_it():
 def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
     result = _sim("normal_driving", SOFT)
     late = lambda run: run["t"] >= 30.0  # noqa: E731
-    runs = {name: run_core(result, vehicle, load_estimation_config=config) for name, vehicle,
-            config in (("off", LOADED, OFF), ("on", LOADED, ON), ("correct", SOFT, OFF))}
+    runs = {name: run_core(result, vehicle, prediction_config=ESTIMATE_ONLY,
+                           load_estimation_config=config) for name, vehicle, config in
+            (("off", LOADED, OFF), ("on", LOADED, ON), ("correct", SOFT, OFF))}
     rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
     assert rmse["on"] <= 1.5 * rmse["correct"], rmse
     assert rmse["on"] < 0.5 * rmse["off"], rmse
