@@ -43,6 +43,9 @@ from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
 
 NODE_NAME = "roll_predictor"
+#: IMU messages handled per executor wake-up: the one delivered and those already queued
+#: behind it (10 ms at 1 kHz, so steering and speed are never more than that behind).
+IMU_BURST = 10
 
 #: Topic names (relative inputs, private outputs).
 IMU_TOPIC = "imu/data"
@@ -124,7 +127,8 @@ class RollPredictorNode(Node):
 
     def _create_subscriptions(self, steering_type: str, speed_type: str) -> None:
         qos = SENSOR_QOS
-        self.create_subscription(Imu, IMU_TOPIC, self._guard("imu", self._on_imu), qos)
+        self._imu_subscription = self.create_subscription(
+            Imu, IMU_TOPIC, self._guard("imu", self._on_imu_burst), qos)
         steering_cb = (self._on_steering_float if steering_type == "float64"
                        else self._on_steering_joint)
         self.create_subscription(_STEERING_TYPES[steering_type], STEERING_TOPIC,
@@ -174,6 +178,21 @@ class RollPredictorNode(Node):
         return conversions.stamp_seconds(stamp)
 
     # ------------------------------------------------------------------ inputs
+    def _on_imu_burst(self, msg: Imu) -> None:
+        """Handle ``msg`` and up to ``IMU_BURST - 1`` IMU messages queued behind it.
+
+        rclpy's executor costs more per wake-up than the filter step; at a high IMU rate the
+        queued samples are taken here instead, one wake-up for the burst, in arrival order.
+        """
+        self._on_imu(msg)
+        subscription = self._imu_subscription
+        for _ in range(IMU_BURST - 1):
+            with subscription.handle:
+                taken = subscription.handle.take_message(subscription.msg_type, False)
+            if taken is None:
+                return
+            self._on_imu(taken[0])
+
     def _on_imu(self, msg: Imu) -> None:
         stamp = msg.header.stamp
         t = self._stamp(stamp)
