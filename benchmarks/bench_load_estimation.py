@@ -70,7 +70,8 @@ def estimator_cost(result, config: LoadEstimationConfig, vehicle) -> float:
     costs = []
     for i in range(1, imu["t"].size):
         t0 = time.perf_counter()
-        est.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i], 20.0)
+        est.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
+                   imu["gyro_z"][i], 20.0)
         costs.append(time.perf_counter() - t0)
     return 1e6 * float(np.median(costs))
 

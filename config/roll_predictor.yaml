@@ -202,7 +202,7 @@
       band_high: 1.5
       # time constant of the excitation RMS; [0.05, 600] s (read-only)
       excitation_window: 2.0
-      # minimum RMS of the band-passed lateral specific force; [0, 20] m/s^2
+      # minimum RMS of the band-passed kinematic lateral acceleration (speed x yaw rate); [0, 20] m/s^2
       min_lateral_excitation: 0.25
       # minimum RMS of the band-passed roll rate; [0, 1] rad/s
       min_roll_rate_excitation: 0.0005

@@ -221,8 +221,8 @@ class Adaptation:
     def learn(self, step: Estimate, ltr: float, live: RollEstimator) -> Learned:
         """Feed the learner after ``step`` (its LTR ``ltr``); feed the vehicle back.
 
-        ``live`` is the pipeline's 3-DOF filter; the learner needs it active and both the
-        roll rate and the lateral acceleration accepted.
+        ``live`` is the pipeline's 3-DOF filter; the learner needs it active and the
+        roll rate, lateral acceleration and yaw rate accepted.
         """
         learner, t = self.learner, step.t
         self.replayed = 0
@@ -234,11 +234,11 @@ class Adaptation:
         else:
             self._history.record(step.record)
             self._advance_rebuild(step.record, live)
-            if {"roll_rate", "lateral_accel"} <= set(step.accepted):
+            if {"roll_rate", "lateral_accel", "yaw_rate"} <= set(step.accepted):
                 z = step.record[3]
                 if math.isfinite(self._t):
-                    learner.update(t - self._t, z["roll_rate"], z["lateral_accel"], step.speed,
-                                   ltr)
+                    learner.update(t - self._t, z["roll_rate"], z["lateral_accel"],
+                                   z["yaw_rate"], step.speed, ltr)
                 self._t = t
             if self._may_checkpoint(step):
                 self._history.checkpoint(live)

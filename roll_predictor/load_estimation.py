@@ -42,8 +42,12 @@ Methods (``load_estimation.method``):
 
 Excitation gating (both methods): the parameter and its variance are frozen (no update, no
 forgetting, no random walk) unless the exponentially weighted RMS (time constant
-``excitation_window``) of ``a_bp`` exceeds ``min_lateral_excitation`` and that of
-``phi_dot_bp`` exceeds ``min_roll_rate_excitation``; also below ``min_speed`` and when the
+``excitation_window``) of the band-passed kinematic lateral acceleration ``V r`` (speed times
+the yaw gyro) exceeds ``min_lateral_excitation`` and that of ``phi_dot_bp`` exceeds
+``min_roll_rate_excitation``. The gate takes ``V r``, not the specific force ``acc_y``: a road
+bank entered on a straight changes ``acc_y`` by ``g sin(bank)`` and rolls the body with it,
+which the regression would read as a suspension that rolls without lateral acceleration (a
+soft one), while ``V r`` stays zero; also below ``min_speed`` and when the
 filter's ``|LTR|`` exceeds ``max_ltr`` (near wheel lift the roll equation no longer holds). The
 estimate is clipped to ``[min_roll_moment_arm, max_roll_moment_arm]``.
 
@@ -116,7 +120,8 @@ class LoadEstimationConfig:
     excitation_window: float = setting(
         "time constant of the excitation RMS", "s", 0.05, 600.0, read_only=True, default=2.0)
     min_lateral_excitation: float = setting(
-        "minimum RMS of the band-passed lateral specific force", "m/s^2", 0.0, 20.0, default=0.25)
+        "minimum RMS of the band-passed kinematic lateral acceleration (speed x yaw rate)",
+        "m/s^2", 0.0, 20.0, default=0.25)
     min_roll_rate_excitation: float = setting(
         "minimum RMS of the band-passed roll rate", "rad/s", 0.0, 1.0, default=0.0005)
     min_speed: float = setting("no learning below this speed", "m/s", 0.0, 100.0, default=1.0)
@@ -396,16 +401,17 @@ class RollRegression:
 class GatedSignals:
     """The band-passed regression signals of both learners and their excitation gate.
 
-    :meth:`step` band-passes ``[gyro_x, acc_y, unit step]`` (the third column: the response
-    to a unit step at the restart, the start-up transient) and sets :attr:`excited`: the RMS
-    (:class:`Excitation`) of the band-passed lateral specific force and roll rate reach
+    :meth:`step` band-passes ``[gyro_x, acc_y, unit step, V r]`` (the third column: the
+    response to a unit step at the restart, the start-up transient; the fourth: the kinematic
+    lateral acceleration, speed times yaw rate) and sets :attr:`excited`: the RMS
+    (:class:`Excitation`) of the band-passed kinematic lateral acceleration and roll rate reach
     ``min_lateral_excitation`` / ``min_roll_rate_excitation``, speed >= ``min_speed`` and the
     filter's ``|LTR| <= max_ltr`` (a NaN LTR, none computed below ``prediction.min_speed``,
     does not block: at such speeds the roll equation holds and wheel lift is far).
     """
 
     def __init__(self, config: LoadEstimationConfig) -> None:
-        self.band = BandPass(config.band_low, config.band_high, 3)
+        self.band = BandPass(config.band_low, config.band_high, 4)
         self.excitation = Excitation(config.excitation_window, 2)
         self.excited = False
 
@@ -416,11 +422,13 @@ class GatedSignals:
         self.excited = False
 
     def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
-             lateral_accel: float, speed: float, ltr: float) -> np.ndarray:
-        """Advance by ``dt`` [s] (gyro_x [rad/s], acc_y [m/s²], speed [m/s], LTR); (4, 3) rows."""
-        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0]),
-                            initial=np.array([roll_rate, lateral_accel, 0.0]))
-        rms = self.excitation.step(dt, bp[2, :2])
+             lateral_accel: float, yaw_rate: float, speed: float, ltr: float) -> np.ndarray:
+        """Advance by ``dt`` [s] (gyro_x [rad/s], acc_y [m/s²], gyro_z [rad/s], speed [m/s],
+        LTR); returns the (4, 4) band-passed rows of ``[gyro_x, acc_y, unit step, V r]``."""
+        turn = speed * yaw_rate
+        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0, turn]),
+                            initial=np.array([roll_rate, lateral_accel, 0.0, turn]))
+        rms = self.excitation.step(dt, bp[2, ::3])
         self.excited = bool(rms[1] >= config.min_lateral_excitation
                             and rms[0] >= config.min_roll_rate_excitation
                             and speed >= config.min_speed and not abs(ltr) > config.max_ltr)
@@ -467,14 +475,14 @@ class LoadEstimator:
         self.signals.restart()
         self._restart()
 
-    def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
-               ltr: float = 0.0) -> bool:
+    def update(self, dt: float, roll_rate: float, lateral_accel: float, yaw_rate: float,
+               speed: float, ltr: float = 0.0) -> bool:
         """Feed one step; return whether theta was learned.
 
-        ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
-        raw), speed [m/s] and the filter's LTR.
+        ``dt`` [s] since the previous step, gyro_x [rad/s], acc_y [m/s²] and gyro_z [rad/s]
+        (vehicle frame, raw), speed [m/s] and the filter's LTR.
         """
-        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, speed, ltr)
+        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, yaw_rate, speed, ltr)
         learned = self._learn(dt, bp, roll_rate, lateral_accel, self.excited)
         self.theta = float(np.clip(self.theta, *self.bounds))
         self.updates += int(learned)

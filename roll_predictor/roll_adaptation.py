@@ -187,14 +187,14 @@ class RollAdaptation:
         self._xx[3:, :] = self._xx[:, 3:] = 0.0
         self._xy[3:] = 0.0
 
-    def update(self, dt: float, roll_rate: float, lateral_accel: float, speed: float,
-               ltr: float = 0.0) -> bool:
+    def update(self, dt: float, roll_rate: float, lateral_accel: float, yaw_rate: float,
+               speed: float, ltr: float = 0.0) -> bool:
         """Feed one step; return whether the parameters were learned.
 
-        ``dt`` [s] since the previous step, gyro_x [rad/s] and acc_y [m/s²] (vehicle frame,
-        raw), speed [m/s] and the filter's LTR.
+        ``dt`` [s] since the previous step, gyro_x [rad/s], acc_y [m/s²] and gyro_z [rad/s]
+        (vehicle frame, raw), speed [m/s] and the filter's LTR.
         """
-        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, speed, ltr)
+        bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, yaw_rate, speed, ltr)
         self._since_sample += dt
         if self._since_sample + 1e-9 < self.config.sample_period:
             return False

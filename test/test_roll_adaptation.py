@@ -36,7 +36,7 @@ def _learn(result, configured, config=ON):
     history = np.full(imu["t"].size, math.nan)
     for i in range(1, imu["t"].size):
         learner.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
-                       speed[i])
+                       imu["gyro_z"][i], speed[i])
         history[i] = roll_gradient(learner.vehicle())
     return learner, history
 
