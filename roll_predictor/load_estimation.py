@@ -423,8 +423,10 @@ class GatedSignals:
 
     def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
              lateral_accel: float, yaw_rate: float, speed: float, ltr: float) -> np.ndarray:
-        """Advance by ``dt`` [s] (gyro_x [rad/s], acc_y [m/s²], gyro_z [rad/s], speed [m/s],
-        LTR); returns the (4, 4) band-passed rows of ``[gyro_x, acc_y, unit step, V r]``."""
+        """Advance by ``dt`` [s]; return the band-passed rows (4, 4) of the four columns.
+
+        Inputs: gyro_x [rad/s], acc_y [m/s²], gyro_z [rad/s], speed [m/s] and the filter's LTR.
+        """
         turn = speed * yaw_rate
         bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0, turn]),
                             initial=np.array([roll_rate, lateral_accel, 0.0, turn]))
