@@ -47,6 +47,7 @@ from roll_predictor.plant import (
 )
 from roll_predictor.plant.oracle import HeldSteerOracle, compare, fork_window, summary
 from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
+from roll_predictor.plant.warm_up import with_warm_up
 from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
 from roll_predictor.warning import CRITICAL, WarningConfig, runs
@@ -240,37 +241,73 @@ def make_scenario(kind: str, args: tuple):
     return _MAKERS[kind](*args) if kind in _MAKERS else get_scenario(kind)
 
 
+@dataclasses.dataclass(frozen=True)
+class Seen:
+    """What the pipeline has seen of the truck before a run (``--warm-up``, ``--learning``).
+
+    ``warm_up`` [s]: normal driving in front of each manoeuvre (0: none, the filter starts
+    with the manoeuvre; :mod:`roll_predictor.plant.warm_up`), forks only after it;
+    ``learning``: ``load_estimation.enabled``.
+    """
+
+    warm_up: float = 0.0
+    learning: bool = False
+
+    def scenario(self, scenario):
+        """Return the run's scenario (the warm-up in front when there is one)."""
+        return with_warm_up(scenario, self.warm_up) if self.warm_up > 0.0 else scenario
+
+    def forks(self, result, period: float) -> np.ndarray:
+        """Fork instants over the steering part of the manoeuvre (after the warm-up).
+
+        The same instants, on the manoeuvre's clock, as without the warm-up.
+        """
+        if self.warm_up <= 0.0:
+            return fork_window(result, period)
+        truth = result.truth
+        keep = truth["t"] >= self.warm_up
+        own = dict(truth, t=truth["t"][keep] - self.warm_up, steer=truth["steer"][keep])
+        return self.warm_up + fork_window(dataclasses.replace(result, truth=own), period)
+
+    def label(self) -> str:
+        """How the runs were started, for the printed header."""
+        start = f"after {self.warm_up:.0f} s of normal driving" if self.warm_up else "cold"
+        return f"{start}, load_estimation.enabled {str(self.learning).lower()}"
+
+
 def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
     """Simulate one run, run the shipped core and fork the plant (one worker's task)."""
-    preset, family, spec, factors, plant_changes, period = job
-    scenario = make_scenario(*spec)
+    preset, family, spec, factors, plant_changes, period, seen = job
+    scenario = seen.scenario(make_scenario(*spec))
     configured = PRESETS[preset]
     plant_vehicle = mismatched(configured, factors)
     config = PlantConfig(**plant_changes)
     pcfg, wcfg = PredictionConfig(), WarningConfig()
     result = simulate(scenario, plant_vehicle, config=config)
-    run = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg)
+    run = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg,
+                   load_estimation_config=LoadEstimationConfig(enabled=seen.learning))
     oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=pcfg.horizon,
                              limit=pcfg.ltr_limit)
-    times = fork_window(result, period)
+    times = seen.forks(result, period)
     if len(times) > MAX_FORKS:  # long quasi-steady runs: evenly spread over the window
         times = times[np.linspace(0, len(times) - 1, MAX_FORKS).round().astype(int)]
     forks = oracle.forks(result, times)
     row = compare(forks, run, wcfg.critical_time, wcfg.caution_time)
-    row["peak"] = np.array([float(np.max(np.abs(result.truth["ltr"])))])
+    after = result.truth["t"] >= seen.warm_up
+    row["peak"] = np.array([float(np.max(np.abs(result.truth["ltr"][after])))])
     return preset, family, scenario.name, row
 
 
-def oracle_table(family: str, period: float, workers: int) -> None:
+def oracle_table(family: str, period: float, workers: int, seen: Seen = Seen()) -> None:
     """Print the oracle comparison per run and per family."""
     jobs = []
     for preset in PRESETS:
         if family in ("nominal", "all"):
-            jobs += [(preset, "nominal", sc, {}, {}, period)
+            jobs += [(preset, "nominal", sc, {}, {}, period, seen)
                      for sc in oracle_scenarios(preset, "nominal")]
         if family in ("mismatch", "all"):
             for name, factors, changes in MISMATCH:
-                jobs += [(preset, name, sc, factors, changes, period)
+                jobs += [(preset, name, sc, factors, changes, period, seen)
                          for sc in oracle_scenarios(preset, "mismatch")]
     t0 = time.perf_counter()
     with Pool(workers) as pool:
@@ -335,16 +372,17 @@ class _NoResidual(HorizonAnchor):
 
 def attribution_job(job: tuple) -> tuple[str, str, dict]:
     """Run the loaded 1.1 x smallest-lift fishhook on one plant with one horizon variant."""
-    plant_name, variant, plant_factors, plant_changes, horizon_factors, pcfg_changes = job
+    (plant_name, variant, plant_factors, plant_changes, horizon_factors, pcfg_changes), seen = job
     configured = PRESETS["paper_loaded"]
     amplitude = 1.1 * smallest_lift_amplitude(configured, 65.0 * KMH)
-    scenario = fishhook(amplitude=amplitude, speed=65.0 * KMH)
+    scenario = seen.scenario(fishhook(amplitude=amplitude, speed=65.0 * KMH))
     plant_vehicle = mismatched(configured, plant_factors)
     config = PlantConfig(**plant_changes)
     pcfg, wcfg = PredictionConfig(**pcfg_changes), WarningConfig()
     result = simulate(scenario, plant_vehicle, config=config)
     pipeline = RollPipeline(configured, EstimatorConfig(), pcfg, wcfg, InputConfig(),
-                            LoadEstimationConfig(enabled=variant == LOAD_ESTIMATION))
+                            LoadEstimationConfig(enabled=seen.learning
+                                                 or variant == LOAD_ESTIMATION))
     pipeline.predictor = Predictor(mismatched(configured, horizon_factors), pcfg,
                                    noise=pipeline.estimator.config.noise)
     anchor = _NoResidual if variant == NO_RESIDUAL else HorizonAnchor
@@ -353,18 +391,18 @@ def attribution_job(job: tuple) -> tuple[str, str, dict]:
                    if (step := feed(pipeline, t, name, value)) is not None])
     oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=pcfg.horizon,
                              limit=pcfg.ltr_limit)
-    forks = oracle.forks(result, fork_window(result, 0.1))
+    forks = oracle.forks(result, seen.forks(result, 0.1))
     row = compare(forks, run, wcfg.critical_time, wcfg.caution_time)
     # forks whose prediction is a crossing *now*: the filter's current |LTR| >= the limit
     row["now"] = np.nan_to_num(row["predicted"], nan=1.0) == 0.0
-    row["peak"] = float(np.max(np.abs(result.truth["ltr"])))
+    row["peak"] = float(np.max(np.abs(result.truth["ltr"][result.truth["t"] >= seen.warm_up])))
     return plant_name, variant, row
 
 
-def attribution(workers: int) -> None:
+def attribution(workers: int, seen: Seen = Seen()) -> None:
     """Print the false criticals of the attribution variants (forks every 0.1 s)."""
     with Pool(workers) as pool:
-        done = pool.map(attribution_job, ATTRIBUTION, chunksize=1)
+        done = pool.map(attribution_job, [(a, seen) for a in ATTRIBUTION], chunksize=1)
     for plant_name, variant, row in done:
         peak, now = row.pop("peak"), row.pop("now")
         s = summary([row])
@@ -427,7 +465,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--warm-up", type=float, default=0.0,
+                        help="--oracle / --attribution: seconds of normal driving before each "
+                             "manoeuvre (0: the filter starts with it) [s]")
+    parser.add_argument("--learning", action="store_true",
+                        help="--oracle / --attribution: load_estimation.enabled")
     args = parser.parse_args(argv)
+    seen = Seen(args.warm_up, args.learning)
     if args.soak_only:
         print(f"== {args.soak_minutes:.0f} min of random normal driving")
         soak(args.soak_minutes, frictions=(PredictionConfig().friction,),
@@ -438,12 +482,13 @@ def main(argv: list[str] | None = None) -> int:
         critical_runs(args.workers)
         return 0
     if args.attribution:
-        print("== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause")
-        attribution(args.workers)
+        print(f"== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause "
+              f"({seen.label()})")
+        attribution(args.workers, seen)
         return 0
     if args.oracle:
-        print("== held-steer oracle")
-        oracle_table(args.family, args.fork_period, args.workers)
+        print(f"== held-steer oracle ({seen.label()})")
+        oracle_table(args.family, args.fork_period, args.workers, seen)
         return 0
     print("== cost")
     timing()
