@@ -3,6 +3,7 @@
     PYTHONPATH=. python benchmarks/bench_prediction.py [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --oracle [--family nominal|mismatch|all]
     PYTHONPATH=. python benchmarks/bench_prediction.py --attribution | --critical-runs
+    PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30 --learning]
     PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
@@ -118,14 +119,25 @@ def soak(minutes: float, seed: int = 7, frictions: tuple[str, ...] = FRICTION,
                   f"{base / hours:.2f}  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
-def lead_row(vehicle_name: str, amplitude: float, speed: float) -> None:
-    """One fishhook: truth peak, lead times per friction model and the reactive baseline."""
+def lead_row(vehicle_name: str, amplitude: float, speed: float,
+             seen: "Seen | None" = None) -> None:
+    """One fishhook: truth peak, lead times per friction model and the reactive baseline.
+
+    ``seen``: what the pipeline saw before (``--warm-up``, ``--learning``; None: cold start,
+    both friction models); leads and peak over the manoeuvre only.
+    """
     vehicle = PRESETS[vehicle_name]
-    result = simulate(fishhook(amplitude=amplitude, speed=speed), vehicle)
-    peak = float(np.max(np.abs(result.truth["ltr"])))
+    seen = seen or Seen()
+    frictions = FRICTION if seen == Seen() else (PredictionConfig().friction,)
+    result = simulate(seen.scenario(fishhook(amplitude=amplitude, speed=speed)), vehicle)
+    peak = float(np.max(np.abs(result.truth["ltr"][result.truth["t"] >= seen.warm_up])))
     cells = []
-    for friction in FRICTION:
-        run = run_core(result, vehicle, prediction_config=PredictionConfig(friction=friction))
+    for friction in frictions:
+        run = run_core(result, vehicle, prediction_config=PredictionConfig(friction=friction),
+                       load_estimation_config=LoadEstimationConfig(enabled=seen.learning))
+        after = run["t"] >= seen.warm_up
+        run = {k: v[after] if isinstance(v, np.ndarray) and v.shape == after.shape else v
+               for k, v in run.items()}
         leads = lead_times(run, LIMIT)
         if math.isfinite(leads["t_limit"]):
             cells.append(f"{friction}: caution {leads['caution']:.2f} s, critical "
@@ -136,11 +148,11 @@ def lead_row(vehicle_name: str, amplitude: float, speed: float) -> None:
     t_base = first_time(run["t"], reactive(run) & (run["t"] <= leads["t_limit"]))
     base = leads["t_limit"] - t_base
     print(f"  {vehicle_name} {math.degrees(amplitude):5.1f} deg {speed * 3.6:.0f} km/h: "
-          f"truth peak |LTR| {peak:.2f}, reaches 0.9 at {leads['t_limit']:.2f} s | "
-          + " | ".join(cells) + f" | reactive {base:.2f} s")
+          f"truth peak |LTR| {peak:.2f}, reaches 0.9 at {leads['t_limit'] - seen.warm_up:.2f} s "
+          f"| " + " | ".join(cells) + f" | reactive {base:.2f} s", flush=True)
 
 
-def sweep() -> None:
+def sweep(seen: "Seen | None" = None) -> None:
     """Lead times over fishhook amplitudes from the smallest that lifts a wheel upward."""
     speed = 65.0 / 3.6
     for name in PRESETS:
@@ -149,11 +161,11 @@ def sweep() -> None:
         except ValueError as exc:
             print(f"  {name}: {exc}; sweep of non-lifting amplitudes instead")
             for deg in (10.0, 14.0, 18.0, 25.0, 35.0):
-                lead_row(name, math.radians(deg), speed)
+                lead_row(name, math.radians(deg), speed, seen)
             continue
         print(f"  {name}: smallest lifting amplitude {math.degrees(smallest):.2f} deg")
         for factor in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5):
-            lead_row(name, smallest * factor, speed)
+            lead_row(name, smallest * factor, speed, seen)
 
 
 def rmse() -> None:
@@ -258,16 +270,8 @@ class Seen:
         return with_warm_up(scenario, self.warm_up) if self.warm_up > 0.0 else scenario
 
     def forks(self, result, period: float) -> np.ndarray:
-        """Fork instants over the steering part of the manoeuvre (after the warm-up).
-
-        The same instants, on the manoeuvre's clock, as without the warm-up.
-        """
-        if self.warm_up <= 0.0:
-            return fork_window(result, period)
-        truth = result.truth
-        keep = truth["t"] >= self.warm_up
-        own = dict(truth, t=truth["t"][keep] - self.warm_up, steer=truth["steer"][keep])
-        return self.warm_up + fork_window(dataclasses.replace(result, truth=own), period)
+        """Fork instants over the steering part of the manoeuvre (after the warm-up)."""
+        return fork_window(result, period, start=self.warm_up)
 
     def label(self) -> str:
         """How the runs were started, for the printed header."""
@@ -465,17 +469,25 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--leads-only", action="store_true",
+                        help="only the fishhook lead times (shipped horizon with --warm-up / "
+                             "--learning)")
     parser.add_argument("--warm-up", type=float, default=0.0,
-                        help="--oracle / --attribution: seconds of normal driving before each "
-                             "manoeuvre (0: the filter starts with it) [s]")
+                        help="--oracle / --attribution / --leads-only: seconds of normal "
+                             "driving before each manoeuvre (0: the filter starts with it) [s]")
     parser.add_argument("--learning", action="store_true",
-                        help="--oracle / --attribution: load_estimation.enabled")
+                        help="--oracle / --attribution / --leads-only: "
+                             "load_estimation.enabled")
     args = parser.parse_args(argv)
     seen = Seen(args.warm_up, args.learning)
     if args.soak_only:
         print(f"== {args.soak_minutes:.0f} min of random normal driving")
         soak(args.soak_minutes, frictions=(PredictionConfig().friction,),
              presets=(args.soak_only,))
+        return 0
+    if args.leads_only:
+        print(f"== fishhook lead times before the plant's |LTR| reaches 0.9 ({seen.label()})")
+        sweep(seen)
         return 0
     if args.critical_runs:
         print("== uninterrupted spells of the critical raise condition, loaded truck")

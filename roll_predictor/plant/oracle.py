@@ -116,20 +116,23 @@ class HeldSteerOracle:
 
 
 def fork_window(result: SimulationResult, period: float, steer_threshold: float = 0.002,
-                before: float = 0.5, after: float = 2.0) -> np.ndarray:
+                before: float = 0.5, after: float = 2.0, start: float = 0.0) -> np.ndarray:
     """Fork instants [s] every ``period`` over the part of a run that steers.
 
     From ``before`` seconds ahead of the first true road-wheel angle above
     ``steer_threshold`` [rad] to ``after`` seconds past the last one (or the end of the run,
-    less one second so the estimate has settled over the whole window).
+    less one second so the estimate has settled over the whole window). ``start`` [s]: where
+    the manoeuvre begins (after a warm-up, :mod:`roll_predictor.plant.warm_up`): only the
+    steering from there counts, and the window opens one second after it at the earliest, so
+    the instants are those of the manoeuvre run on its own, shifted by ``start``.
     """
     t, steer = result.truth["t"], np.abs(result.truth["steer"])
-    on = np.flatnonzero(steer > steer_threshold)
+    on = np.flatnonzero((steer > steer_threshold) & (t >= start))
     if on.size == 0:
         return np.array([])
-    lo = max(t[on[0]] - before, 1.0)
+    lo = max(t[on[0]] - before, start + 1.0)
     hi = min(t[on[-1]] + after, t[-1])
-    return np.arange(lo, hi + 1e-9, period)
+    return start + np.arange(lo - start, hi - start + 1e-9, period)
 
 
 def ttr_or_nan(value: Optional[float]) -> float:
