@@ -110,3 +110,14 @@ def test_pipeline_with_a_soft_guess_ends_near_the_correct_filter():
     rmse = {k: rmse_deg(r["phi"][late(r)], r["truth_roll"][late(r)]) for k, r in runs.items()}
     assert rmse["on"] <= 1.5 * rmse["correct"], rmse
     assert rmse["on"] < 0.5 * rmse["off"], rmse
+
+
+@pytest.mark.parametrize("preset", ["paper_loaded", "paper_unloaded"])
+def test_a_bank_entered_on_a_straight_does_not_reject_the_right_gradient(preset):
+    # the bank rolls the body and turns acc_y by g sin(bank) without any lateral acceleration;
+    # read as a turn it looks like a suspension that rolls at zero a_y (a soft one)
+    vehicle = PRESETS[preset]
+    result = _sim("banked_straight", vehicle)
+    learner, history = _learn(result, vehicle)
+    assert not learner.rejected
+    assert np.all(history[1:] == roll_gradient(vehicle))
