@@ -4,7 +4,8 @@ Prints, per preset and scenario (mean over seeds), the filter's roll and side-sl
 roll RMSE of kinematic roll, calibrated kinematic roll (offset from the first standstill or the
 filter's bias state), quasi-static roll and the open-loop model, with the ratio of the filter
 to the best alternative; then the median and p99 cost of one filter step (predict + update) and
-of one full pipeline step (filter + horizon prediction + warning logic).
+of one full pipeline step (filter + horizon prediction + warning logic) with load learning off
+and on, interleaved in one run.
 
 ``--family`` prints the mismatch family instead (:mod:`roll_predictor.plant.mismatch`: filter
 configured with the preset, plant off-nominal, cab-mounted IMU, low-speed turns): per case the
@@ -13,6 +14,7 @@ estimate, the ratios the acceptance asks for, the active share of the moving tim
 largest step of the published roll.
 
     .venv/bin/python benchmarks/bench_estimator.py [--seeds 3] [--learning on|off]
+    .venv/bin/python benchmarks/bench_estimator.py --costs-only
     .venv/bin/python benchmarks/bench_estimator.py --family [--groups parameter,cab,low_speed]
 """
 
@@ -101,14 +103,20 @@ def step_costs() -> None:
         est.update(z)
         filter_costs.append(time.perf_counter() - start)
     print(f"filter step (predict + update): {_quantiles(filter_costs)}")
-    pipeline = RollPipeline(vehicle)
-    pipe_costs = []
-    for t, name, value in events(result):
-        start = time.perf_counter()
-        feed(pipeline, t, name, value)
-        if name == "imu":
-            pipe_costs.append(time.perf_counter() - start)
-    print(f"pipeline IMU step (filter + 3 s prediction + warning): {_quantiles(pipe_costs)}")
+    pipelines = {learning: RollPipeline(vehicle, load_estimation=LoadEstimationConfig(
+        enabled=learning == "on")) for learning in ("off", "on")}
+    pipe_costs: dict[str, list[float]] = {learning: [] for learning in pipelines}
+    for t, name, value in events(result):  # interleaved: both see the same machine load
+        for learning, pipeline in pipelines.items():
+            start = time.perf_counter()
+            feed(pipeline, t, name, value)
+            if name == "imu":
+                pipe_costs[learning].append(time.perf_counter() - start)
+    for learning, costs in pipe_costs.items():
+        print(f"pipeline IMU step (filter + 3 s prediction + warning), learning {learning}: "
+              f"{_quantiles(costs)}")
+    ratio = statistics.median(pipe_costs["on"]) / statistics.median(pipe_costs["off"])
+    print(f"pipeline step median, learning on / off: {ratio:.2f}")
 
 
 def main() -> None:
@@ -119,9 +127,14 @@ def main() -> None:
                         help="print the mismatch family instead of the standard table")
     parser.add_argument("--groups", default="parameter,cab,low_speed",
                         help="family groups (comma-separated: parameter, cab, low_speed)")
-    parser.add_argument("--learning", choices=("on", "off"), default="off",
-                        help="load_estimation.enabled (default off, the shipped default)")
+    parser.add_argument("--learning", choices=("on", "off"), default="on",
+                        help="load_estimation.enabled (default on, the shipped default)")
+    parser.add_argument("--costs-only", action="store_true",
+                        help="print only the per-step costs")
     args = parser.parse_args()
+    if args.costs_only:
+        step_costs()
+        return
     configs = {"load_estimation_config": LoadEstimationConfig(enabled=args.learning == "on")}
     if args.family:
         family_table(args.seeds, tuple(args.groups.split(",")), f"learning {args.learning}",

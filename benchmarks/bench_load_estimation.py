@@ -24,6 +24,14 @@ summary of every criterion.
 
     PYTHONPATH=. python benchmarks/bench_load_estimation.py --family [--seeds 1] \
         [--groups parameter,cab,low_speed] [--presets paper_loaded,paper_unloaded]
+
+``--recording`` prints the structure of issue 14's recording: a cab-mounted IMU, three 90 deg
+left turns at 5 m/s on R 13 m from rest, the roll gradient configured 2.2 × too stiff (the
+issue: 0.85 configured against about 2 deg/(m/s²) seen), and the same with the right roll
+stiffness; roll RMSE over the whole run and per turn, learning off and on, against the
+calibrated kinematic estimate.
+
+    PYTHONPATH=. python benchmarks/bench_load_estimation.py --recording
 """
 
 from __future__ import annotations
@@ -41,8 +49,15 @@ from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
-from roll_predictor.plant.mismatch import DRIVING, SETTLE, MismatchCase, family
-from roll_predictor.plant.scenarios import long_straight
+from roll_predictor.plant.mismatch import (
+    CAB_CASES,
+    DRIVING,
+    SETTLE,
+    MismatchCase,
+    family,
+    off_nominal,
+)
+from roll_predictor.plant.scenarios import long_straight, low_speed_turns
 from roll_predictor.roll_adaptation import roll_gradient
 from roll_predictor.vehicle import PRESETS
 
@@ -239,6 +254,37 @@ def _failures(label: str, group: str, on: dict, off: dict) -> list[str]:
     return out
 
 
+#: Roll stiffness factors of ``--recording``: the configured truck too stiff, and right.
+RECORDING_STIFFNESS = (2.2, 1.0)
+
+
+def print_recording(seed: int) -> None:
+    """Print ``--recording``: whole-run and per-turn roll RMSE [deg], learning off and on."""
+    plant = PRESETS["paper_loaded"]
+    scenario = low_speed_turns(5.0, 13.0, turns=3)
+    print(f"\nissue 14's recording: cab IMU, {scenario.name} x3, paper_loaded plant, seed {seed}; "
+          "roll RMSE [deg] against the IMU body's roll, per 10 s window from the first turn")
+    for cab_name, cab in CAB_CASES[:2]:
+        result = simulate(scenario, plant, seed=seed, cab=cab)
+        truth = result.truth
+        for factor in RECORDING_STIFFNESS:
+            configured = off_nominal(plant, "roll_stiffness", factor)
+            case = MismatchCase("cab", "recording", plant, scenario, cab)
+            for config in (LEARNING_OFF, LoadEstimationConfig()):
+                run = run_core(result, configured, load_estimation_config=config)
+                whole = case_accuracy(case, configured, seed, result=result, run=run)
+                body = np.interp(run["t"], truth["t"], truth["roll"] + truth["cab_roll"])
+                windows = " ".join(
+                    f"{rmse_deg(run['phi'][m], body[m]):5.2f}" for m in (
+                        (run["t"] >= a) & (run["t"] < a + 10.0) & run["active"]
+                        for a in (10.0, 20.0, 30.0)))
+                print(f"{cab_name:16s} K_phi x{factor:<4.1f} (gradient "
+                      f"{math.degrees(roll_gradient(configured)):.2f} deg/(m/s^2)) learning "
+                      f"{'on ' if config.enabled else 'off'}: whole {whole['filter']:5.2f} "
+                      f"[10-20 s, 20-30 s, 30-40 s: {windows}]  cal.kin "
+                      f"{whole['calibrated_kinematic']:5.2f}", flush=True)
+
+
 def main() -> None:
     """Parse arguments and print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -257,7 +303,12 @@ def main() -> None:
                         help="--family: skip the runs with load estimation off (column nan)")
     parser.add_argument("--learned", action="store_true",
                         help="--family: also the learned roll gradient, h_s, K_phi (slower)")
+    parser.add_argument("--recording", action="store_true",
+                        help="print the structure of issue 14's recording instead")
     args = parser.parse_args()
+    if args.recording:
+        print_recording(args.seed)
+        return
     if args.family:
         print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),
                      tuple(args.models.split(",")), args.learned,

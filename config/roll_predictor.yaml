@@ -178,8 +178,8 @@
       # largest forward speed magnitude; [1, 1000] m/s
       max_speed: 50.0
     load_estimation:
-      # learn the load online (off: the configured vehicle is used as is) (read-only)
-      enabled: false
+      # learn the truck online (off: the configured vehicle is used as is); needs the roll-rate gyro on the sprung mass (imu.mounting body or gravity_compensated, imu.use_roll_rate true): without it nothing is learned and /diagnostics says why (read-only)
+      enabled: true
       # what is learned: configured (the configured vehicle's h_s, roll stiffness and roll damping) or presets (the load fraction between empty_preset and full_preset); see docs/load_estimation.md; configured | presets (read-only)
       model: configured
       # estimator of the roll moment with model presets: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)

@@ -13,7 +13,8 @@
   vehicle or filter configuration.
 
 :class:`NoAdaptation` is the same interface with learning off (``load_estimation.enabled``
-false): no extra noise, the configured vehicle's h_s, nothing learned.
+false, or no roll-rate gyro on the sprung mass to learn from): no extra noise, the configured
+vehicle's h_s, nothing learned; :attr:`NoAdaptation.reason` says why.
 
 Plain Python/numpy, no rclpy. Times in seconds, the roll-moment arm in metres.
 """
@@ -32,6 +33,12 @@ from .vehicle import VehicleParams
 
 if TYPE_CHECKING:
     from .pipeline import Estimate
+
+#: Why :class:`NoAdaptation` learns nothing: switched off.
+DISABLED = "disabled (load_estimation.enabled false): configured vehicle"
+#: Why :class:`NoAdaptation` learns nothing: no roll-rate gyro on the sprung mass.
+NO_ROLL_GYRO = ("not learning: needs the roll-rate gyro on the sprung mass (imu.mounting body "
+                "or gravity_compensated, imu.use_roll_rate true); configured vehicle")
 
 #: One recorded filter step: ``(dt [s], speed [m/s], steer [rad], channels, channel stds)``.
 Step = tuple[float, float, float, dict, Mapping[str, float] | None]
@@ -149,12 +156,18 @@ class Rebuild:
 
 
 class NoAdaptation:
-    """Learning off: the configured vehicle throughout, no extra noise, nothing learned."""
+    """Learning off: the configured vehicle throughout, no extra noise, nothing learned.
+
+    ``reason`` says why (:data:`DISABLED` or :data:`NO_ROLL_GYRO`).
+    """
 
     learner: Learner | None = None
     rebuild: Rebuild | None = None
     replayed = 0
     roll_moment_std = 0.0
+
+    def __init__(self, reason: str = "") -> None:
+        self.reason = reason or DISABLED
 
     def widen(self, est: RollEstimator, dt: float) -> None:
         """No roll-moment noise beyond the configured one."""
@@ -189,6 +202,7 @@ class Adaptation:
         self.replayed = 0
         self._t = math.nan  # time of the last sample fed to the learner
         self._fed_back = math.nan  # time the vehicle was last fed back
+        self._rejected = learner.rejected  # the learner's ``rejected`` at the last feedback
 
     @property
     def roll_moment_std(self) -> float:
@@ -265,9 +279,16 @@ class Adaptation:
         return self._history.state is None or learner.settled
 
     def _feed_back(self, t: float, live: RollEstimator) -> None:
-        """Every ``update_period`` [s] swap in the learned vehicle if it changed enough."""
+        """Every ``update_period`` [s] swap in the learned vehicle if it changed enough.
+
+        At once when the data have just rejected the configured vehicle (the learner's
+        ``rejected``): the filter is then known to run on a wrong roll gradient.
+        """
         cfg = self.learner.config
-        if math.isfinite(self._fed_back) and t - self._fed_back < cfg.update_period:
+        just_rejected = self.learner.rejected and not self._rejected
+        self._rejected = self.learner.rejected
+        if (math.isfinite(self._fed_back) and t - self._fed_back < cfg.update_period
+                and not just_rejected):
             return
         self._fed_back = t
         vehicle = self.learner.vehicle()
@@ -297,8 +318,14 @@ class Adaptation:
 
 
 def make_adaptation(config: LoadEstimationConfig, vehicle: VehicleParams,
-                    mounting: ImuMounting, reconfigure: Reconfigure
+                    mounting: ImuMounting, use_roll_rate: bool, reconfigure: Reconfigure
                     ) -> Adaptation | NoAdaptation:
-    """Make the configured learner's :class:`Adaptation`; :class:`NoAdaptation` when off."""
+    """Make the configured learner's :class:`Adaptation`; :class:`NoAdaptation` when off.
+
+    Off also without a roll-rate gyro on the sprung mass (``mounting`` without one, or
+    ``imu.use_roll_rate`` false): the roll equation the learners fit needs it.
+    """
+    if config.enabled and not (mounting.has_roll_rate and use_roll_rate):
+        return NoAdaptation(NO_ROLL_GYRO)
     learner = make_learner(config, vehicle, mounting)
     return NoAdaptation() if learner is None else Adaptation(learner, reconfigure)

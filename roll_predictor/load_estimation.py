@@ -86,8 +86,10 @@ class LoadEstimationConfig:
     PREFIX = "load_estimation"
 
     enabled: bool = setting(
-        "learn the load online (off: the configured vehicle is used as is)", read_only=True,
-        default=False)
+        "learn the truck online (off: the configured vehicle is used as is); needs the "
+        "roll-rate gyro on the sprung mass (imu.mounting body or gravity_compensated, "
+        "imu.use_roll_rate true): without it nothing is learned and /diagnostics says why",
+        read_only=True, default=True)
     model: str = setting(
         "what is learned: configured (the configured vehicle's h_s, roll stiffness and roll "
         "damping) or presets (the load fraction between empty_preset and full_preset); see "
@@ -414,12 +416,14 @@ class GatedSignals:
         self.band = BandPass(config.band_low, config.band_high, 4)
         self.excitation = Excitation(config.excitation_window, 2)
         self.excited = False
+        #: Speed and LTR allow learning (:attr:`excited` without the RMS thresholds).
+        self.eligible = False
 
     def restart(self) -> None:
         """Signal break: restart the band-pass and the excitation RMS."""
         self.band.restart()
         self.excitation.reset()
-        self.excited = False
+        self.excited = self.eligible = False
 
     def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
              lateral_accel: float, yaw_rate: float, speed: float, ltr: float) -> np.ndarray:
@@ -431,9 +435,9 @@ class GatedSignals:
         bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0, turn]),
                             initial=np.array([roll_rate, lateral_accel, 0.0, turn]))
         rms = self.excitation.step(dt, bp[2, ::3])
-        self.excited = bool(rms[1] >= config.min_lateral_excitation
-                            and rms[0] >= config.min_roll_rate_excitation
-                            and speed >= config.min_speed and not abs(ltr) > config.max_ltr)
+        self.eligible = bool(speed >= config.min_speed and not abs(ltr) > config.max_ltr)
+        self.excited = bool(self.eligible and rms[1] >= config.min_lateral_excitation
+                            and rms[0] >= config.min_roll_rate_excitation)
         return bp
 
 
@@ -446,6 +450,9 @@ class LoadEstimator:
     Subclasses hold the parameter ``theta = m_s h_s`` [kg m] and its variance and implement
     :meth:`_learn`. Call :meth:`update` once per accepted filter step.
     """
+
+    #: What is learned is fed back from the start (no test against the configured vehicle).
+    rejected = True
 
     def __init__(self, config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting(), model: LoadModel | None = None

@@ -40,7 +40,6 @@ import yaml
 
 from .configs import CONFIG_GROUPS, Configs
 from .load_estimation import LoadEstimationConfig
-from .measurement import Mounting
 from .pipeline import check_min_speeds
 from .ranges import (
     Setting,
@@ -280,19 +279,11 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
     when a value or a combination is invalid.
     """
     p = checked_parameters(flat)
-    if p["load_estimation.enabled"] and (p["imu.mounting"] == Mounting.CHASSIS.value
-                                         or not p["imu.use_roll_rate"]):
-        raise ValueError(
-            f"load_estimation.enabled = true needs the roll-rate gyro on the sprung mass, "
-            f"not imu.mounting = {p['imu.mounting']!r} with imu.use_roll_rate = "
-            f"{str(p['imu.use_roll_rate']).lower()}: use imu.mounting 'body' or "
-            f"'gravity_compensated' with imu.use_roll_rate true, or load_estimation.enabled "
-            f"false")
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
     check_min_speeds(configs.estimator, configs.prediction)
-    load = configs.load_estimation
-    if load.enabled:
-        make_learner(load, configs.vehicle, configs.estimator.mounting)  # bounds: valid model
+    load, estimator = configs.load_estimation, configs.estimator
+    if load.enabled and estimator.mounting.has_roll_rate and estimator.use_roll_rate:
+        make_learner(load, configs.vehicle, estimator.mounting)  # bounds: valid model
     return configs
 
 

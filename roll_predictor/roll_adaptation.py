@@ -25,7 +25,9 @@ a cab-mounted IMU sees it, is absorbed the same way (mostly as a softer roll sti
 Estimation: both sides are band-passed as in :mod:`roll_predictor.load_estimation` (the same
 :class:`~roll_predictor.load_estimation.GatedSignals`: band-pass removing biases and a constant
 bank, and the excitation gate). Every ``sample_period`` an excited sample adds one row to the
-normal equations of the regression, *linear* in ``q = [G, c, i]``,
+normal equations of the regression (when the gate opens, also the eligible samples of the
+``excitation_window`` before: the gate's RMS lags the turn entry it detects, and the entry is
+what shows the roll gradient), *linear* in ``q = [G, c, i]``,
 
     phi_bp = G (a_bp + g_c phi_bp) - c phi'_bp - i phi''_bp + n_g s_g + n_a s_a
 
@@ -47,6 +49,7 @@ shares with :class:`~roll_predictor.load_estimation.LoadEstimator`: ``update``, 
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
@@ -114,6 +117,9 @@ class RollAdaptation:
         self._yy = 0.0
         self._count = 0.0
         self.signals = GatedSignals(config)
+        #: Eligible, not yet excited samples of the last ``excitation_window`` (:meth:`update`)
+        self._onset: deque[tuple[np.ndarray, float]] = deque(
+            maxlen=max(1, round(config.excitation_window / config.sample_period)))
         self.updates = 0
         self._since_sample = 0.0
         self.residual_std = math.nan
@@ -183,6 +189,7 @@ class RollAdaptation:
         The start-up transients of the old band-pass run are marginalised out of the data.
         """
         self.signals.restart()
+        self._onset.clear()
         self._xx[:3, :3], self._xy[:3] = self._marginal()
         self._xx[3:, :] = self._xx[:, 3:] = 0.0
         self._xy[3:] = 0.0
@@ -199,19 +206,30 @@ class RollAdaptation:
         if self._since_sample + 1e-9 < self.config.sample_period:
             return False
         self._since_sample = 0.0
+        sample = self._sample(bp)
         if not self.signals.excited:
+            if self.signals.eligible:
+                self._onset.append(sample)
+            else:
+                self._onset.clear()
             return False
-        self._accumulate(bp)
+        while self._onset:
+            self._accumulate(*self._onset.popleft())
+        self._accumulate(*sample)
         self._solve()
         self._test_configured()
         self.updates += 1
         return True
 
-    def _accumulate(self, bp: np.ndarray) -> None:
-        """Add one regression sample (``bp`` rows/columns as ``BandPass.step``), forgetting."""
+    def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:
+        """One regression sample ``(row, phi_bp)`` (``bp`` rows/columns as ``BandPass.step``)."""
         phi, rate, acc = (float(x) for x in bp[1:, 0])
         row = np.array([float(bp[2, 1]) + self.gravity_in_x * phi, -rate, -acc,
                         float(bp[1, 2]), float(bp[2, 2])])  # last two: start-up step responses
+        return row, phi
+
+    def _accumulate(self, row: np.ndarray, phi: float) -> None:
+        """Add one regression sample, forgetting."""
         keep = math.exp(-self.config.sample_period / self.config.forgetting_time)
         self._xx = keep * self._xx + np.outer(row, row)
         self._xy = keep * self._xy + phi * row

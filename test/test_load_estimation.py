@@ -34,7 +34,7 @@ def _sim(name, preset, seed=0):
 
 @functools.lru_cache(maxsize=None)
 def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED, prediction=None):
-    config = config if enabled else None
+    config = config if enabled else LoadEstimationConfig(enabled=False)
     return run_core(_sim(name, truth, seed), PRESETS[configured], prediction_config=prediction,
                     load_estimation_config=config)
 
@@ -91,13 +91,14 @@ def test_chassis_mounting_is_rejected():
 # --------------------------------------------------------------------------- pipeline
 
 
-def test_disabled_changes_nothing_and_reports_the_configured_arm():
+def test_default_learning_keeps_a_right_configuration_and_disabled_reports_the_configured_arm():
     off = _run("fishhook", "paper_loaded", "paper_loaded", enabled=False)
-    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)
+    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)  # learning on
     for name in ("phi", "ltr", "time_to_rollover", "level"):
         np.testing.assert_array_equal(off[name], default[name])
     assert np.all(off["roll_moment_arm"] == LOADED.roll_moment_arm)
     assert np.all(np.isnan(off["roll_moment_arm_std"]))
+    assert np.isfinite(default["roll_moment_arm_std"][-1])
 
 
 # The seeds on which the roll RMSE ratio was worst (1.83x and 1.97x) while the rebuild still

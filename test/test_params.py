@@ -83,15 +83,16 @@ def test_load_estimation_parameters():
         params.configs_from_parameters({"load_estimation.max_ltr": 3.0})
 
 
-@pytest.mark.parametrize("use_roll_rate", [True, False])
-def test_load_estimation_rejected_with_a_chassis_imu(use_roll_rate):
-    flat = {"load_estimation.enabled": True, "imu.mounting": "chassis",
-            "imu.use_roll_rate": use_roll_rate}
-    with pytest.raises(ValueError, match=r"load_estimation\.enabled = true .*imu\.mounting "
-                                         r"= 'chassis'"):
-        params.configs_from_parameters(flat)
-    params.configs_from_parameters({**flat, "load_estimation.enabled": False,
-                                    "imu.use_roll_rate": False})
+@pytest.mark.parametrize("mounting, use_roll_rate", [("chassis", False), ("body", False)])
+def test_load_estimation_without_a_roll_gyro_learns_nothing_and_says_why(mounting, use_roll_rate):
+    configs = params.configs_from_parameters({"imu.mounting": mounting,
+                                              "imu.use_roll_rate": use_roll_rate})
+    assert configs.load_estimation.enabled  # the default
+    pipeline = configs.pipeline()
+    assert pipeline.load is None
+    assert "needs the roll-rate gyro" in pipeline.adaptation.reason
+    assert "disabled" in params.configs_from_parameters(
+        {"load_estimation.enabled": False}).pipeline().adaptation.reason
 
 
 def test_preset_sets_vehicle_defaults_and_explicit_values_override():

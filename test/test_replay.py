@@ -72,8 +72,10 @@ def test_csv_roll_moment_arm_columns(node_rows):
     assert csvout.COLUMNS[-2:] == ("roll_moment_arm", "roll_moment_arm_std")
     table = np.array(node_rows)
     arm = table[:, csvout.COLUMNS.index("roll_moment_arm")]
-    assert np.all(arm == PRESETS["paper_loaded"].roll_moment_arm)  # configured, not estimated
-    assert np.all(np.isnan(table[:, csvout.COLUMNS.index("roll_moment_arm_std")]))
+    # learning is on by default; the bag's truck is the configured one, so the configured h_s
+    # is kept throughout, with the learner's uncertainty about it
+    assert np.all(arm == PRESETS["paper_loaded"].roll_moment_arm)
+    assert np.all(table[:, csvout.COLUMNS.index("roll_moment_arm_std")] > 0.0)
 
 
 def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):

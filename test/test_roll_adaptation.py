@@ -13,7 +13,7 @@ from roll_predictor.measurement import ImuMounting
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
 from roll_predictor.plant.mismatch import CAB_CASES, off_nominal
-from roll_predictor.plant.scenarios import long_straight
+from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, long_straight, low_speed_turns
 from roll_predictor.roll_adaptation import RollAdaptation, make_learner, roll_gradient
 from roll_predictor.vehicle import PRESETS
 
@@ -41,9 +41,9 @@ def _learn(result, configured, config=ON):
     return learner, history
 
 
-def test_default_is_the_configured_model_and_disabled_is_no_learner():
-    assert LoadEstimationConfig().model == "configured"
-    assert make_learner(LoadEstimationConfig(), LOADED) is None
+def test_default_is_on_with_the_configured_model_and_disabled_is_no_learner():
+    assert LoadEstimationConfig().enabled and LoadEstimationConfig().model == "configured"
+    assert make_learner(OFF, LOADED) is None
     assert isinstance(make_learner(ON, LOADED), RollAdaptation)
     with pytest.raises(ValueError, match="roll-rate"):
         make_learner(ON, LOADED, ImuMounting("chassis"))
@@ -121,3 +121,37 @@ def test_a_bank_entered_on_a_straight_does_not_reject_the_right_gradient(preset)
     learner, history = _learn(result, vehicle)
     assert not learner.rejected
     assert np.all(history[1:] == roll_gradient(vehicle))
+
+
+def _turn_from_rest():
+    """Issue 14's recording in short: cab IMU, one 90 deg left turn at 5 m/s on R 13 m."""
+    cab = CAB_CASES[0][1]
+    return _sim(low_speed_turns(5.0, 13.0, turns=1), LOADED, cab)
+
+
+#: When the steering of :func:`_turn_from_rest` starts [s], and when it is fully in [s].
+TURN_ONSET = LOW_SPEED_TIMES["rest"] + LOW_SPEED_TIMES["ramp"] + LOW_SPEED_TIMES["straight"]
+TURN_IN = TURN_ONSET + LOW_SPEED_TIMES["steer_ramp"]
+TOO_STIFF = off_nominal(LOADED, "roll_stiffness", 2.2)  # gradient 0.39 x the frame's alone
+
+
+def test_learns_from_the_turn_entry_and_rejects_a_wrong_gradient_before_the_turn_is_in():
+    # the excitation RMS lags the turn entry; the samples of its window are learned from too
+    result = _turn_from_rest()
+    learner, history = _learn(result, TOO_STIFF)
+    t = result.imu["t"]
+    rejected_at = t[np.argmax(history > 2.0 * roll_gradient(TOO_STIFF))]
+    assert TURN_ONSET < rejected_at < TURN_IN + 0.5, rejected_at
+
+
+def test_the_first_turn_of_a_drive_with_a_wrong_gradient_is_estimated_within_a_degree():
+    result = _turn_from_rest()
+    body = lambda run: np.interp(run["t"], result.truth["t"],  # noqa: E731
+                                 result.truth["roll"] + result.truth["cab_roll"])
+    rmse = {}
+    for name, config in (("off", OFF), ("on", ON)):
+        run = run_core(result, TOO_STIFF, prediction_config=ESTIMATE_ONLY,
+                       load_estimation_config=config)
+        turn = (run["t"] >= TURN_ONSET) & (run["t"] < TURN_ONSET + 10.0) & run["active"]
+        rmse[name] = rmse_deg(run["phi"][turn], body(run)[turn])
+    assert rmse["on"] < 1.0 and rmse["on"] < 0.4 * rmse["off"], rmse

@@ -23,8 +23,9 @@ STALE     input: never received or older than ``input_timeout``; filter: no IMU 
 A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled, the
 model and method, whether the latest step was excited (learning), the number of learning
 updates, the learned roll gradient [deg/(m/s²)], roll stiffness and damping, the current h_s ±
-std [m] and load fraction ± std (NaN with model ``configured``; the configured vehicle's h_s
-when disabled).
+std [m] and load fraction ± std (NaN with model ``configured``). When nothing is learned, the
+message says why (switched off, or no roll-rate gyro on the sprung mass) and the values hold
+the configured vehicle's h_s.
 """
 
 from __future__ import annotations
@@ -224,7 +225,7 @@ class DiagnosticsReporter:
         name = f"{self.node_name}: load estimation"
         if load is None:
             values = {"enabled": False, "roll_moment_arm [m]": pipeline.vehicle.roll_moment_arm}
-            return status(name, OK, "disabled: configured vehicle", values, self.hardware_id)
+            return status(name, OK, pipeline.adaptation.reason, values, self.hardware_id)
         h, h_std = load.roll_moment_arm, load.roll_moment_arm_std
         learned = load.vehicle()
         gradient = math.degrees(roll_gradient(learned))

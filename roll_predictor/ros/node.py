@@ -111,6 +111,8 @@ class RollPredictorNode(Node):
             f"roll_predictor: vehicle_preset {values['vehicle_preset']}, imu.mounting "
             f"{values['imu.mounting']}, steering {values['steering.type']}, speed "
             f"{values['speed.type']}")
+        if values["load_estimation.enabled"] and self.pipeline.load is None:
+            self.get_logger().warning(f"load_estimation: {self.pipeline.adaptation.reason}")
 
     # ------------------------------------------------------------------ set-up
     def _create_publishers(self) -> None:
