@@ -287,6 +287,15 @@ def test_load_estimation_publishes_roll_moment_arm(make_harness):
                                                 value=False)])[0].successful
 
 
+def test_without_a_roll_gyro_nothing_is_learned_and_diagnostics_say_why(make_harness):
+    h = make_harness(**{"imu.mounting": "chassis", "imu.use_roll_rate": False})
+    assert h.node.pipeline.load is None and h.node.roll_moment_arm_pub is None
+    status = h.diagnostics()["load estimation"]
+    assert status.level == DiagnosticStatus.OK and "needs the roll-rate gyro" in status.message
+    values = {kv.key: kv.value for kv in status.values}
+    assert values["enabled"] == "false"
+
+
 def test_float64_inputs_are_stamped_with_sim_time(make_harness):
     """Default Float64 inputs: stamped with the node clock, here /clock (use_sim_time)."""
     h = make_harness(steering="float64", speed="float64", sim_time=True)
@@ -488,7 +497,7 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
 
 def test_diagnostics_timer_runs_on_ros_time(make_harness):
     h = make_harness(sim_time=True, diagnostics_period=0.5)
-    assert h.node.roll_moment_arm_pub is None  # load estimation disabled: no ~/roll_moment_arm
+    assert h.node.roll_moment_arm_pub is not None  # learning is on by default
     h.set_clock(T0)
     for k in range(1, 5):  # sim time advances: the timer fires, no wall-clock dependence
         h.clock_pub.publish(Clock(clock=cv.seconds_stamp(T0 + 0.5 * k)))
