@@ -3,7 +3,7 @@
     PYTHONPATH=. python benchmarks/bench_prediction.py [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --oracle [--family nominal|mismatch|all]
     PYTHONPATH=. python benchmarks/bench_prediction.py --attribution | --critical-runs
-    PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30 --learning]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30] [--no-learning]
     PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
@@ -123,7 +123,7 @@ def lead_row(vehicle_name: str, amplitude: float, speed: float,
              seen: "Seen | None" = None) -> None:
     """One fishhook: truth peak, lead times per friction model and the reactive baseline.
 
-    ``seen``: what the pipeline saw before (``--warm-up``, ``--learning``; None: cold start,
+    ``seen``: what the pipeline saw before (``--warm-up``, ``--[no-]learning``; None: cold start,
     both friction models); leads and peak over the manoeuvre only.
     """
     vehicle = PRESETS[vehicle_name]
@@ -134,7 +134,7 @@ def lead_row(vehicle_name: str, amplitude: float, speed: float,
     cells = []
     for friction in frictions:
         run = run_core(result, vehicle, prediction_config=PredictionConfig(friction=friction),
-                       load_estimation_config=LoadEstimationConfig(enabled=seen.learning))
+                       load_estimation_config=seen.load_estimation())
         after = run["t"] >= seen.warm_up
         run = {k: v[after] if isinstance(v, np.ndarray) and v.shape == after.shape else v
                for k, v in run.items()}
@@ -255,15 +255,15 @@ def make_scenario(kind: str, args: tuple):
 
 @dataclasses.dataclass(frozen=True)
 class Seen:
-    """What the pipeline has seen of the truck before a run (``--warm-up``, ``--learning``).
+    """What the pipeline has seen of the truck before a run (``--warm-up``, ``--[no-]learning``).
 
     ``warm_up`` [s]: normal driving in front of each manoeuvre (0: none, the filter starts
     with the manoeuvre; :mod:`roll_predictor.plant.warm_up`), forks only after it;
-    ``learning``: ``load_estimation.enabled``.
+    ``learning``: ``load_estimation.enabled`` (None: its default).
     """
 
     warm_up: float = 0.0
-    learning: bool = False
+    learning: bool | None = None
 
     def scenario(self, scenario):
         """Return the run's scenario (the warm-up in front when there is one)."""
@@ -276,7 +276,13 @@ class Seen:
     def label(self) -> str:
         """How the runs were started, for the printed header."""
         start = f"after {self.warm_up:.0f} s of normal driving" if self.warm_up else "cold"
-        return f"{start}, load_estimation.enabled {str(self.learning).lower()}"
+        return f"{start}, load_estimation.enabled {str(self.load_estimation().enabled).lower()}"
+
+    def load_estimation(self) -> LoadEstimationConfig:
+        """Return the runs' load estimation configuration."""
+        if self.learning is None:
+            return LoadEstimationConfig()
+        return LoadEstimationConfig(enabled=self.learning)
 
 
 def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
@@ -289,7 +295,7 @@ def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
     pcfg, wcfg = PredictionConfig(), WarningConfig()
     result = simulate(scenario, plant_vehicle, config=config)
     run = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg,
-                   load_estimation_config=LoadEstimationConfig(enabled=seen.learning))
+                   load_estimation_config=seen.load_estimation())
     oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=pcfg.horizon,
                              limit=pcfg.ltr_limit)
     times = seen.forks(result, period)
@@ -385,8 +391,8 @@ def attribution_job(job: tuple) -> tuple[str, str, dict]:
     pcfg, wcfg = PredictionConfig(**pcfg_changes), WarningConfig()
     result = simulate(scenario, plant_vehicle, config=config)
     pipeline = RollPipeline(configured, EstimatorConfig(), pcfg, wcfg, InputConfig(),
-                            LoadEstimationConfig(enabled=seen.learning
-                                                 or variant == LOAD_ESTIMATION))
+                            LoadEstimationConfig(enabled=True) if variant == LOAD_ESTIMATION
+                            else seen.load_estimation())
     pipeline.predictor = Predictor(mismatched(configured, horizon_factors), pcfg,
                                    noise=pipeline.estimator.config.noise)
     anchor = _NoResidual if variant == NO_RESIDUAL else HorizonAnchor
@@ -470,14 +476,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--leads-only", action="store_true",
-                        help="only the fishhook lead times (shipped horizon with --warm-up / "
-                             "--learning)")
+                        help="only the fishhook lead times (shipped horizon, with --warm-up / "
+                             "--[no-]learning)")
     parser.add_argument("--warm-up", type=float, default=0.0,
                         help="--oracle / --attribution / --leads-only: seconds of normal "
                              "driving before each manoeuvre (0: the filter starts with it) [s]")
-    parser.add_argument("--learning", action="store_true",
+    parser.add_argument("--learning", action=argparse.BooleanOptionalAction, default=None,
                         help="--oracle / --attribution / --leads-only: "
-                             "load_estimation.enabled")
+                             "load_estimation.enabled on / off (default: its default)")
     args = parser.parse_args(argv)
     seen = Seen(args.warm_up, args.learning)
     if args.soak_only:
