@@ -16,6 +16,7 @@ from roll_predictor.identify import (
     load_recording,
     parse_assignments,
 )
+from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.model import continuous_matrices
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate, standstill, write_csv
@@ -37,7 +38,9 @@ def driving():
 
 
 def roll_rmse(run, vehicle):
-    core = run_core(run, vehicle, prediction_config=ESTIMATE_ONLY)
+    """Roll RMSE [rad] of the filter configured with ``vehicle`` as it is (learning off)."""
+    core = run_core(run, vehicle, prediction_config=ESTIMATE_ONLY,
+                    load_estimation_config=LoadEstimationConfig(enabled=False))
     ok = core["active"]
     return float(np.sqrt(np.mean((core["phi"][ok] - core["truth_roll"][ok]) ** 2)))
 
