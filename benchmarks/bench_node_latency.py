@@ -3,6 +3,7 @@
     .venv/bin/python benchmarks/bench_node_latency.py                  # 10 min soak at 1 kHz
     .venv/bin/python benchmarks/bench_node_latency.py --soak-seconds 60
     .venv/bin/python benchmarks/bench_node_latency.py --soak-seconds 0 --filter-rate 0 100
+    .venv/bin/python benchmarks/bench_node_latency.py --soak-seconds 0 --learning off
 
 The node under test runs in its own process (as ``ros2 run`` would start it), driven from this
 process: steering and speed (std_msgs/Float64) at 50 Hz and sensor_msgs/Imu at 100 Hz and
@@ -24,7 +25,8 @@ the node did receive about 1000 Imu messages a second, printed next to it). For 
 messages it never received (its ``received`` counter against those sent), and its
 ``missing (stamp gaps)`` count, from the stamps alone, is printed next to it (the Imu stamps
 are nominal, start + i / rate, so a gap means a lost message); latency is measured on the
-outputs there are (one per filter step).
+outputs there are (one per filter step). ``--learning on|off`` sets
+``load_estimation.enabled`` of the node (default: the shipped default, on).
 """
 
 from __future__ import annotations
@@ -78,7 +80,7 @@ def _answer_stdin() -> None:
         _report()
 
 
-def serve(kind: str, filter_rate: float = 0.0) -> None:
+def serve(kind: str, filter_rate: float = 0.0, learning: bool = True) -> None:
     """Run the node under test (``node``) or the echo node (``echo``) until SIGINT."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
@@ -88,8 +90,9 @@ def serve(kind: str, filter_rate: float = 0.0) -> None:
     rclpy.init()
     if kind == "node":
         from roll_predictor.ros.node import RollPredictorNode
-        node = RollPredictorNode(parameter_overrides=[Parameter("filter.rate",
-                                                                value=float(filter_rate))])
+        node = RollPredictorNode(parameter_overrides=[
+            Parameter("filter.rate", value=float(filter_rate)),
+            Parameter("load_estimation.enabled", value=learning)])
         _NODE.append(node)
     else:
         from nav_msgs.msg import Odometry
@@ -121,9 +124,10 @@ def serve(kind: str, filter_rate: float = 0.0) -> None:
 class Server:
     """A server process (``--serve kind``) with its JSON status lines."""
 
-    def __init__(self, kind: str, filter_rate: float = 0.0) -> None:
+    def __init__(self, kind: str, filter_rate: float = 0.0, learning: bool = True) -> None:
         self.proc = subprocess.Popen([sys.executable, __file__, "--serve", kind,
-                                      "--filter-rate", str(filter_rate)],
+                                      "--filter-rate", str(filter_rate),
+                                      "--learning", "on" if learning else "off"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
                                      cwd=REPO)
         self.first = self._line()
@@ -250,9 +254,9 @@ def _percentile(values: list[int], q: float) -> float:
 
 
 def measure(kind: str, rates: list[float], seconds: float, soak: float,
-            filter_rate: float = 0.0) -> dict:
+            filter_rate: float = 0.0, learning: bool = True) -> dict:
     """Latency per rate (and the soak, for the node) of one server kind."""
-    server = Server(kind, filter_rate)
+    server = Server(kind, filter_rate, learning)
     topic = "/roll_predictor/state" if kind == "node" else "/imu_echo/state"
     driver = Driver(topic)
     out: dict = {"rss_start_kib": server.first["rss_kib"]}
@@ -297,17 +301,21 @@ def main(argv: list[str] | None = None) -> int:
                         help="measurement time per rate [s] (default %(default)s)")
     parser.add_argument("--soak-seconds", type=float, default=600.0,
                         help="1 kHz soak of the node before the final RSS [s] (default 600)")
+    parser.add_argument("--learning", choices=("on", "off"), default="on",
+                        help="load_estimation.enabled of the node (default on, the shipped one)")
     args = parser.parse_args(argv)
+    learning = args.learning == "on"
     if args.serve:
-        serve(args.serve, args.filter_rate[0])
+        serve(args.serve, args.filter_rate[0], learning)
         return 0
     rates = [100.0, 1000.0]
     echo = measure("echo", rates, args.seconds, soak=0.0)
-    nodes = {f: measure("node", rates, args.seconds, soak=args.soak_seconds, filter_rate=f)
+    nodes = {f: measure("node", rates, args.seconds, soak=args.soak_seconds, filter_rate=f,
+                        learning=learning)
              for f in args.filter_rate}
     node = nodes[args.filter_rate[0]]
     print(f"End-to-end latency Imu in -> output out ({args.seconds:g} s per rate, "
-          f"{os.cpu_count()} cores)")
+          f"{os.cpu_count()} cores, learning {args.learning})")
     print(f"{'server':18} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
           f"{'missing':>7} {'rx Hz':>7} {'CPU %':>6}")
     runs = [("echo", echo)] + [(f"node filter.rate={f:g}", res) for f, res in nodes.items()]
