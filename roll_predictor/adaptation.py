@@ -25,9 +25,8 @@ import math
 from collections import deque
 from typing import TYPE_CHECKING, Callable, Mapping, NamedTuple
 
-from .estimator import FilterState, RollEstimator, roll_moment_noise_psd
+from .estimator import EstimatorConfig, FilterState, RollEstimator, roll_moment_noise_psd
 from .load_estimation import LoadEstimationConfig, relative_change
-from .measurement import ImuMounting
 from .roll_adaptation import Learner, make_learner, roll_gradient
 from .vehicle import VehicleParams
 
@@ -166,8 +165,8 @@ class NoAdaptation:
     replayed = 0
     roll_moment_std = 0.0
 
-    def __init__(self, reason: str = "") -> None:
-        self.reason = reason or DISABLED
+    def __init__(self, reason: str = DISABLED) -> None:
+        self.reason = reason
 
     def widen(self, est: RollEstimator, dt: float) -> None:
         """No roll-moment noise beyond the configured one."""
@@ -317,15 +316,19 @@ class Adaptation:
             self.rebuild = None
 
 
-def make_adaptation(config: LoadEstimationConfig, vehicle: VehicleParams,
-                    mounting: ImuMounting, use_roll_rate: bool, reconfigure: Reconfigure
-                    ) -> Adaptation | NoAdaptation:
-    """Make the configured learner's :class:`Adaptation`; :class:`NoAdaptation` when off.
+def learning_runs(config: LoadEstimationConfig, estimator: EstimatorConfig) -> bool:
+    """Whether ``config`` learns with the filter's IMU: enabled, and the roll-rate gyro used.
 
-    Off also without a roll-rate gyro on the sprung mass (``mounting`` without one, or
-    ``imu.use_roll_rate`` false): the roll equation the learners fit needs it.
+    The roll equation the learners fit needs the roll rate of the sprung mass;
+    ``imu.use_roll_rate`` true implies a mounting that has it (``EstimatorConfig`` checks).
     """
-    if config.enabled and not (mounting.has_roll_rate and use_roll_rate):
-        return NoAdaptation(NO_ROLL_GYRO)
-    learner = make_learner(config, vehicle, mounting)
-    return NoAdaptation() if learner is None else Adaptation(learner, reconfigure)
+    return config.enabled and estimator.use_roll_rate
+
+
+def make_adaptation(config: LoadEstimationConfig, vehicle: VehicleParams,
+                    estimator: EstimatorConfig, reconfigure: Reconfigure
+                    ) -> Adaptation | NoAdaptation:
+    """Make the configured learner's :class:`Adaptation`; :class:`NoAdaptation` when off."""
+    if not learning_runs(config, estimator):
+        return NoAdaptation(NO_ROLL_GYRO if config.enabled else DISABLED)
+    return Adaptation(make_learner(config, vehicle, estimator.mounting), reconfigure)

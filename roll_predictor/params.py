@@ -38,6 +38,7 @@ from typing import Any, Iterable, Iterator, Mapping
 
 import yaml
 
+from .adaptation import learning_runs
 from .configs import CONFIG_GROUPS, Configs
 from .load_estimation import LoadEstimationConfig
 from .pipeline import check_min_speeds
@@ -282,7 +283,7 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
     check_min_speeds(configs.estimator, configs.prediction)
     load, estimator = configs.load_estimation, configs.estimator
-    if load.enabled and estimator.mounting.has_roll_rate and estimator.use_roll_rate:
+    if learning_runs(load, estimator):
         make_learner(load, configs.vehicle, estimator.mounting)  # bounds: valid model
     return configs
 

@@ -296,8 +296,7 @@ class RollPipeline:
         self.inactive_reason = "waiting for inputs"
         #: Load estimation or roll adaptation (:mod:`roll_predictor.adaptation`).
         self.adaptation: Adaptation | NoAdaptation = make_adaptation(
-            load_estimation, vehicle, estimator.mounting, estimator.use_roll_rate,
-            self._swap_vehicle)
+            load_estimation, vehicle, estimator, self._swap_vehicle)
 
     @property
     def load(self) -> Learner | None:
