@@ -1,6 +1,5 @@
 """Online load (roll moment arm) estimation: configuration, load model and acceptance."""
 
-import functools
 import math
 
 import numpy as np
@@ -9,6 +8,7 @@ import pytest
 plant = pytest.importorskip("roll_predictor.plant")
 
 from conftest import ESTIMATE_ONLY  # noqa: E402
+from plant_runs import core_run, simulation  # noqa: E402
 
 from roll_predictor.accuracy import rmse_deg  # noqa: E402
 from roll_predictor.load_estimation import (  # noqa: E402
@@ -16,8 +16,7 @@ from roll_predictor.load_estimation import (  # noqa: E402
     LoadModel,
     make_estimator,
 )
-from roll_predictor.offline import lead_times, run_core  # noqa: E402
-from roll_predictor.plant.scenarios import long_straight  # noqa: E402
+from roll_predictor.offline import lead_times  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
@@ -26,17 +25,10 @@ ENABLED = LoadEstimationConfig(enabled=True)  # the default model: the configure
 PRESET_MODEL = LoadEstimationConfig(enabled=True, model="presets")
 
 
-@functools.lru_cache(maxsize=None)
-def _sim(name, preset, seed=0):
-    scenario = long_straight(120.0) if name == "straight_120" else name
-    return plant.simulate(scenario, PRESETS[preset], seed=seed)
-
-
-@functools.lru_cache(maxsize=None)
 def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED, prediction=None):
+    """Return the shared core run (plant_runs): with the defaults it is the acceptance's."""
     config = config if enabled else LoadEstimationConfig(enabled=False)
-    return run_core(_sim(name, truth, seed), PRESETS[configured], prediction_config=prediction,
-                    load_estimation_config=config)
+    return core_run(name, truth, configured, seed, prediction, config)
 
 
 def _roll_rmse(run, since):
@@ -93,7 +85,7 @@ def test_chassis_mounting_is_rejected():
 
 def test_default_learning_keeps_a_right_configuration_and_disabled_reports_the_configured_arm():
     off = _run("fishhook", "paper_loaded", "paper_loaded", enabled=False)
-    default = run_core(_sim("fishhook", "paper_loaded"), LOADED)  # learning on
+    default = core_run("fishhook", "paper_loaded")  # the default settings: learning on
     for name in ("phi", "ltr", "time_to_rollover", "level"):
         np.testing.assert_array_equal(off[name], default[name])
     assert np.all(off["roll_moment_arm"] == LOADED.roll_moment_arm)
@@ -123,7 +115,8 @@ def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, confi
 
 @pytest.mark.parametrize("configured", ["paper_unloaded", "paper_loaded"])
 def test_straight_driving_neither_drifts_nor_shrinks_the_uncertainty(configured):
-    run = _run("straight_120", "paper_loaded", configured, prediction=ESTIMATE_ONLY)
+    # a minute of straight (the soak of any length: bench_load_estimation.py --straight-minutes)
+    run = _run("long_straight_60", "paper_loaded", configured, prediction=ESTIMATE_ONLY)
     active = run["active"]
     h, std = run["roll_moment_arm"][active], run["roll_moment_arm_std"][active]
     assert np.ptp(h) == 0.0
@@ -316,7 +309,7 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
     config = LoadEstimationConfig(enabled=True, model="presets", rebuild_steps_per_update=bound)
     pipeline = RollPipeline(UNLOADED, prediction=ESTIMATE_ONLY, load_estimation=config)
     replayed, started, finished, was = [], 0, 0, None
-    for t, name, value in events(_sim("normal_driving", "paper_loaded", 1)):
+    for t, name, value in events(simulation("normal_driving", "paper_loaded", 1)):
         if feed(pipeline, t, name, value) is None:
             continue
         replayed.append(pipeline.adaptation.replayed)

@@ -5,18 +5,13 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
-from roll_predictor.offline import lead_times, run_core  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
+from plant_runs import core_run  # noqa: E402
 
-LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
-
-
-def _run(name, vehicle, seed=0):
-    return run_core(plant.simulate(name, vehicle, seed=seed), vehicle)
+from roll_predictor.offline import lead_times  # noqa: E402
 
 
 def test_loaded_fishhook_warns_critical_a_second_ahead_and_caution_earlier():
-    run = _run("fishhook", LOADED)
+    run = core_run("fishhook", "paper_loaded")  # the default settings, seed 0
     leads = lead_times(run, 0.9)
     assert np.isfinite(leads["t_limit"]), "the fishhook must drive the plant's LTR past 0.9"
     assert leads["critical"] >= 1.0, leads
@@ -27,13 +22,14 @@ def test_loaded_fishhook_warns_critical_a_second_ahead_and_caution_earlier():
     assert leads["t_limit"] - reactive < leads["critical"]
 
 
-@pytest.mark.parametrize("name, vehicle", [
-    ("straight", LOADED), ("straight", UNLOADED), ("normal_driving", LOADED),
-    ("normal_driving", UNLOADED), ("lane_change_80", UNLOADED),
+@pytest.mark.parametrize("name, preset", [
+    ("straight", "paper_loaded"), ("straight", "paper_unloaded"),
+    ("normal_driving", "paper_loaded"), ("normal_driving", "paper_unloaded"),
+    ("lane_change_80", "paper_unloaded"),
 ], ids=["straight-loaded", "straight-unloaded", "normal-loaded", "normal-unloaded",
         "lane_change_80-unloaded"])
-def test_no_warning(name, vehicle):
-    run = _run(name, vehicle)
+def test_no_warning(name, preset):
+    run = core_run(name, preset)
     assert run["active"].mean() > 0.9
     assert run["level"].max() == 0, (
         f"warning at t={run['t'][np.argmax(run['level'] > 0)]:.2f} s; min time to rollover "
