@@ -7,6 +7,7 @@ identifies nothing.
 import shutil
 
 import pytest
+from plant_runs import simulation
 
 from roll_predictor.cli import EXIT_NOT_IDENTIFIED, EXIT_USAGE, main
 from roll_predictor.plant import simulate, standstill, write_csv
@@ -84,7 +85,7 @@ def test_evaluate_stops_on_a_broken_bag_before_replaying_any(good_bags, tmp_path
 @pytest.fixture(scope="module")
 def straight_csv(tmp_path_factory):
     path = tmp_path_factory.mktemp("straight") / "run"
-    write_csv(simulate("straight", PRESETS["paper_loaded"], seed=1), path)
+    write_csv(simulation("straight", "paper_loaded", seed=1), path)
     return path
 
 

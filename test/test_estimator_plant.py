@@ -2,9 +2,9 @@
 
 import pytest
 from conftest import ESTIMATE_ONLY
+from plant_runs import simulation
 
 from roll_predictor.accuracy import ALTERNATIVES, roll_accuracy
-from roll_predictor.plant import simulate
 from roll_predictor.vehicle import PRESETS
 
 ROLL_LIMIT_DEG = {"lane_change_80": 0.15, "lane_change_120": 0.15, "steady_turn": 0.15,
@@ -15,7 +15,7 @@ BETA_LIMIT_DEG = {"lane_change_80": 0.3, "lane_change_120": 0.3}
 @pytest.fixture(scope="module")
 def accuracy():
     """Accuracy figures per (preset, scenario), computed once for the module."""
-    return {(p, s): roll_accuracy(simulate(s, PRESETS[p], seed=1), PRESETS[p],
+    return {(p, s): roll_accuracy(simulation(s, p, seed=1), PRESETS[p],
                                   prediction_config=ESTIMATE_ONLY)
             for p in PRESETS for s in ROLL_LIMIT_DEG}
 
@@ -51,7 +51,7 @@ def test_banked_road_lean_is_estimated(preset):
     Quasi-static roll is exact there up to the accelerometer bias; the filter's bank state
     must get the lean as well as that, not put the bank into the bias.
     """
-    acc = roll_accuracy(simulate("banked_straight", PRESETS[preset], seed=1), PRESETS[preset],
+    acc = roll_accuracy(simulation("banked_straight", preset, seed=1), PRESETS[preset],
                         prediction_config=ESTIMATE_ONLY)
     assert acc["filter_roll"] <= 0.9 * acc["quasi_static"], acc
     for name in ALTERNATIVES:

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 from conftest import ESTIMATE_ONLY
+from plant_runs import core_run, simulation
 
 from roll_predictor.cli import main
 from roll_predictor.discrete import zoh
@@ -32,15 +33,18 @@ def driving():
     """60 s of normal driving per preset and its identification from the preset."""
     out = {}
     for name in ("paper_loaded", "paper_unloaded"):
-        run = simulate("normal_driving", PRESETS[name], seed=1)
+        run = simulation("normal_driving", name, seed=1)
         out[name] = (run, identify([run], PRESETS[name]))
     return out
 
 
-def roll_rmse(run, vehicle):
-    """Roll RMSE [rad] of the filter configured with ``vehicle`` as it is (learning off)."""
-    core = run_core(run, vehicle, prediction_config=ESTIMATE_ONLY,
-                    load_estimation_config=LoadEstimationConfig(enabled=False))
+#: The filter configured as it is: learning off.
+AS_CONFIGURED = {"prediction_config": ESTIMATE_ONLY,
+                 "load_estimation_config": LoadEstimationConfig(enabled=False)}
+
+
+def roll_rmse(core):
+    """Roll RMSE [rad] of a core run over its active steps."""
     ok = core["active"]
     return float(np.sqrt(np.mean((core["phi"][ok] - core["truth_roll"][ok]) ** 2)))
 
@@ -64,7 +68,10 @@ def test_normal_driving_recovers_stiffnesses(driving, name):
 @pytest.mark.parametrize("name", ["paper_loaded", "paper_unloaded"])
 def test_identified_vehicle_keeps_filter_accuracy(driving, name):
     run, result = driving[name]
-    ratio = roll_rmse(run, result.vehicle) / roll_rmse(run, PRESETS[name])
+    identified = run_core(run, result.vehicle, **AS_CONFIGURED)
+    preset = core_run("normal_driving", name, seed=1, prediction=ESTIMATE_ONLY,
+                      load_estimation=AS_CONFIGURED["load_estimation_config"])
+    ratio = roll_rmse(identified) / roll_rmse(preset)
     assert ratio <= 1.2, ratio
 
 
@@ -79,7 +86,7 @@ def test_nuisance_offsets_match_the_sensors(driving):
 
 def test_straight_driving_declares_stiffnesses_unidentifiable():
     vehicle = PRESETS["paper_loaded"]
-    result = identify([simulate("straight", vehicle, seed=1)], vehicle)
+    result = identify([simulation("straight", "paper_loaded", seed=1)], vehicle)
     assert set(ACCEPTANCE[:2]) <= set(result.unidentifiable)
     for p in result.parameters:
         assert "excitation" in p.reason and math.isnan(p.value)

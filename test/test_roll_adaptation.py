@@ -1,11 +1,13 @@
 """Adapting the configured truck's roll parameters online (load_estimation.model: configured)."""
 
+import copy
 import functools
 import math
 
 import numpy as np
 import pytest
 from conftest import ESTIMATE_ONLY
+from plant_runs import simulation
 
 from roll_predictor.accuracy import rmse_deg
 from roll_predictor.load_estimation import LoadEstimationConfig
@@ -13,7 +15,7 @@ from roll_predictor.measurement import ImuMounting
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
 from roll_predictor.plant.mismatch import CAB_CASES, off_nominal
-from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, long_straight, low_speed_turns
+from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, low_speed_turns
 from roll_predictor.roll_adaptation import RollAdaptation, make_learner, roll_gradient
 from roll_predictor.vehicle import PRESETS
 
@@ -41,6 +43,15 @@ def _learn(result, configured, config=ON):
     return learner, history
 
 
+@pytest.fixture(scope="module")
+def soft_learned():
+    """Learn on the soft truck's normal driving with the loaded truck configured (shared).
+
+    Shared by the tests that read it; one that changes it takes a deep copy.
+    """
+    return _learn(_sim("normal_driving", SOFT), LOADED)
+
+
 def test_default_is_on_with_the_configured_model_and_disabled_is_no_learner():
     assert LoadEstimationConfig().enabled and LoadEstimationConfig().model == "configured"
     assert make_learner(OFF, LOADED) is None
@@ -49,9 +60,9 @@ def test_default_is_on_with_the_configured_model_and_disabled_is_no_learner():
         make_learner(ON, LOADED, ImuMounting("chassis"))
 
 
-def test_learns_a_roll_gradient_twice_the_configured_one_within_15_s():
+def test_learns_a_roll_gradient_twice_the_configured_one_within_15_s(soft_learned):
     result = _sim("normal_driving", SOFT)
-    learner, history = _learn(result, LOADED)
+    learner, history = soft_learned
     truth = roll_gradient(SOFT)
     late = result.imu["t"] >= 15.0
     assert np.all(np.abs(history[late] / truth - 1.0) < 0.05), history[late].min() / truth
@@ -75,7 +86,7 @@ def test_absorbs_a_cab_and_frame_gradient_outside_the_presets():
 
 
 def test_nothing_changes_without_excitation():
-    result = _sim(long_straight(60.0), LOADED)
+    result = simulation("long_straight_60", "paper_loaded")
     learner, history = _learn(result, UNLOADED)
     assert learner.updates == 0
     np.testing.assert_array_equal(learner.p, np.zeros(3))
@@ -83,20 +94,20 @@ def test_nothing_changes_without_excitation():
     assert np.all(history[1:] == roll_gradient(UNLOADED))
 
 
-def test_restart_keeps_what_was_learned():
-    learner, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+def test_restart_keeps_what_was_learned(soft_learned):
+    learner = copy.deepcopy(soft_learned[0])
     before, std = roll_gradient(learner.vehicle()), learner.log_gradient_std
     learner.restart()
     assert roll_gradient(learner.vehicle()) == pytest.approx(before, rel=1e-6)
     assert learner.log_gradient_std == pytest.approx(std, rel=1e-6)
 
 
-def test_configured_vehicle_and_no_uncertainty_feed_until_the_data_reject_it():
+def test_configured_vehicle_and_no_uncertainty_feed_until_the_data_reject_it(soft_learned):
     fresh = RollAdaptation(ON, LOADED)
     moment = LOADED.sprung_mass * LOADED.roll_moment_arm
     assert not fresh.rejected and fresh.roll_moment_std == 0.0  # used as configured
     assert fresh.log_gradient_std > 0.5  # the priors: the gradient is a guess
-    learned, _ = _learn(_sim("normal_driving", SOFT), LOADED)
+    learned, _ = soft_learned
     assert learned.rejected and 0.0 < learned.roll_moment_std < 0.05 * moment
     assert learned.vehicle().roll_stiffness < 0.8 * LOADED.roll_stiffness  # fed back
 
@@ -117,7 +128,7 @@ def test_a_bank_entered_on_a_straight_does_not_reject_the_right_gradient(preset)
     # the bank rolls the body and turns acc_y by g sin(bank) without any lateral acceleration;
     # read as a turn it looks like a suspension that rolls at zero a_y (a soft one)
     vehicle = PRESETS[preset]
-    result = _sim("banked_straight", vehicle)
+    result = simulation("banked_straight", preset)
     learner, history = _learn(result, vehicle)
     assert not learner.rejected
     assert np.all(history[1:] == roll_gradient(vehicle))
