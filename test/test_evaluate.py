@@ -9,20 +9,19 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from plant_runs import simulation  # noqa: E402
+
 from roll_predictor import cli  # noqa: E402
 from roll_predictor.bag import evaluate as ev  # noqa: E402
 from roll_predictor.bag import io  # noqa: E402
 from roll_predictor.bag.plan import load_parameters  # noqa: E402
 from roll_predictor.bag.progress import Progress  # noqa: E402
-from roll_predictor.plant import simulate  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp("eval")
-    loaded = PRESETS["paper_loaded"]
-    return {name: io.write_simulation(simulate(name, loaded, seed=0), root / f"{name}.mcap")
+    return {name: io.write_simulation(simulation(name, "paper_loaded"), root / f"{name}.mcap")
             for name in ("fishhook", "lane_change_80")}
 
 

@@ -11,12 +11,12 @@ from functools import lru_cache
 
 import numpy as np
 import pytest
+from plant_runs import simulation
 
 from roll_predictor import faults, params
 from roll_predictor.estimator import BIAS_AY, EstimatorConfig
 from roll_predictor.offline import events, feed
 from roll_predictor.pipeline import InputConfig, RollPipeline
-from roll_predictor.plant import simulate
 from roll_predictor.plant.sensors import SensorConfig
 from roll_predictor.prediction import PredictionConfig, Predictor
 from roll_predictor.vehicle import PRESETS
@@ -26,9 +26,8 @@ START = 12.0  # s, fault start in normal_driving, of which the first END seconds
 END = 20.0
 
 
-@lru_cache(maxsize=None)
 def _sim(scenario="normal_driving", imu_rate=100.0):
-    return simulate(scenario, LOADED, seed=0, sensors=SensorConfig(imu_rate_hz=imu_rate))
+    return simulation(scenario, "paper_loaded", sensors=SensorConfig(imu_rate_hz=imu_rate))
 
 
 def _run(samples, inputs=InputConfig()):

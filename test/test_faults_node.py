@@ -13,13 +13,13 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from plant_runs import simulation  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
 
 from roll_predictor import faults  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import RollPipeline  # noqa: E402
-from roll_predictor.plant import simulate  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
@@ -29,7 +29,7 @@ START = 9.0  # s, start of the first fault
 
 def _plant_drive(scenario, start, end):
     """Return the input events from ``start`` to ``end`` [s] (stamps from T0) and the truth."""
-    sim = simulate(scenario, PRESETS["paper_loaded"], seed=0)
+    sim = simulation(scenario, "paper_loaded")
     samples = [(T0 + t, n, v) for t, n, v in events(sim) if start <= t < end]
     return samples, {**sim.truth, "t": np.asarray(sim.truth["t"]) + T0}
 

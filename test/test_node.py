@@ -173,10 +173,9 @@ def make_harness(ros_context):
 @functools.lru_cache(maxsize=1)
 def _lane_change():
     """Simulate the loaded truck's 80 km/h lane change (once for the module)."""
-    from roll_predictor.plant import simulate
-    from roll_predictor.vehicle import PRESETS
+    from plant_runs import simulation
 
-    return simulate("lane_change_80", PRESETS["paper_loaded"], seed=0)
+    return simulation("lane_change_80", "paper_loaded")
 
 
 def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):

@@ -8,12 +8,13 @@ import pytest
 
 pytest.importorskip("rclpy")
 
+from plant_runs import simulation  # noqa: E402
+
 from roll_predictor import cli  # noqa: E402
 from roll_predictor.bag import csvout, io  # noqa: E402
 from roll_predictor.bag.fast import run_fast  # noqa: E402
 from roll_predictor.bag.plan import MissingInputError, load_parameters, make_plan  # noqa: E402
 from roll_predictor.bag.replay import run_node  # noqa: E402
-from roll_predictor.plant import simulate  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 HEADER = ("t,beta,yaw_rate,roll_rate,roll,ay,ltr,ltr_peak_predicted,time_to_rollover,"
@@ -28,7 +29,7 @@ def _truncate(group, t_end):
 
 @pytest.fixture(scope="module")
 def sim():
-    full = simulate("lane_change_80", PRESETS["paper_loaded"], seed=0)
+    full = simulation("lane_change_80", "paper_loaded")
     return dataclasses.replace(full, **{g: _truncate(getattr(full, g), DURATION) for g in
                                         ("truth", "imu", "steering", "speed_sensor")})
 

@@ -8,6 +8,8 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
+from plant_runs import simulation  # noqa: E402
+
 from roll_predictor.plant.oracle import fork_window  # noqa: E402
 from roll_predictor.plant.warm_up import STRAIGHTEN, with_warm_up  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
@@ -19,7 +21,7 @@ WARM = 30.0
 def _runs(scenario, preset):
     """Simulate the scenario on the preset from a standing start and after the warm-up."""
     vehicle = PRESETS[preset]
-    return (plant.simulate(scenario, vehicle),
+    return (simulation(scenario, preset),
             plant.simulate(with_warm_up(scenario, WARM), vehicle))
 
 
