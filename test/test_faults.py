@@ -6,6 +6,7 @@ Every fault class of :data:`roll_predictor.faults.FAULTS` is injected into a sim
 the nonlinear plant and the recovery measured against the clean run and the plant's truth.
 """
 
+import copy
 import math
 from functools import lru_cache
 
@@ -46,10 +47,32 @@ def _clean(scenario="normal_driving"):
     return _run(_events(scenario))[0]
 
 
+@lru_cache(maxsize=None)
+def _clean_until(scenario, start):
+    """Run the clean run up to ``start`` [s]: its steps before it and its pipeline then."""
+    pipeline = RollPipeline(LOADED)
+    steps = [s for t, n, v in _events(scenario) if t < start
+             if (s := feed(pipeline, t, n, v)) is not None]
+    return steps, pipeline
+
+
+def _faulted(fault, start, scenario="normal_driving"):
+    """Run with ``fault`` from ``start`` [s] on; return its steps and pipeline.
+
+    Before ``start`` the run is the clean one (:func:`faults.inject` changes nothing earlier):
+    it goes on from a copy of the clean pipeline at ``start``.
+    """
+    before, pipeline = _clean_until(scenario, start)
+    pipeline = copy.deepcopy(pipeline)
+    after = [s for t, n, v in faults.inject(_events(scenario), fault, start) if t >= start
+             if (s := feed(pipeline, t, n, v)) is not None]
+    return before + after, pipeline
+
+
 @pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
 def test_every_fault_class_recovers_within_2_s(fault):
     sim = _sim()
-    steps, pipeline = _run(faults.inject(_events(), fault, START))
+    steps, pipeline = _faulted(fault, START)
     result = faults.recovery(_clean(), steps, START, START + fault.duration, sim.truth)
     assert result.recovery_time <= 2.0, result
     assert all(np.isfinite(s.state).all() and abs(s.ltr) < 2.0 for s in steps if s.active)
@@ -62,7 +85,7 @@ def test_every_fault_class_recovers_within_2_s(fault):
 @pytest.mark.parametrize("fault", faults.FAULTS, ids=lambda f: f.name)
 def test_faults_in_a_fishhook_recover_within_2_s(fault):
     sim = _sim("fishhook")
-    steps, _ = _run(faults.inject(_events("fishhook"), fault, 3.0))
+    steps, _ = _faulted(fault, 3.0, "fishhook")
     result = faults.recovery(_clean("fishhook"), steps, 3.0, 3.0 + fault.duration, sim.truth)
     assert result.recovery_time <= 2.0, result
 
@@ -75,7 +98,7 @@ def test_a_steering_outage_in_a_fishhook_is_ridden_out():
     """
     fault = next(f for f in faults.FAULTS if f.name == "steering ±3 rad, 2 s")
     sim = _sim("fishhook")
-    steps, pipeline = _run(faults.inject(_events("fishhook"), fault, 3.0))
+    steps, pipeline = _faulted(fault, 3.0, "fishhook")
     stale = [s for s in steps if 3.5 < s.t <= 5.0]
     assert stale and not any(s.active for s in stale)
     assert pipeline.health["steering"].dropped["out-of-range"] == 100
@@ -89,7 +112,7 @@ def test_a_steering_outage_in_a_fishhook_is_ridden_out():
 def test_one_absurd_steering_sample_has_no_effect():
     fault = faults.FAULTS[0]
     assert fault.value == 1e12 and fault.duration == 0.0
-    steps, pipeline = _run(faults.inject(_events(), fault, START))
+    steps, pipeline = _faulted(fault, START)
     # The previous sample held 20 ms longer, as a steering outage (its error unknown for 20 ms:
     # 1.6e-3 rad of side slip at most, docs/faults.md):
     for a, b in zip(steps, _clean(), strict=True):
@@ -121,8 +144,8 @@ def test_out_of_range_values_are_dropped_and_named():
 
 def test_nan_in_an_unused_axis_keeps_the_used_channels():
     fault = next(f for f in faults.FAULTS if f.name.startswith("NaN"))
-    steps, pipeline = _run(faults.inject(_events(), fault, START))
-    for a, b in zip(steps, _clean(), strict=True):
+    steps, pipeline = _faulted(fault, START)
+    for a, b in zip(steps, _clean(), strict=True):  # the copied pipeline goes on exactly
         np.testing.assert_array_equal(a.state, b.state)
     assert not pipeline.health["imu"].dropped
     # A rotated IMU mixes x into y: then (only) the lateral channel is spoilt.
