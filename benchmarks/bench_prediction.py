@@ -5,6 +5,7 @@
     PYTHONPATH=. python benchmarks/bench_prediction.py --attribution | --critical-runs
     PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30] [--no-learning]
     PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --faithful [--fork-period 0.02]
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
@@ -46,7 +47,13 @@ from roll_predictor.plant import (
     simulate,
     smallest_lift_amplitude,
 )
-from roll_predictor.plant.oracle import HeldSteerOracle, compare, fork_window, summary
+from roll_predictor.plant.oracle import (
+    HeldSteerOracle,
+    compare,
+    first_within,
+    fork_window,
+    summary,
+)
 from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
 from roll_predictor.plant.warm_up import with_warm_up
 from roll_predictor.prediction import PredictionConfig, Predictor
@@ -459,6 +466,54 @@ def critical_runs(workers: int) -> None:
             print(line, flush=True)
 
 
+#: Time thresholds [s] at which ``--faithful`` states the leads of an oracle-faithful warning.
+FAITHFUL_TIMES = (1.0, 1.2, 1.5, 2.0)
+
+
+def faithful_job(job: tuple) -> str:
+    """One loaded run: where a prediction equal to the held-steer oracle would warn."""
+    label, spec, period = job
+    vehicle = PRESETS["paper_loaded"]
+    scenario = make_scenario(*spec)
+    result = simulate(scenario, vehicle)
+    truth = result.truth
+    t_limit = first_time(truth["t"], np.abs(truth["ltr"]) >= LIMIT)
+    times = fork_window(result, period)
+    if math.isfinite(t_limit):
+        times = times[times < t_limit]
+    forks = HeldSteerOracle(scenario, vehicle).forks(result, times)
+    line = f"  {label:24s} peak |LTR| {np.max(np.abs(truth['ltr'])):.2f}"
+    if math.isfinite(t_limit):
+        leads = ", ".join(f"{c:.1f} s: {t_limit - first_within(forks, c):.2f} s"
+                          for c in FAITHFUL_TIMES)
+        return line + f", reaches {LIMIT} at {t_limit:.2f} s; lead at threshold {leads}"
+    crossing = [f for f in forks if f.time_to_rollover is not None]
+    if not crossing:
+        return line + ", the oracle never crosses"
+    soonest = min(crossing, key=lambda f: f.time_to_rollover)
+    return line + (f", soonest oracle crossing {soonest.time_to_rollover:.2f} s ahead (fork "
+                   f"at {soonest.t:.2f} s, held steer {math.degrees(soonest.steer):.1f} deg)")
+
+
+def faithful(period: float, workers: int) -> None:
+    """Print the warnings of a prediction that agrees with the oracle exactly (loaded truck).
+
+    For each run that reaches the limit (the loaded fishhook sweep): the lead before the
+    plant's |LTR| reaches 0.9 of a level raised at the first fork whose oracle crosses within
+    the threshold, for several thresholds. For the others: the soonest oracle crossing (such a
+    prediction raises every level whose time threshold is above it).
+    """
+    lift = smallest_lift_amplitude(PRESETS["paper_loaded"], 65.0 * KMH)
+    jobs = [(f"fishhook {f:.2f} x lift", ("fishhook", (lift * f, 65.0 * KMH, "fh")), period)
+            for f in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)]
+    jobs += [(name, spec, period) for name, spec in (
+        ("lane_change_80", ("lane_change_80", ())), ("lane_change_120", ("lane_change_120", ())),
+        ("double_lane_change 80", ("double_lane_change", (80.0 * KMH,))))]
+    with Pool(workers) as pool:
+        for line in pool.map(faithful_job, jobs, chunksize=1):
+            print(line, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-minutes", type=float, default=30.0)
@@ -471,6 +526,9 @@ def main(argv: list[str] | None = None) -> int:
                              "fishhooks")
     parser.add_argument("--attribution", action="store_true",
                         help="false criticals on mismatched plants, one cause at a time")
+    parser.add_argument("--faithful", action="store_true",
+                        help="where a prediction equal to the held-steer oracle would warn "
+                             "(loaded fishhooks and lane changes)")
     parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
     parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
@@ -498,6 +556,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.critical_runs:
         print("== uninterrupted spells of the critical raise condition, loaded truck")
         critical_runs(args.workers)
+        return 0
+    if args.faithful:
+        print(f"== a warning that agrees with the held-steer oracle, loaded truck (forks every "
+              f"{args.fork_period} s)")
+        faithful(args.fork_period, args.workers)
         return 0
     if args.attribution:
         print(f"== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause "

@@ -135,6 +135,18 @@ def fork_window(result: SimulationResult, period: float, steer_threshold: float 
     return start + np.arange(lo - start, hi - start + 1e-9, period)
 
 
+def first_within(forks: list[ForkResult], threshold: float) -> float:
+    """First fork instant [s] whose oracle crosses within ``threshold`` [s] (nan if none).
+
+    Where a prediction that agrees with the oracle would first raise a warning level whose
+    time threshold is ``threshold`` (``warning.critical_time`` or ``caution_time``).
+    """
+    for fork in forks:
+        if fork.time_to_rollover is not None and fork.time_to_rollover <= threshold:
+            return fork.t
+    return math.nan
+
+
 def ttr_or_nan(value: Optional[float]) -> float:
     """Return a time to rollover as a float (nan for none)."""
     return math.nan if value is None else float(value)
