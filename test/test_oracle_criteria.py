@@ -10,6 +10,7 @@ held counter-steer, so a critical level that agrees with the oracle leads that c
 import math
 
 import numpy as np
+from plant_runs import simulation
 
 from roll_predictor.offline import first_time
 from roll_predictor.plant import fishhook, simulate, smallest_lift_amplitude
@@ -23,7 +24,7 @@ CRITICAL_TIME = WarningConfig().critical_time
 
 
 def test_the_loaded_lane_change_held_at_its_steer_crosses_within_critical_time():
-    result = simulate("lane_change_80", LOADED)
+    result = simulation("lane_change_80", "paper_loaded")  # shared with other modules
     assert np.max(np.abs(result.truth["ltr"])) < 0.7  # the run itself is survivable
     # the return steer's peak (fork instants around 2.8 s; the first steer's peak is ~1.6 s)
     forks = HeldSteerOracle("lane_change_80", LOADED).forks(result, np.arange(2.6, 3.0, 0.05))
