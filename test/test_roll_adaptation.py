@@ -31,15 +31,22 @@ def _sim(scenario, plant, cab=None):
 
 
 def _learn(result, configured, config=ON):
-    """Feed the IMU of ``result`` to a learner; return it and its gradient history [rad/(m/s²)]."""
+    """Feed the IMU of ``result`` to a learner; return it and its gradient history [rad/(m/s²)].
+
+    The learned vehicle is a function of ``significant_p`` (:meth:`RollAdaptation.vehicle`):
+    it is built again (a validated VehicleParams, most of the cost) only when that changes.
+    """
     learner = RollAdaptation(config, configured)
     imu = result.imu
     speed = np.interp(imu["t"], result.speed_sensor["t"], result.speed_sensor["speed"])
     history = np.full(imu["t"].size, math.nan)
+    used, gradient = None, math.nan
     for i in range(1, imu["t"].size):
         learner.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
                        imu["gyro_z"][i], speed[i])
-        history[i] = roll_gradient(learner.vehicle())
+        if used is None or not np.array_equal(learner.significant_p, used):
+            used, gradient = learner.significant_p.copy(), roll_gradient(learner.vehicle())
+        history[i] = gradient
     return learner, history
 
 
