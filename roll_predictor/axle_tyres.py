@@ -20,18 +20,24 @@ side-slipping truck at held speed, which unloads the front axle in a turn)::
     q_i = 2 K (1 - k2 (x_i - 1)) |alpha| / (3 C),
     F = -sign(alpha) C / 2 sum_i x_i (1 - (1 - min(q_i, 1))^3),   (C at the static load)
 
-times a scale ``s`` [-]. At ``l = 0`` this is one brush of stiffness ``2 K`` and grip ``C``;
-as the load moves outwards the inner tyre saturates first and the pair loses stiffness,
-which is what limits a truck's held-steer load transfer well before ``mu g``.
+times a scale ``s`` [-], plus an offset ``c`` [N]. At ``l = 0`` this is one brush of stiffness
+``2 K`` and grip ``C``; as the load moves outwards the inner tyre saturates first and the pair
+loses stiffness, which is what limits a truck's held-steer load transfer well before ``mu g``.
 
 ``C`` is learned from the force now: the maximum a posteriori grip under a log-normal prior
 around the configured ``mu`` times the axle's static load (spread ``mu_spread``) and a
-Gaussian force measurement of the filter's own variance of that force (slip and disturbance
-together: the filter knows their sum far better than either); where the slip is too small to
-tell saturation apart, the prior wins. ``s`` then takes up what the
+Gaussian force measurement. Its variance is the filter's variance of the measured force minus
+the characteristic's at the estimated slip: the two share the slip's error, so where the
+characteristic is as steep as the linear tyres (small slip) the difference is the disturbance
+share alone, which the filter knows poorly even when it knows the force well (a side slip
+error and a disturbance that cancels it look alike in a steady turn); where the slip is too
+small to tell saturation apart, or too uncertain, the prior wins. ``s`` then takes up what the
 brush curve still misses at the current slip (a stiffer or softer tyre than configured), with
-the same measurement variance as regulariser, so that the characteristic passes through the
-force the filter measures now (to within its uncertainty). A steady turn therefore stays a
+the same variance as regulariser, and ``c`` the force it still misses there, so that the
+characteristic passes through the force the filter measures now. An offset is what an error
+of the estimated slip leaves in the linear range: the horizon's slips carry the same error, so
+its forces stay right without the characteristic's slope, which sets the horizon's yaw
+stability, being bent to fit one point. A steady turn therefore stays a
 steady turn along the horizon, and a growing slip saturates where this truck's tyres do.
 Units SI; forces > 0 to the left.
 """
@@ -53,6 +59,8 @@ _LOG_GRID = np.linspace(math.log(0.3), math.log(1.3), 41)
 _GRID = np.exp(_LOG_GRID)
 #: Range of the residual scale.
 SCALE_RANGE = (0.5, 2.0)
+#: Slip step [rad] of the characteristic's slope (central difference).
+_SLOPE_STEP = 1e-4
 
 
 def pair_force(alpha: float, stiffness: float, grip: float, ltr: float, k2: float,
@@ -80,11 +88,12 @@ def _pair_grid(alpha, stiffness, grips: np.ndarray, ltr: float, k2: float, load=
 
 @dataclass(frozen=True)
 class Axle:
-    """An axle's effective characteristic ``F = scale * pair_force(alpha; stiffness, grip)``."""
+    """An axle's characteristic ``F = scale * pair_force(alpha; stiffness, grip) + offset``."""
 
     stiffness: float
     grip: float
     scale: float
+    offset: float = 0.0
 
 
 def learn_axles(alpha: np.ndarray, force: np.ndarray, force_var: np.ndarray,
@@ -105,9 +114,10 @@ def learn_axles(alpha: np.ndarray, force: np.ndarray, force_var: np.ndarray,
     axles = []
     for i, best in enumerate(np.argmin(cost, axis=1).tolist()):
         model, measured, v = float(model_forces[i, best]), float(force[i, 0]), float(var[i, 0])
-        scale = 1.0 + (measured - model) * model / (model * model + v)
-        axles.append(Axle(float(stiffness[i, 0]), float(grips[i, best]),
-                          min(max(scale, SCALE_RANGE[0]), SCALE_RANGE[1])))
+        scale = min(max(1.0 + (measured - model) * model / (model * model + v),
+                        SCALE_RANGE[0]), SCALE_RANGE[1])
+        axles.append(Axle(float(stiffness[i, 0]), float(grips[i, best]), scale,
+                          measured - scale * model))
     return axles
 
 
@@ -152,15 +162,33 @@ class AxleSplit:
         stiffness split in proportion to the static axle loads).
         """
         a_f, a_r = self.slips(x[0], x[1], x[3], speed, delta)
+        alpha = np.array([[a_f], [a_r]])
         a_x = -x[1] * x[0] * speed
+        load = np.array([[1.0 - self.pitch_f * a_x], [1.0 + self.pitch_r * a_x]])
         d_f, d_r = self.split @ x[DIST_F:DIST_M + 1]
-        # the measured axle force -2 K alpha + dF: gradients over [beta, r, phi_dot, phi, d]
-        kf, kr = self.kf, self.kr
-        rows = np.array([[-kf, -kf * self.lf / speed, 0.0, kf * self.ef, *self.split[0]],
-                         [-kr, kr * self.lr / speed, 0.0, kr * self.er, *self.split[1]]])
-        var = ((rows @ p[:6, :6]) * rows).sum(axis=1, keepdims=True)
+        var = self._residual_variance(p, speed, alpha, ltr, load)
         front, rear = learn_axles(
-            np.array([[a_f], [a_r]]), np.array([[-self.kf * a_f + d_f], [-self.kr * a_r + d_r]]),
-            var, self._stiffness, self._prior, self.spread, ltr, self.k2,
-            np.array([[1.0 - self.pitch_f * a_x], [1.0 + self.pitch_r * a_x]]))
+            alpha, np.array([[-self.kf * a_f + d_f], [-self.kr * a_r + d_r]]),
+            var, self._stiffness, self._prior, self.spread, ltr, self.k2, load)
         return front, rear
+
+    def _residual_variance(self, p: np.ndarray, speed: float, alpha: np.ndarray, ltr: float,
+                           load: np.ndarray) -> np.ndarray:
+        """(2, 1) variance [N²] of each axle's measured force minus its characteristic's.
+
+        The measured force ``-2 K alpha + dF`` and the characteristic at the estimated slip
+        ``alpha`` share the slip's error: where the characteristic is as steep as the linear
+        tyres (small slip), the difference is the disturbance share ``dF`` alone, which the
+        filter knows poorly even when it knows the sum well (a side slip error and a
+        disturbance that cancels it look the same in a steady turn). Gradients over
+        ``[beta, r, phi_dot, phi, d_F, d_M]``; the characteristic's slope is the prior's.
+        """
+        slip_rows = np.array([[1.0, self.lf / speed, 0.0, -self.ef, 0.0, 0.0],
+                              [1.0, -self.lr / speed, 0.0, -self.er, 0.0, 0.0]])
+        h = _SLOPE_STEP
+        slope = (_pair_grid(alpha + h, self._stiffness, self._prior, ltr, self.k2, load)
+                 - _pair_grid(alpha - h, self._stiffness, self._prior, ltr, self.k2, load)
+                 ) / (2.0 * h)
+        rows = -(self._stiffness + slope) * slip_rows
+        rows[:, DIST_F:DIST_M + 1] = self.split
+        return ((rows @ p[:6, :6]) * rows).sum(axis=1, keepdims=True)

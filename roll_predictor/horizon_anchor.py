@@ -14,8 +14,9 @@ Model residual ``w`` (4,) [rad/s, rad/s², rad/s², rad/s]
     ``w`` makes the current state of a steady turn a fixed point of the prediction and keeps
     the truck's persistent mismatch in it.
 Axle characteristics
-    each axle's grip and residual scale (:mod:`roll_predictor.axle_tyres`) learned from the
-    filter's tyre forces at every update, as ``log(grip)`` and ``scale``.
+    each axle's grip, residual scale and force offset (:mod:`roll_predictor.axle_tyres`)
+    learned from the filter's tyre forces at every update, as ``log(grip)``, ``scale`` and
+    ``offset``.
 
 Both are first-order low passes of time constant ``time_constant`` [s], so the sensor noise
 that moves the filter's disturbances from one step to the next does not move the horizon's
@@ -51,7 +52,7 @@ class HorizonAnchor:
         """Forget the past (the filter re-initialised)."""
         self.residual = np.zeros(N_MODEL)
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None  # t, x, f(x)
-        self._params: np.ndarray | None = None  # log grip, scale (front, rear)
+        self._params: np.ndarray | None = None  # log grip, scale, offset (front, rear)
 
     def update(self, t: float, x: np.ndarray, p: np.ndarray, speed: float, delta: float,
                a: np.ndarray, b: np.ndarray, ltr: float) -> None:
@@ -62,7 +63,8 @@ class HorizonAnchor:
         """
         f = a[:N_MODEL] @ x + b[:N_MODEL] * delta
         front, rear = self.axles.learn(x, p, speed, delta, ltr)
-        params = np.array([math.log(front.grip), front.scale, math.log(rear.grip), rear.scale])
+        params = np.array([math.log(front.grip), front.scale, front.offset,
+                           math.log(rear.grip), rear.scale, rear.offset])
         last = self._last
         self._last = (t, x[:N_MODEL].copy(), f)
         if last is None or not 0.0 < t - last[0] <= self.time_constant:
@@ -82,6 +84,6 @@ class HorizonAnchor:
         """Front and rear axle characteristics learned so far (None before any update)."""
         if self._params is None:
             return None
-        lg_f, s_f, lg_r, s_r = (float(v) for v in self._params)
+        lg_f, s_f, c_f, lg_r, s_r, c_r = (float(v) for v in self._params)
         ax = self.axles
-        return Axle(ax.kf, math.exp(lg_f), s_f), Axle(ax.kr, math.exp(lg_r), s_r)
+        return Axle(ax.kf, math.exp(lg_f), s_f, c_f), Axle(ax.kr, math.exp(lg_r), s_r, c_r)

@@ -474,8 +474,8 @@ class Predictor:
         lfv, lrv, ef, er = ax.lf / speed, ax.lr / speed, ax.ef, ax.er
         pitch_f, pitch_r = ax.pitch_f * speed, ax.pitch_r * speed  # per r * beta
         # pair forces inlined (axle_tyres.pair_force): the loop is the horizon's cost
-        hf, qf = 0.5 * front.scale * front.grip, kf / (3.0 * front.grip)
-        hr, qr = 0.5 * rear.scale * rear.grip, kr / (3.0 * rear.grip)
+        hf, qf, cf = 0.5 * front.scale * front.grip, kf / (3.0 * front.grip), front.offset
+        hr, qr, cr = 0.5 * rear.scale * rear.grip, kr / (3.0 * rear.grip), rear.offset
         b, r, pd, ph = (float(v) for v in x0[:4])
         n_steps = len(inputs)
         last = (n_steps + 1) // 2
@@ -500,7 +500,7 @@ class Predictor:
             q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
             q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
             pair = hf * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-            df = kf * a_f - pair if a_f > 0.0 else kf * a_f + pair
+            df = (kf * a_f - pair if a_f > 0.0 else kf * a_f + pair) + cf
             # rear axle
             a_r = b - lrv * r - er * ph
             z = 1.0 - pitch_r * rb
@@ -510,7 +510,7 @@ class Predictor:
             q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
             q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
             pair = hr * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-            dr = kr * a_r - pair if a_r > 0.0 else kr * a_r + pair
+            dr = (kr * a_r - pair if a_r > 0.0 else kr * a_r + pair) + cr
             state = w0 * b + w1 * r + w2 * pd + w3 * ph + wf * df + wr * dr
             states.append(state)
             rolls.append(ph)
