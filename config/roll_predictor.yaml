@@ -194,7 +194,7 @@
       equation_noise_std: 300.0
       # EKF random walk of the load fraction while excited; [0, 10] 1/sqrt(s)
       random_walk: 0.02
-      # RLS regression sample period (decorrelates the band-passed samples); [0.001, 10] s
+      # sample period of the learners: their band-pass, excitation gate and regression step once per period, on the period's inputs (decorrelates the band-passed samples); [0.001, 10] s
       sample_period: 0.1
       # high-pass corner of the regression band-pass; [0.001, 5] Hz (read-only)
       band_low: 0.03

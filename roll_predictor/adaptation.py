@@ -215,8 +215,10 @@ class Adaptation:
         stationary roll variance (:func:`roll_predictor.estimator.roll_moment_noise_psd`); it
         acts only in turns (``a_y + g phi`` != 0), so straight driving is unchanged.
         """
-        est.add_roll_moment_noise(roll_moment_noise_psd(
-            est.vehicle, self.learner.roll_moment_std, est.specific_force()), dt)
+        moment_std = self.learner.roll_moment_std
+        if moment_std > 0.0:  # zero while the configured vehicle is kept
+            est.add_roll_moment_noise(roll_moment_noise_psd(
+                est.vehicle, moment_std, est.specific_force()), dt)
 
     def restart(self) -> None:
         """After a filter reset: the learner restarts, a rebuild in progress is dropped."""

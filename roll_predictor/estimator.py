@@ -537,9 +537,9 @@ class RollEstimator:
         if self._forcing is None or self._forcing[0] is not self.model:
             g = np.zeros(self.n)
             g[:4] = roll_forcing(self.vehicle, self.model.speed)
-            self._forcing = (self.model, g, self.model.F @ g)
-        _, g, fg = self._forcing
-        self.P += (0.5 * psd * dt) * (np.outer(g, g) + np.outer(fg, fg))
+            fg = self.model.F @ g
+            self._forcing = (self.model, np.outer(g, g) + np.outer(fg, fg))
+        self.P += (0.5 * psd * dt) * self._forcing[1]
 
     def specific_force(self) -> float:
         """Return ``a_y + g phi`` [m/s²] of the estimate (what the roll moment acts on)."""

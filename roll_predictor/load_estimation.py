@@ -111,8 +111,9 @@ class LoadEstimationConfig:
     random_walk: float = setting(
         "EKF random walk of the load fraction while excited", "1/sqrt(s)", 0.0, 10.0, default=0.02)
     sample_period: float = setting(
-        "RLS regression sample period (decorrelates the band-passed samples)", "s", 0.001, 10.0,
-        default=0.1)
+        "sample period of the learners: their band-pass, excitation gate and regression step "
+        "once per period, on the period's inputs (decorrelates the band-passed samples)", "s",
+        0.001, 10.0, default=0.1)
     band_low: float = setting(
         "high-pass corner of the regression band-pass", "Hz", 0.001, 5.0, read_only=True,
         default=0.03)
@@ -301,7 +302,8 @@ class BandPass:
 
     Filters several input columns at once; outputs per column the band-passed integral,
     value, derivative and second derivative of the input (pass-band gain one for k = 1).
-    Exact zero-order-hold discretisation per step, cached by step.
+    Exact discretisation per step of an input that is constant or linear over the step (a
+    first-order-hold ramp), cached by step.
     """
 
     def __init__(self, low_hz: float, high_hz: float, columns: int) -> None:
@@ -314,15 +316,16 @@ class BandPass:
         self.d0 = float(d[-1])
         self.z = np.zeros((4, columns))
         self.started = False
-        self._cache: OrderedDict[int, tuple[np.ndarray, np.ndarray]] = OrderedDict()
+        self._cache: OrderedDict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = OrderedDict()
 
-    def _discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def _discrete(self, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(F, g0, g1)``: ``z(dt) = F z(0) + g0 u + g1 slope`` for the input ``u + slope s``."""
         key = round(dt * 1e7)
         if key not in self._cache:
-            m = np.zeros((5, 5))
-            m[:4, :4], m[3, 4] = self.a * dt, dt
+            m = np.zeros((6, 6))  # states z, then the input and its slope
+            m[:4, :4], m[3, 4], m[4, 5] = self.a * dt, dt, dt
             e = expm(m)
-            self._cache[key] = (e[:4, :4], e[:4, 4])
+            self._cache[key] = (e[:4, :4], e[:4, 4], e[:4, 5])
             if len(self._cache) > 64:
                 self._cache.popitem(last=False)
         return self._cache[key]
@@ -331,21 +334,25 @@ class BandPass:
         """Forget the history; the next input starts the filter in its steady state."""
         self.started = False
 
-    def step(self, dt: float, u: np.ndarray, initial: np.ndarray | None = None) -> np.ndarray:
+    def step(self, dt: float, u: np.ndarray, initial: np.ndarray | None = None,
+             slope: np.ndarray | None = None) -> np.ndarray:
         """Advance by ``dt`` [s] with input ``u`` (one value per column); returns (4, columns).
 
-        Row k is the band-passed k-th derivative of the integral, i.e. row 0 is the
-        integral, row 1 the value, row 2 the derivative and row 3 the second derivative. On
-        the first step after a restart the filter starts in the steady state of the constant
-        input ``initial`` (default ``u``).
+        The input over the step is ``u + slope s`` for ``s`` in ``[0, dt]`` [s] (``slope`` per
+        column [1/s], default none: held). Row k is the band-passed k-th derivative of the
+        integral, i.e. row 0 is the integral, row 1 the value, row 2 the derivative and row 3
+        the second derivative. On the first step after a restart the filter starts in the
+        steady state of the constant input ``initial`` (default ``u``).
         """
         if not self.started:
             self.z[:] = 0.0
             self.z[0] = (u if initial is None else initial) / self.d0
             self.started = True
         else:
-            f, g = self._discrete(dt)
-            self.z = f @ self.z + np.outer(g, u)
+            f, g0, g1 = self._discrete(dt)
+            self.z = f @ self.z + np.outer(g0, u)
+            if slope is not None:
+                self.z += np.outer(g1, slope)
         return self.gain * self.z
 
 
@@ -356,10 +363,17 @@ class Excitation:
         self.window = window
         self.mean_square = np.zeros(size)
 
-    def step(self, dt: float, values: np.ndarray) -> np.ndarray:
-        """Add a sample after ``dt`` [s]; returns the current RMS per signal."""
+    def step(self, dt: float, values: np.ndarray, previous: np.ndarray | None = None
+             ) -> np.ndarray:
+        """Add the signals over ``dt`` [s]; returns the current RMS per signal.
+
+        Over the step the signals are ``values`` held, or, with ``previous``, the straight line
+        from ``previous`` to ``values`` (its mean square: ``(a² + a b + b²) / 3``).
+        """
         alpha = 1.0 - math.exp(-dt / self.window)
-        self.mean_square += alpha * (np.square(values) - self.mean_square)
+        square = (np.square(values) if previous is None
+                  else (previous * previous + previous * values + values * values) / 3.0)
+        self.mean_square += alpha * (square - self.mean_square)
         return np.sqrt(self.mean_square)
 
     def reset(self) -> None:
@@ -403,13 +417,27 @@ class RollRegression:
 class GatedSignals:
     """The band-passed regression signals of both learners and their excitation gate.
 
-    :meth:`step` band-passes ``[gyro_x, acc_y, unit step, V r]`` (the third column: the
-    response to a unit step at the restart, the start-up transient; the fourth: the kinematic
-    lateral acceleration, speed times yaw rate) and sets :attr:`excited`: the RMS
-    (:class:`Excitation`) of the band-passed kinematic lateral acceleration and roll rate reach
-    ``min_lateral_excitation`` / ``min_roll_rate_excitation``, speed >= ``min_speed`` and the
-    filter's ``|LTR| <= max_ltr`` (a NaN LTR, none computed below ``prediction.min_speed``,
-    does not block: at such speeds the roll equation holds and wheel lift is far).
+    :meth:`step` is called on every filter step; it accumulates the inputs and, every
+    ``sample_period`` (the learners' sample instants), band-passes
+    ``[gyro_x, acc_y, unit step, V r]`` (the third column: the response to a unit step at the
+    restart, the start-up transient; the fourth: the kinematic lateral acceleration, speed times
+    yaw rate) over the period in one exact step, and updates the excitation RMS
+    (:class:`Excitation`, the band-passed signals taken as linear between two such steps). The
+    learners read the band-passed signals only at these instants, so a filter step pays a few
+    additions. The input of that step is the straight line fitted (least squares) to the
+    period's inputs, i.e. with their mean and first moment: the band-pass output then equals
+    that of stepping it on every sample (each held over its step) to 0.1 % of its range on
+    truck roll (``test_gated_signals.py``); the plain mean would be 9 % off in the roll
+    acceleration. Nothing is aliased: the line keeps the period's integral of the input, and
+    the band-pass cuts off far below the sample rate. A ``sample_period`` longer than
+    ``1 / (2 pi band_high)`` is band-passed in steps of at most that length
+    (:meth:`band_step`).
+
+    :attr:`excited`: the RMS of the band-passed kinematic lateral acceleration and roll rate at
+    the latest sample instant reach ``min_lateral_excitation`` / ``min_roll_rate_excitation``,
+    and, on this step, speed >= ``min_speed`` and the filter's ``|LTR| <= max_ltr`` (a NaN LTR,
+    none computed below ``prediction.min_speed``, does not block: at such speeds the roll
+    equation holds and wheel lift is far).
     """
 
     def __init__(self, config: LoadEstimationConfig) -> None:
@@ -418,27 +446,78 @@ class GatedSignals:
         self.excited = False
         #: Speed and LTR allow learning (:attr:`excited` without the RMS thresholds).
         self.eligible = False
+        self._rms_met = False  # the RMS thresholds at the latest band-pass step
+        self._since_sample = 0.0  # [s] since the latest sample instant
+        self._span = 0.0  # [s] of input accumulated since the latest band-pass step
+        #: Integrals over the span of gyro_x, acc_y, V r (u ds) and of their first moments
+        #: (u s ds, s from the span's start)
+        self._sums = [0.0] * 6
+        self._bp = np.zeros((4, 4))  # band-pass output at the latest band-pass step
+
+    @staticmethod
+    def band_step(config: LoadEstimationConfig) -> float:
+        """Longest band-pass step [s]: ``1 / (2 pi band_high)``, one radian of its corner."""
+        return 1.0 / (2.0 * math.pi * config.band_high)
 
     def restart(self) -> None:
         """Signal break: restart the band-pass and the excitation RMS."""
         self.band.restart()
         self.excitation.reset()
-        self.excited = self.eligible = False
+        self.excited = self.eligible = self._rms_met = False
 
     def step(self, config: LoadEstimationConfig, dt: float, roll_rate: float,
-             lateral_accel: float, yaw_rate: float, speed: float, ltr: float) -> np.ndarray:
-        """Advance by ``dt`` [s]; return the band-passed rows (4, 4) of the four columns.
+             lateral_accel: float, yaw_rate: float, speed: float, ltr: float
+             ) -> np.ndarray | None:
+        """Advance by ``dt`` [s]; at a sample instant return the band-passed rows (4, 4).
 
+        Rows as :meth:`BandPass.step`, columns the four inputs; None between sample instants.
         Inputs: gyro_x [rad/s], acc_y [m/s²], gyro_z [rad/s], speed [m/s] and the filter's LTR.
         """
         turn = speed * yaw_rate
-        bp = self.band.step(dt, np.array([roll_rate, lateral_accel, 1.0, turn]),
-                            initial=np.array([roll_rate, lateral_accel, 0.0, turn]))
-        rms = self.excitation.step(dt, bp[2, ::3])
+        if not self.band.started:  # starts in the steady state of this step's inputs
+            self._bp = self.band.step(0.0, np.array([roll_rate, lateral_accel, 1.0, turn]),
+                                      initial=np.array([roll_rate, lateral_accel, 0.0, turn]))
+            self._span, self._sums = 0.0, [0.0] * 6
+            self._rms_met = self._met(config, np.sqrt(self.excitation.mean_square))
+        else:
+            sums, mid = self._sums, self._span + 0.5 * dt  # the step's own moment arm
+            sums[0] += roll_rate * dt
+            sums[1] += lateral_accel * dt
+            sums[2] += turn * dt
+            sums[3] += roll_rate * dt * mid
+            sums[4] += lateral_accel * dt * mid
+            sums[5] += turn * dt * mid
+            self._span += dt
+        self._since_sample += dt
+        sample = self._since_sample + 1e-9 >= config.sample_period
+        if sample:
+            self._since_sample = 0.0
+        if self._span > 0.0 and (sample or self._span + 1e-9 >= self.band_step(config)):
+            self._band_pass(config)
         self.eligible = bool(speed >= config.min_speed and not abs(ltr) > config.max_ltr)
-        self.excited = bool(self.eligible and rms[1] >= config.min_lateral_excitation
-                            and rms[0] >= config.min_roll_rate_excitation)
-        return bp
+        self.excited = self.eligible and self._rms_met
+        return self._bp if sample else None
+
+    def _band_pass(self, config: LoadEstimationConfig) -> None:
+        """One band-pass step over the accumulated span, input the fitted line; update the RMS.
+
+        The line ``c0 + c1 s`` over ``[0, T]`` with the inputs' integral ``S0`` and first moment
+        ``S1``: ``c1 = 12 (S1 - T S0 / 2) / T^3``, ``c0 = S0 / T - c1 T / 2``.
+        """
+        span, sums = self._span, self._sums
+        integral = np.array([sums[0], sums[1], span, sums[2]])  # columns as the band-pass
+        moment = np.array([sums[3], sums[4], 0.5 * span * span, sums[5]])
+        slope = 12.0 * (moment - 0.5 * span * integral) / span ** 3
+        previous = self._bp[2, ::3]
+        self._bp = bp = self.band.step(span, integral / span - 0.5 * span * slope, slope=slope)
+        self._rms_met = self._met(config, self.excitation.step(span, bp[2, ::3], previous))
+        self._span, self._sums = 0.0, [0.0] * 6
+
+    @staticmethod
+    def _met(config: LoadEstimationConfig, rms: np.ndarray) -> bool:
+        """Whether the RMS ``[roll rate, V r]`` reach the excitation thresholds."""
+        return bool(rms[1] >= config.min_lateral_excitation
+                    and rms[0] >= config.min_roll_rate_excitation)
 
 
 # --------------------------------------------------------------------------- estimators
@@ -497,12 +576,13 @@ class LoadEstimator:
         self.updates += int(learned)
         return learned
 
-    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+    def _learn(self, dt: float, bp: np.ndarray | None, roll_rate: float, lateral_accel: float,
                excited: bool) -> bool:
         """Learn from one step.
 
-        ``bp`` is the band-pass output (rows: integral, value, rate, acceleration; columns:
-        roll rate, lateral specific force, unit step).
+        ``bp`` is the band-pass output at a sample instant (every ``sample_period``; rows:
+        integral, value, rate, acceleration; columns: roll rate, lateral specific force, unit
+        step), None between them.
         """
         raise NotImplementedError
 
@@ -560,7 +640,6 @@ class RlsLoadEstimator(LoadEstimator):
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
-        self._since_sample = 0.0
         self._restart()
 
     def _restart(self) -> None:
@@ -569,14 +648,10 @@ class RlsLoadEstimator(LoadEstimator):
         self._p[1, 1] = (self._STEP_STD[0] * self.regression.k[0]) ** 2
         self._p[2, 2] = (self._STEP_STD[1] * self.bounds[1]) ** 2
 
-    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+    def _learn(self, dt: float, bp: np.ndarray | None, roll_rate: float, lateral_accel: float,
                excited: bool) -> bool:
         cfg = self.config
-        self._since_sample += dt
-        if self._since_sample + 1e-9 < cfg.sample_period:
-            return False
-        self._since_sample = 0.0
-        if not excited:
+        if bp is None or not excited:
             return False
         y, x = self.regression.sides(bp[1:, 0], float(bp[2, 1]))
         step_y, _ = self.regression.sides(bp[1:, 2], 0.0)
@@ -620,7 +695,7 @@ class EkfLoadEstimator(LoadEstimator):
         self._p_roll = np.diag([0.05 ** 2, 0.05 ** 2, 0.0, 0.01 ** 2])
         self.started = False
 
-    def _learn(self, dt: float, bp: np.ndarray, roll_rate: float, lateral_accel: float,
+    def _learn(self, dt: float, bp: np.ndarray | None, roll_rate: float, lateral_accel: float,
                excited: bool) -> bool:
         if not self.started:
             self.x[:] = (0.0, roll_rate, self.theta, 0.0)

@@ -101,6 +101,7 @@ class RollAdaptation:
                              - vehicle.sprung_mass * vehicle.roll_moment_arm ** 2)
         self._prior_info = 1.0 / np.square([config.arm_prior_std, config.stiffness_prior_std,
                                             config.damping_prior_std])
+        self._prior_matrix = np.diag(self._prior_info)
         # n_a is G times the accelerometer step, and G = theta / K_phi < 1 / g (stability)
         self._nuisance_info = 1.0 / np.square([self._STEP_STD[0], self._STEP_STD[1] / GRAVITY])
         self.p = np.zeros(3)
@@ -121,10 +122,10 @@ class RollAdaptation:
         self._onset: deque[tuple[np.ndarray, float]] = deque(
             maxlen=max(1, round(config.excitation_window / config.sample_period)))
         self.updates = 0
-        self._since_sample = 0.0
         self.residual_std = math.nan
         #: Whether the data have rejected the configured roll gradient (:meth:`_test_configured`)
         self.rejected = False
+        self._summarise()
 
     # ----------------------------------------------------------------------- parameters
     def _values(self, p: np.ndarray) -> tuple[float, float, float, float]:
@@ -134,11 +135,16 @@ class RollAdaptation:
         return (h, v.roll_stiffness * math.exp(p[1]), v.roll_damping * math.exp(p[2]),
                 self._own_inertia + v.sprung_mass * h * h)
 
-    def ratios(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``q = [G, c, i]`` at ``p`` and its Jacobian ``dq/dp`` (3 x 3)."""
+    def _ratios(self, p: np.ndarray) -> tuple[np.ndarray, float, float]:
+        """``q = [G, c, i]`` at ``p``, with h_s [m] and K_phi [N m/rad] there."""
         h, k, c, inertia = self._values(p)
         ms = self.base.sprung_mass
-        q = np.array([ms * h / k, c / k, (inertia - ms * h * self.lever_arm) / k])
+        return np.array([ms * h / k, c / k, (inertia - ms * h * self.lever_arm) / k]), h, k
+
+    def ratios(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``q = [G, c, i]`` at ``p`` and its Jacobian ``dq/dp`` (3 x 3)."""
+        q, h, k = self._ratios(p)
+        ms = self.base.sprung_mass
         jac = np.array([[q[0], -q[0], 0.0],
                         [0.0, -q[1], q[1]],
                         [(2.0 * ms * h * h - ms * h * self.lever_arm) / k, -q[2], 0.0]])
@@ -149,7 +155,7 @@ class RollAdaptation:
 
         Only the part of the learned change that the data show: :meth:`significant_p`.
         """
-        h, k, c, i = self._values(self.significant_p)
+        h, k, c, i = self._significant
         return self.base.with_values(roll_moment_arm=h, roll_stiffness=k, roll_damping=c,
                                      roll_inertia=i)
 
@@ -202,10 +208,8 @@ class RollAdaptation:
         (vehicle frame, raw), speed [m/s] and the filter's LTR.
         """
         bp = self.signals.step(self.config, dt, roll_rate, lateral_accel, yaw_rate, speed, ltr)
-        self._since_sample += dt
-        if self._since_sample + 1e-9 < self.config.sample_period:
+        if bp is None:  # between sample instants
             return False
-        self._since_sample = 0.0
         sample = self._sample(bp)
         if not self.signals.excited:
             if self.signals.eligible:
@@ -218,8 +222,18 @@ class RollAdaptation:
         self._accumulate(*sample)
         self._solve()
         self._test_configured()
+        self._summarise()
         self.updates += 1
         return True
+
+    def _summarise(self) -> None:
+        """Compute the outputs of ``p``, ``P`` and :attr:`rejected` (read on every step)."""
+        h, k, _, _ = self._values(self.p)
+        moment = self.base.sprung_mass * h
+        stiff = k - moment * GRAVITY
+        jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
+        self._log_gradient_std = math.sqrt(max(float(jac @ self.P @ jac), 0.0))
+        self._significant = self._values(self.significant_p)
 
     def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:
         """One regression sample ``(row, phi_bp)`` (``bp`` rows/columns as ``BandPass.step``)."""
@@ -268,7 +282,7 @@ class RollAdaptation:
             resid = self._yy - 2.0 * float(self._xy[:3] @ q) + float(q @ self._xx[:3, :3] @ q)
             self.residual_std = math.sqrt(max(resid, 0.0) / max(self._count, 1.0))
             scale = independent / self._noise_var()
-            info = np.diag(self._prior_info) + scale * jac.T @ a @ jac
+            info = self._prior_matrix + scale * jac.T @ a @ jac
             grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
             step, cost = np.linalg.solve(info, grad), self._cost(p, a, b, scale)
             for _ in range(self._HALVINGS):
@@ -282,13 +296,13 @@ class RollAdaptation:
 
     def _cost(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float) -> float:
         """Negative log posterior of ``p`` (up to a constant), see :meth:`_solve`."""
-        q, _ = self.ratios(p)
+        q = self._ratios(p)[0]
         return 0.5 * float(self._prior_info @ (p * p)) + 0.5 * scale * float(q @ a @ q
                                                                             - 2.0 * b @ q)
 
     def _project(self, p: np.ndarray) -> np.ndarray:
         """``p`` within the bounds and statically stable (``K_phi >= MIN_STABILITY m_s g h_s``)."""
-        p = np.clip(p, self._lower, self._upper)
+        p = np.minimum(np.maximum(p, self._lower), self._upper)
         h, k, _, _ = self._values(p)
         floor = MIN_STABILITY * self.base.sprung_mass * GRAVITY * h
         if k < floor:
@@ -304,11 +318,7 @@ class RollAdaptation:
     @property
     def log_gradient_std(self) -> float:
         """Standard deviation of ``ln`` of the roll gradient per lateral acceleration."""
-        h, k, _, _ = self._values(self.p)
-        moment = self.base.sprung_mass * h
-        stiff = k - moment * GRAVITY
-        jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
-        return math.sqrt(max(float(jac @ self.P @ jac), 0.0))
+        return self._log_gradient_std
 
     @property
     def roll_moment_std(self) -> float:
@@ -324,7 +334,7 @@ class RollAdaptation:
         """
         if not self.rejected:
             return 0.0
-        return self.base.sprung_mass * self._values(self.p)[0] * self.log_gradient_std
+        return self.base.sprung_mass * self._significant[0] * self.log_gradient_std
 
     @property
     def settled(self) -> bool:
@@ -334,7 +344,7 @@ class RollAdaptation:
     @property
     def roll_moment_arm(self) -> float:
         """Learned h_s [m] (fed back: :meth:`significant_p`)."""
-        return self._values(self.significant_p)[0]
+        return self._significant[0]
 
     @property
     def roll_moment_arm_std(self) -> float:
@@ -344,7 +354,7 @@ class RollAdaptation:
     @property
     def roll_stiffness(self) -> float:
         """Learned K_phi [N m/rad] (fed back: :meth:`significant_p`)."""
-        return self._values(self.significant_p)[1]
+        return self._significant[1]
 
     @property
     def roll_gradient(self) -> float:
