@@ -188,7 +188,8 @@ class InputHealth:
 
     ``last_drop`` says why the latest dropped sample was dropped (with its value), stamped
     ``last_drop_stamp`` [s]. For the IMU also: ``period`` [s], the observed sample period,
-    ``missing``, samples missing from the stamps (gaps of more than 1.5 periods), and
+    ``missing``, samples missing from the stamps (gaps of more than 1.5 periods, up to
+    ``max_gap``: a longer one is an outage, a "gap" reset), and
     ``ahead`` [s], how far the newest stamp was ahead of the receive time (when given).
     """
 
@@ -208,13 +209,15 @@ class InputHealth:
         self.dropped[key] += 1
         self.last_drop, self.last_drop_stamp = detail or key, t
 
-    def observe_step(self, dt: float) -> None:
+    def observe_step(self, dt: float, max_gap: float = math.inf) -> None:
         """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples.
 
         Gaps count as missing samples once a regular step follows; :data:`_RATE_CHANGE` gaps
         in a row are a lower rate instead (the period is re-seeded, nothing counted). Stamps
         whose regular steps jitter by more than :data:`_MAX_JITTER` of the period (stamped on
         receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then.
+        A step longer than ``max_gap`` [s] is an outage of the stream (the filter
+        re-initialises, a "gap" reset), not samples lost from it: it counts none.
         """
         period = self.period
         if not math.isfinite(period):
@@ -228,7 +231,8 @@ class InputHealth:
         elif self._gaps[0] + 1 >= _RATE_CHANGE:
             self.period, self._gaps = dt, (0, 0)
         else:
-            self._gaps = (self._gaps[0] + 1, self._gaps[1] + round(dt / period) - 1)
+            lost = round(dt / period) - 1 if dt <= max_gap else 0
+            self._gaps = (self._gaps[0] + 1, self._gaps[1] + lost)
 
 
 @dataclass
@@ -471,7 +475,7 @@ class RollPipeline:
                 health.drop("duplicate" if dt == 0.0 else "out-of-order", t)
                 return None
         elif dt > 0.0:
-            health.observe_step(dt)
+            health.observe_step(dt, self.inputs.max_gap)
             if dt > self.inputs.max_gap:
                 self.reset("gap")
         self.sample_dropped = False

@@ -221,18 +221,18 @@ class RollAdaptation:
             self._accumulate(*self._onset.popleft())
         self._accumulate(*sample)
         self._solve()
-        self._test_configured()
         self._summarise()
         self.updates += 1
         return True
 
     def _summarise(self) -> None:
-        """Compute the outputs of ``p``, ``P`` and :attr:`rejected` (read on every step)."""
+        """Test the configured gradient at the new ``p``, ``P``; the outputs read every step."""
         h, k, _, _ = self._values(self.p)
         moment = self.base.sprung_mass * h
         stiff = k - moment * GRAVITY
         jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
         self._log_gradient_std = math.sqrt(max(float(jac @ self.P @ jac), 0.0))
+        self._test_configured()
         self._significant = self._values(self.significant_p)
 
     def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:

@@ -234,6 +234,23 @@ def test_missing_imu_samples_are_counted_from_the_stamps():
     assert health.period == pytest.approx(0.01, rel=0.01)
 
 
+def test_an_imu_outage_beyond_max_gap_is_a_gap_reset_not_missing_samples():
+    """A pause of the stream longer than ``max_gap`` re-initialises the filter (reset "gap");
+    it is not counted as the 2000 samples a 1 kHz IMU would have sent in it."""
+    p = RollPipeline(LOADED)
+    for t in (0.001 * i for i in range(500)):
+        p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    for t in (2.5 + 0.001 * i for i in range(500)):  # a 2 s pause (max_gap 0.5 s)
+        p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    health = p.health["imu"]
+    assert p.resets["gap"] == 1
+    assert health.missing == 0
+    assert health.period == pytest.approx(0.001, rel=0.01)
+    p.on_imu(2.5 + 0.001 * 501, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))  # one sample lost: counted
+    p.on_imu(2.5 + 0.001 * 502, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    assert health.missing == 1
+
+
 def test_filter_rate_averages_a_fast_imu():
     """500 Hz (the plant's 2 ms step allows no 1 kHz) averaged to 100 Hz filter steps."""
     sim = _sim("lane_change_80", imu_rate=500.0)
