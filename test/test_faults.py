@@ -235,8 +235,11 @@ def test_missing_imu_samples_are_counted_from_the_stamps():
 
 
 def test_an_imu_outage_beyond_max_gap_is_a_gap_reset_not_missing_samples():
-    """A pause of the stream longer than ``max_gap`` re-initialises the filter (reset "gap");
-    it is not counted as the 2000 samples a 1 kHz IMU would have sent in it."""
+    """A pause of the stream longer than ``max_gap`` is a gap reset, not missing samples.
+
+    The filter re-initialises (reset "gap"); the 2000 samples a 1 kHz IMU would have sent in
+    the pause are not counted as missing, a sample lost after it is.
+    """
     p = RollPipeline(LOADED)
     for t in (0.001 * i for i in range(500)):
         p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
