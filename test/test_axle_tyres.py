@@ -25,7 +25,7 @@ def _steady_state() -> np.ndarray:
 
 
 def _null_direction(split: AxleSplit) -> np.ndarray:
-    """A side slip change with the disturbances that keep both axle forces (unobservable)."""
+    """Return the unobservable side slip change (with disturbances keeping both axle forces)."""
     d = np.linalg.solve(split.split, [split.kf, split.kr])
     return np.array([1.0, 0.0, 0.0, 0.0, *d])
 
