@@ -170,8 +170,7 @@ def graph(ros2, tmp_path_factory):
             results = {("get", k): f.result() for k, f in up.items()}
             jobs = {("dump", k): pool.submit(_run, ros2, "param", "dump", *CLI, NODES[k])
                     for k in procs}
-            jobs.update({("info", k): pool.submit(_run, ros2, "node", "info", *CLI, NODES[k])
-                         for k in procs})
+            jobs.update({("info", k): pool.submit(_node_info, ros2, NODES[k]) for k in procs})
             jobs["set"] = pool.submit(_param_set_then_get, ros2, NODES["run"],
                                       "filter.min_speed", "100.0")
             results.update({key: f.result() for key, f in jobs.items()})
@@ -180,6 +179,19 @@ def graph(ros2, tmp_path_factory):
     finally:
         for proc in procs.values():
             proc.stop()
+
+
+def _node_info(ros2, node, attempts=3):
+    """``ros2 node info node``, asked again while the graph does not list the node yet.
+
+    The node answers parameter services before every CLI's discovery has seen its endpoints
+    (a 2-core machine under load): "Unable to find node" is then a timing, not a failure.
+    """
+    for _ in range(attempts):
+        info = _run(ros2, "node", "info", *CLI, node)
+        if info.returncode == 0 or "Unable to find node" not in info.stdout + info.stderr:
+            return info
+    return info
 
 
 def _subscriptions(info: subprocess.CompletedProcess) -> set[str]:
