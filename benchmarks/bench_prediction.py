@@ -62,6 +62,8 @@ from roll_predictor.warning import CRITICAL, WarningConfig, runs
 
 LIMIT = 0.9
 FRICTION = ("brush", "anchored")
+#: The loaded fishhook sweep: amplitudes as multiples of the smallest that lifts a wheel.
+LIFT_FACTORS = (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)
 
 
 def timing(repeats: int = 5000) -> None:
@@ -171,7 +173,7 @@ def sweep(seen: "Seen | None" = None) -> None:
                 lead_row(name, math.radians(deg), speed, seen)
             continue
         print(f"  {name}: smallest lifting amplitude {math.degrees(smallest):.2f} deg")
-        for factor in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5):
+        for factor in LIFT_FACTORS:
             lead_row(name, smallest * factor, speed, seen)
 
 
@@ -457,7 +459,7 @@ def critical_runs(workers: int) -> None:
     """Print the critical raise spells on the loaded lane changes and fishhook sweep."""
     lift = smallest_lift_amplitude(PRESETS["paper_loaded"], 65.0 * KMH)
     jobs = [(f"fishhook {f:.2f} x lift nominal", ("fishhook", (lift * f, 65.0 * KMH, "fh")),
-             {}, {}) for f in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)]
+             {}, {}) for f in LIFT_FACTORS]
     for name, factors, changes in (("nominal", {}, {}),) + MISMATCH:
         jobs += [(f"{sc} {name}", (sc, ()), factors, changes)
                  for sc in ("lane_change_80", "lane_change_120")]
@@ -505,7 +507,7 @@ def faithful(period: float, workers: int) -> None:
     """
     lift = smallest_lift_amplitude(PRESETS["paper_loaded"], 65.0 * KMH)
     jobs = [(f"fishhook {f:.2f} x lift", ("fishhook", (lift * f, 65.0 * KMH, "fh")), period)
-            for f in (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)]
+            for f in LIFT_FACTORS]
     jobs += [(name, spec, period) for name, spec in (
         ("lane_change_80", ("lane_change_80", ())), ("lane_change_120", ("lane_change_120", ())),
         ("double_lane_change 80", ("double_lane_change", (80.0 * KMH,))))]

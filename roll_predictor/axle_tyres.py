@@ -93,7 +93,7 @@ class Axle:
     stiffness: float
     grip: float
     scale: float
-    offset: float = 0.0
+    offset: float
 
 
 def learn_axles(alpha: np.ndarray, force: np.ndarray, force_var: np.ndarray,
