@@ -691,6 +691,11 @@ class RollEstimator:
         return self.P[:4, :4].copy()
 
     @property
+    def bank(self) -> tuple[float, float, float]:
+        """Road bank theta [rad], its variance and its covariance with the roll phi [rad²]."""
+        return float(self.x[BANK]), float(self.P[BANK, BANK]), float(self.P[PHI, BANK])
+
+    @property
     def accel_bias(self) -> float:
         """The lateral accelerometer bias state b_ay [m/s²]."""
         return float(self.x[BIAS_AY])

@@ -34,6 +34,16 @@ ROLL_MOMENT_ARM_FIELDS: tuple[str, ...] = (
     "stamp", "roll_moment_arm", "roll_moment_arm_std", "load_fraction", "load_fraction_std")
 ROLL_MOMENT_ARM_LABEL = ",".join(ROLL_MOMENT_ARM_FIELDS)
 
+#: Fields of ``~/roll`` (Float64MultiArray, one message per active step, with ``~/state``),
+#: in order; also ``layout.dim[0].label``. Radians and rad²; ``roll`` is the body roll on the
+#: suspension relative to the road (what drives the load transfer), ``bank`` the road bank
+#: (> 0 left side up), ``roll_gravity = roll + bank`` the roll relative to the gravity-aligned
+#: frame (an INS's roll; the orientation of ``~/state``), each with its variance.
+ROLL_FIELDS: tuple[str, ...] = (
+    "stamp", "roll", "roll_variance", "bank", "bank_variance", "roll_gravity",
+    "roll_gravity_variance")
+ROLL_LABEL = ",".join(ROLL_FIELDS)
+
 #: Parent frame of ``~/state`` (the twist and roll are given in ``child_frame_id``).
 _VX, _VY, _VZ, _WX, _WY, _WZ = range(6)
 _BETA, _R, _PHI_DOT, _PHI = range(4)
@@ -132,10 +142,10 @@ def twist_covariance(state: np.ndarray, cov: np.ndarray, speed: float) -> np.nda
     return out
 
 
-def pose_covariance(cov: np.ndarray) -> np.ndarray:
-    """6x6 pose covariance: roll variance from the filter, the rest unknown."""
+def pose_covariance(roll_variance: float) -> np.ndarray:
+    """6x6 pose covariance: the (gravity-referenced) roll variance [rad²], the rest unknown."""
     out = unknown_covariance()
-    out[3, 3] = cov[_PHI, _PHI]
+    out[3, 3] = roll_variance
     return out
 
 
@@ -145,7 +155,8 @@ class StateFields:
 
     ``speed = V`` [m/s] (``twist.linear.x``), ``lateral_velocity = V tan(beta)`` [m/s]
     (``twist.linear.y``), ``roll_rate`` and ``yaw_rate`` [rad/s] (``twist.angular.x/z``),
-    ``quaternion`` (x, y, z, w) of the roll ``phi`` (``pose.pose.orientation``).
+    ``quaternion`` (x, y, z, w) of the roll relative to the gravity-aligned frame, body roll
+    plus road bank (``pose.pose.orientation``, as an INS gives the attitude's roll).
     """
 
     speed: float
@@ -157,17 +168,30 @@ class StateFields:
     @classmethod
     def of(cls, result: Estimate) -> StateFields:
         """Return the fields of an (active) step's estimate."""
-        beta, r, phi_dot, phi = (float(v) for v in result.state)
+        beta, r, phi_dot, _ = (float(v) for v in result.state)
         speed = float(result.speed)
-        return cls(speed, speed * math.tan(beta), phi_dot, r, roll_quaternion(phi))
+        return cls(speed, speed * math.tan(beta), phi_dot, r,
+                   roll_quaternion(result.roll_gravity))
 
     def decoded(self) -> dict[str, float]:
-        """``beta, r, phi_dot, phi`` and ``speed`` as a reader of ``~/state`` recovers them."""
+        """``beta, r, phi_dot, roll_gravity`` and ``speed`` as a reader of ``~/state`` gets them."""
         qx, _, _, qw = self.quaternion
         speed = self.speed
         return {"beta": math.atan2(self.lateral_velocity, speed) if speed else 0.0,
                 "r": self.yaw_rate, "phi_dot": self.roll_rate,
-                "phi": 2.0 * math.atan2(qx, qw), "speed": speed}
+                "roll_gravity": 2.0 * math.atan2(qx, qw), "speed": speed}
+
+
+def roll_values(result: Estimate) -> list[float]:
+    """Values of :data:`ROLL_FIELDS` of an (active) step's estimate."""
+    return [float(result.t), float(result.state[_PHI]), float(result.covariance[_PHI, _PHI]),
+            float(result.bank), float(result.bank_var), float(result.roll_gravity),
+            float(result.roll_gravity_var)]
+
+
+def parse_roll(msg: Any) -> dict[str, float]:
+    """Inverse of :func:`roll_message`: ``{field: value}`` using the layout label."""
+    return _parse_labelled(msg, ROLL_FIELDS)
 
 
 def prediction_values(result: StepResult) -> list[float]:
@@ -206,7 +230,7 @@ def parse_roll_moment_arm(msg: Any) -> dict[str, float]:
 
 
 def state_from_message(msg: Any) -> Mapping[str, float]:
-    """``beta, r, phi_dot, phi`` and ``speed`` back from ``~/state`` (for tests and tools)."""
+    """``beta, r, phi_dot, roll_gravity`` and ``speed`` back from ``~/state`` (tests, tools)."""
     q = msg.pose.pose.orientation
     tw = msg.twist.twist
     return StateFields(tw.linear.x, tw.linear.y, tw.angular.x, tw.angular.z,

@@ -28,7 +28,7 @@ _ORDER = {"steering": 0, "speed": 1, "imu": 2}
 
 _FIELDS = ("beta", "r", "phi_dot", "phi", "phi_std", "ay", "ltr", "ltr_std", "ltr_peak",
            "t_peak", "time_to_rollover", "exceedance_probability", "ltr_ahead", "speed",
-           "delta", "nis", "accel_bias", "model_blend")
+           "delta", "nis", "accel_bias", "model_blend", "bank", "roll_gravity")
 
 
 def events(result: Any) -> Iterator[tuple[float, str, Any]]:
@@ -83,7 +83,8 @@ def run_core(result: Any, vehicle: VehicleParams,
         Arrays, one entry per filter step (IMU sample not dropped), at ``t`` [s]: ``active``
         (bool), the estimate ``beta``, ``r``, ``phi_dot``, ``phi``, ``phi_std``, ``ay`` and the
         lateral accelerometer bias state ``accel_bias`` [m/s²], the share ``model_blend`` of
-        the 3-DOF model (0: kinematic low-speed model); the
+        the 3-DOF model (0: kinematic low-speed model), the road bank ``bank`` and the
+        gravity-referenced roll ``roll_gravity = phi + bank`` [rad]; the
         prediction ``ltr``, ``ltr_std`` (now), ``ltr_peak``, ``t_peak``, ``time_to_rollover``
         (nan: no crossing), ``exceedance_probability``, ``ltr_ahead`` (predicted mean LTR
         :data:`AHEAD` s ahead); the held inputs ``speed``, ``delta``; ``nis``; ``level``
@@ -128,6 +129,7 @@ def _record(out: dict[str, np.ndarray], i: int, step: StepResult) -> None:
     out["phi_std"][i] = math.sqrt(max(step.covariance[3, 3], 0.0))
     out["ay"][i], out["nis"][i] = step.ay, step.nis
     out["accel_bias"][i], out["model_blend"][i] = step.accel_bias, step.model_blend
+    out["bank"][i], out["roll_gravity"][i] = step.bank, step.roll_gravity
     if pred is None:  # active below the prediction's minimum speed
         return
     out["ltr"][i], out["ltr_std"][i] = pred.ltr_now, pred.ltr_now_std

@@ -131,9 +131,13 @@ class Estimate:
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
     ``accel_bias`` [m/s²] is the filter's lateral accelerometer bias state and ``model_blend``
     the share of the 3-DOF model in the step's model (1 above ``filter.min_speed``, 0 in the
-    kinematic low-speed model; both NaN while inactive). ``record`` is the step's filter input
-    ``(dt, speed, steer, channels, channel stds)`` that :meth:`RollPipeline.finish` gives to
-    the learner.
+    kinematic low-speed model; both NaN while inactive). ``bank`` [rad] is the road bank state
+    (> 0 left side up, the same sense as the roll), ``bank_var`` its variance and
+    ``roll_bank_cov`` its covariance with the roll ``state[3]`` [rad²]: ``state[3]`` is the body
+    roll on the suspension relative to the road, :attr:`roll_gravity` the attitude's roll
+    relative to the gravity-aligned frame (body roll plus bank: what an INS shows).
+    ``record`` is the step's filter input ``(dt, speed, steer, channels, channel stds)`` that
+    :meth:`RollPipeline.finish` gives to the learner.
     """
 
     t: float
@@ -149,8 +153,21 @@ class Estimate:
     steer: float
     accel_bias: float = math.nan
     model_blend: float = math.nan
+    bank: float = math.nan
+    bank_var: float = math.nan
+    roll_bank_cov: float = math.nan
     record: Step = field(default=(math.nan, math.nan, math.nan, {}, None), repr=False,
                          compare=False)
+
+    @property
+    def roll_gravity(self) -> float:
+        """Roll [rad] relative to the gravity-aligned frame: body roll plus road bank."""
+        return float(self.state[3]) + self.bank
+
+    @property
+    def roll_gravity_var(self) -> float:
+        """Variance [rad²] of :attr:`roll_gravity` (with the roll-bank covariance)."""
+        return float(self.covariance[3, 3]) + self.bank_var + 2.0 * self.roll_bank_cov
 
 
 @dataclass(frozen=True)
@@ -759,31 +776,38 @@ class RollPipeline:
         if not active:
             return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
                             math.nan, math.nan, (), (), speed, steer, record=record)
-        x, p, ay, ay_var, bias = self._published()
+        x, p, ay, ay_var, bias, bank = self._published()
         return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
-                        report.rejected, speed, steer, bias, self.model_blend, record)
+                        report.rejected, speed, steer, bias, self.model_blend, *bank, record)
 
-    def _published(self) -> tuple[np.ndarray, np.ndarray, float, float, float]:
-        """State, covariance, a_y and its variance, accelerometer bias of the estimate.
+    def _published(self) -> tuple[np.ndarray, np.ndarray, float, float, float,
+                                  tuple[float, float, float]]:
+        """State, covariance, a_y and its variance, accelerometer bias, bank of the estimate.
 
         The mixture of the 3-DOF and the kinematic filter with the share ``model_blend``:
         mean ``w x_d + (1 - w) x_k``, covariance ``w P_d + (1 - w) P_k`` plus the spread of
-        the two means ``w (1 - w) (x_d - x_k)(x_d - x_k)'``.
+        the two means ``w (1 - w) (x_d - x_k)(x_d - x_k)'`` (likewise for the bank, its variance
+        and its covariance with the roll). ``bank`` is ``(theta, var, cov(phi, theta))``.
         """
         w = self.model_blend
         parts = [(share, est) for share, est in ((w, self.estimator), (1.0 - w, self.kinematic))
                  if share > 0.0]
         if len(parts) == 1:
             est = parts[0][1]
-            return (est.state, est.covariance, *est.lateral_acceleration(), est.accel_bias)
+            return (est.state, est.covariance, *est.lateral_acceleration(), est.accel_bias,
+                    est.bank)
         (wd, dyn), (wk, kin) = parts
         xd, xk = dyn.state, kin.state
         diff = xd - xk
         p = wd * dyn.covariance + wk * kin.covariance + wd * wk * np.outer(diff, diff)
         (ay_d, var_d), (ay_k, var_k) = dyn.lateral_acceleration(), kin.lateral_acceleration()
         ay_var = wd * var_d + wk * var_k + wd * wk * (ay_d - ay_k) ** 2
+        (bd, bvd, cd), (bk, bvk, ck) = dyn.bank, kin.bank
+        spread = wd * wk * (bd - bk)
+        bank = (wd * bd + wk * bk, wd * bvd + wk * bvk + spread * (bd - bk),
+                wd * cd + wk * ck + spread * diff[3])
         return (wd * xd + wk * xk, p, wd * ay_d + wk * ay_k, ay_var,
-                wd * dyn.accel_bias + wk * kin.accel_bias)
+                wd * dyn.accel_bias + wk * kin.accel_bias, bank)
 
 
 def _rebuilt(old: RollEstimator, new: RollEstimator) -> RollEstimator:

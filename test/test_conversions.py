@@ -27,7 +27,8 @@ def _result(active=True, ttr=1.25):
                       roll_mean=np.zeros(2), roll_std=np.zeros(2), steer=np.zeros(2))
     return StepResult(t=12.5, active=active, state=state, covariance=cov, ay=2.5, ay_var=0.01,
                       ltr=0.4, prediction=pred if active else None, warning_level=1,
-                      nis=1.0, accepted=("yaw_rate",), rejected=(), speed=20.0, steer=0.02)
+                      nis=1.0, accepted=("yaw_rate",), rejected=(), speed=20.0, steer=0.02,
+                      bank=0.02, bank_var=4e-4, roll_bank_cov=-2e-4)
 
 
 def test_stamps_round_trip():
@@ -82,6 +83,16 @@ def test_joint_state_lookup():
         cv.joint_position(JointState(name=["steering"], position=[]), "steering")
 
 
+def test_roll_message_names_body_roll_bank_and_gravity_roll():
+    msg = cv.roll_message(_result())
+    assert msg.layout.dim[0].label == cv.ROLL_LABEL == (
+        "stamp,roll,roll_variance,bank,bank_variance,roll_gravity,roll_gravity_variance")
+    got = cv.parse_roll(msg)
+    assert got == pytest.approx({"stamp": 12.5, "roll": 0.03, "roll_variance": 1.6e-3,
+                                 "bank": 0.02, "bank_variance": 4e-4, "roll_gravity": 0.05,
+                                 "roll_gravity_variance": 1.6e-3})
+
+
 def test_speed_messages():
     odom = Odometry()
     odom.twist.twist.linear.x = 22.0
@@ -97,11 +108,14 @@ def test_state_message_round_trip_and_covariance():
     assert msg.header.frame_id == "odom" and msg.child_frame_id == "base_link"
     assert msg.header.stamp == stamp
     back = cv.state_from_message(msg)
-    assert [back[k] for k in ("beta", "r", "phi_dot", "phi")] == pytest.approx(res.state.tolist())
+    assert [back[k] for k in ("beta", "r", "phi_dot")] == pytest.approx(res.state[:3].tolist())
+    # The orientation is the attitude in the gravity-aligned frame: body roll plus bank.
+    assert back["roll_gravity"] == pytest.approx(0.03 + 0.02)
     assert back["speed"] == 20.0
     pose = np.array(msg.pose.covariance).reshape(6, 6)
     twist = np.array(msg.twist.covariance).reshape(6, 6)
-    assert pose[3, 3] == res.covariance[3, 3] and pose[0, 0] == cv.UNKNOWN_VARIANCE
+    assert pose[3, 3] == pytest.approx(1.6e-3 + 4e-4 - 4e-4)
+    assert pose[0, 0] == cv.UNKNOWN_VARIANCE
     gain = 20.0 / math.cos(0.01) ** 2
     assert twist[1, 1] == pytest.approx(gain ** 2 * 1e-4)
     assert twist[1, 5] == pytest.approx(gain * 1e-5)

@@ -53,8 +53,7 @@ def _publish(h, samples):
 
 def _node_steps(h):
     """Step-like records (t, active, state, ltr, warning_level) from the node's messages."""
-    phi = {cv.stamp_seconds(m.header.stamp): cv.state_from_message(m)["phi"]
-           for m in h.out["state"]}
+    phi = {(roll := cv.parse_roll(m))["stamp"]: roll["roll"] for m in h.out["roll"]}
     steps = []
     for msg in h.out["prediction"]:
         p = cv.parse_prediction(msg)

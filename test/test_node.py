@@ -60,10 +60,12 @@ class Harness:
             {"float64": Float64, "odometry": Odometry, "twist_stamped": TwistStamped}[speed],
             "vehicle/speed", QOS)
         self.clock_pub = self.io.create_publisher(Clock, "/clock", QOS)
-        self.out = {name: [] for name in ("state", "accel", "prediction", "warning", "diag")}
+        self.out = {name: [] for name in ("state", "accel", "roll", "prediction", "warning",
+                                          "diag")}
         for name, kind, topic in (
                 ("state", Odometry, "/roll_predictor/state"),
                 ("accel", AccelWithCovarianceStamped, "/roll_predictor/lateral_acceleration"),
+                ("roll", Float64MultiArray, "/roll_predictor/roll"),
                 ("prediction", Float64MultiArray, "/roll_predictor/prediction"),
                 ("warning", UInt8, "/roll_predictor/warning_level"),
                 ("diag", DiagnosticArray, "/diagnostics")):
@@ -71,7 +73,8 @@ class Harness:
         pubs = [self.imu_pub, self.steer_pub, self.speed_pub]
         if sim_time:
             pubs.append(self.clock_pub)
-        node_pubs = [self.node.state_pub, self.node.accel_pub, self.node.prediction_pub,
+        node_pubs = [self.node.state_pub, self.node.accel_pub, self.node.roll_pub,
+                     self.node.prediction_pub,
                      self.node.warning_pub, self.node.diagnostics_pub]
         self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in pubs + node_pubs),
                         what="discovery")
@@ -218,8 +221,8 @@ def assert_same(h, results):
     assert all(r is not None for r in results)
     n_active = sum(r.active for r in results)
     h.spin_until(lambda: len(h.out["warning"]) == len(results)
-                 and len(h.out["state"]) == len(h.out["accel"]) == n_active,
-                 what="the last outputs")
+                 and len(h.out["state"]) == len(h.out["accel"]) == len(h.out["roll"])
+                 == n_active, what="the last outputs")
     assert len(h.out["prediction"]) == len(results)
     active = [r for r in results if r.active]
     assert len(active) > 0.8 * len(results), "the estimate should be active most of the time"
@@ -228,12 +231,21 @@ def assert_same(h, results):
     assert len(h.out["state"]) == len(h.out["accel"]) == len(active)
     for msg, r in zip(h.out["state"], active):
         got = cv.state_from_message(msg)
-        np.testing.assert_allclose([got[k] for k in ("beta", "r", "phi_dot", "phi")], r.state,
+        np.testing.assert_allclose([got[k] for k in ("beta", "r", "phi_dot")], r.state[:3],
                                    rtol=1e-9, atol=1e-12)
+        # The orientation is the gravity-referenced roll (body roll plus bank, as an INS).
+        assert got["roll_gravity"] == pytest.approx(r.state[3] + r.bank, rel=1e-9, abs=1e-12)
         assert cv.stamp_seconds(msg.header.stamp) == pytest.approx(r.t, abs=1e-9)
         assert msg.child_frame_id == "base_link" and msg.header.frame_id == "odom"
     for msg, r in zip(h.out["accel"], active):
         assert msg.accel.accel.linear.y == r.ay
+    for msg, r in zip(h.out["roll"], active):
+        assert msg.layout.dim[0].label == cv.ROLL_LABEL
+        got = cv.parse_roll(msg)
+        assert got["stamp"] == r.t and got["roll"] == r.state[3] and got["bank"] == r.bank
+        assert got["roll_gravity"] == r.roll_gravity
+        assert got["roll_variance"] == r.covariance[3, 3] and got["bank_variance"] == r.bank_var
+        assert got["roll_gravity_variance"] == r.roll_gravity_var > 0.0
     assert [m.data for m in h.out["warning"]] == [r.warning_level for r in results]
 
 
@@ -489,7 +501,7 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     d = h.diagnostics()
     _assert_all_ok(d)
     state = cv.state_from_message(h.out["state"][-1])
-    assert abs(state["phi"]) < 0.01 and abs(state["r"]) < 0.01
+    assert abs(state["roll_gravity"]) < 0.01 and abs(state["r"]) < 0.01
     values = {kv.key: kv.value for kv in d["imu input"].values}
     assert float(values["rate [Hz]"]) == pytest.approx(100.0, rel=0.05)
 

@@ -70,13 +70,24 @@ def test_rows_table_is_what_the_csv_reads_back(node_rows, tmp_path):
 
 def test_csv_roll_moment_arm_columns(node_rows):
     assert csvout.COLUMNS[:10] == tuple(HEADER.split(","))
-    assert csvout.COLUMNS[-2:] == ("roll_moment_arm", "roll_moment_arm_std")
+    assert csvout.COLUMNS[-4:] == ("roll_moment_arm", "roll_moment_arm_std", "roll_gravity",
+                                   "bank")
     table = np.array(node_rows)
     arm = table[:, csvout.COLUMNS.index("roll_moment_arm")]
     # learning is on by default; the bag's truck is the configured one, so the configured h_s
     # is kept throughout, with the learner's uncertainty about it
     assert np.all(arm == PRESETS["paper_loaded"].roll_moment_arm)
     assert np.all(table[:, csvout.COLUMNS.index("roll_moment_arm_std")] > 0.0)
+
+
+def test_csv_roll_gravity_is_body_roll_plus_bank(node_rows):
+    rows = csvout.rows_table(node_rows)
+    active = rows["active"] == 1
+    assert active.mean() > 0.8
+    np.testing.assert_allclose(rows["roll_gravity"][active],
+                               rows["roll"][active] + rows["bank"][active], atol=1e-15)
+    assert np.isnan(rows["roll_gravity"][~active]).all() and np.isnan(rows["bank"][~active]).all()
+    assert np.ptp(rows["bank"][active]) > 0.0  # the filter's bank state, not a constant
 
 
 def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):

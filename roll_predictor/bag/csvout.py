@@ -6,7 +6,11 @@ and are empty on inactive steps; ``ltr`` ... ``active`` come from ``~/prediction
 NaN: no estimate, or no crossing of the limit within the horizon for ``time_to_rollover``).
 ``roll_moment_arm`` and ``roll_moment_arm_std`` [m] come from ``~/roll_moment_arm`` with
 ``load_estimation.enabled`` (the online estimate of h_s); when it is disabled the column holds
-the configured vehicle's ``roll_moment_arm`` and the std column is empty.
+the configured vehicle's ``roll_moment_arm`` and the std column is empty. ``roll`` is the body
+roll on the suspension relative to the road (what drives the load transfer), ``bank`` the road
+bank (> 0 left side up) and ``roll_gravity = roll + bank`` the roll relative to the
+gravity-aligned frame (what an INS shows), all from ``~/roll`` (the same sign convention;
+``roll_gravity`` is also the orientation of ``~/state``), empty on inactive steps.
 """
 
 from __future__ import annotations
@@ -23,7 +27,8 @@ REQUIRED_COLUMNS: tuple[str, ...] = ("t", "beta", "yaw_rate", "roll_rate", "roll
                                      "ltr_peak_predicted", "time_to_rollover", "warning_level")
 #: Extra columns after the required ones.
 EXTRA_COLUMNS: tuple[str, ...] = ("t_peak", "exceedance_probability", "active", "speed",
-                                  "roll_moment_arm", "roll_moment_arm_std")
+                                  "roll_moment_arm", "roll_moment_arm_std", "roll_gravity",
+                                  "bank")
 COLUMNS = REQUIRED_COLUMNS + EXTRA_COLUMNS
 
 #: Integer columns (written without a decimal point).
@@ -33,26 +38,27 @@ Row = tuple[float, ...]
 
 
 def make_row(prediction: Mapping[str, float], state: Mapping[str, float] | None,
-             ay: float | None, roll_moment_arm: tuple[float, float] = (math.nan, math.nan)
-             ) -> Row:
+             ay: float | None, roll_moment_arm: tuple[float, float] = (math.nan, math.nan),
+             roll: Mapping[str, float] | None = None) -> Row:
     """One CSV row from one step's outputs.
 
     Args:
         prediction: ``~/prediction`` fields (``roll_predictor.ros.conversions.parse_prediction``).
-        state: ``beta, r, phi_dot, phi, speed`` of ``~/state`` (``state_from_message``), None
-            on an inactive step.
+        state: ``beta, r, phi_dot, speed`` of ``~/state`` (``state_from_message``), None on an
+            inactive step.
         ay: ``accel.linear.y`` of ``~/lateral_acceleration`` [m/s²], None when inactive.
         roll_moment_arm: ``(h_s, std)`` [m]: of ``~/roll_moment_arm`` with load estimation,
             else the configured h_s and NaN (:func:`roll_moment_arm_cells`).
+        roll: ``roll, bank, roll_gravity`` of ``~/roll`` (``parse_roll``), None when inactive.
     """
     nan = math.nan
-    s = state or {}
+    s, b = state or {}, roll or {}
     return (prediction["stamp"], s.get("beta", nan), s.get("r", nan), s.get("phi_dot", nan),
-            s.get("phi", nan), nan if ay is None else ay, prediction["ltr"],
+            b.get("roll", nan), nan if ay is None else ay, prediction["ltr"],
             prediction["ltr_peak_predicted"], prediction["time_to_rollover"],
             prediction["warning_level"], prediction["t_peak"],
             prediction["exceedance_probability"], prediction["active"], s.get("speed", nan),
-            *roll_moment_arm)
+            *roll_moment_arm, b.get("roll_gravity", nan), b.get("bank", nan))
 
 
 def roll_moment_arm_cells(message: Mapping[str, float] | None, configured: float

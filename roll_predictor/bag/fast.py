@@ -80,7 +80,9 @@ def step_row(result: StepResult, configured_arm: float, load_estimation: bool) -
     arm = roll_moment_arm_cells(load, configured_arm)
     if not result.active:
         return make_row(prediction, None, None, arm)
-    return make_row(prediction, cv.StateFields.of(result).decoded(), float(result.ay), arm)
+    roll = dict(zip(cv.ROLL_FIELDS, cv.roll_values(result)))
+    return make_row(prediction, cv.StateFields.of(result).decoded(), float(result.ay), arm,
+                    roll)
 
 
 def replay_steps(plan: ReplayPlan, progress: ProgressCallback | None = None

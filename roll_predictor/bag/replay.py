@@ -47,8 +47,8 @@ DISCOVERY_TIMEOUT = 30.0
 #: QoS of the player's publishers and the recorder's subscriptions (reliable, deep).
 QOS = QoSProfile(depth=1000)
 
-_OUTPUTS = ("state_pub", "accel_pub", "prediction_pub", "warning_pub", "diagnostics_pub",
-            "roll_moment_arm_pub")  # the last only with load estimation enabled
+_OUTPUTS = ("state_pub", "accel_pub", "roll_pub", "prediction_pub", "warning_pub",
+            "diagnostics_pub", "roll_moment_arm_pub")  # the last only with load estimation enabled
 
 #: Steps the recorder may lag behind the node (well within the node's output QoS depth).
 MAX_LAG = 20
@@ -88,8 +88,8 @@ class _Recorder:
     #: The configured vehicle's h_s [m]: the CSV's roll_moment_arm without load estimation.
     configured_arm: float = float("nan")
     outputs: dict[str, list] = field(default_factory=lambda: {
-        "state": [], "accel": [], "prediction": [], "warning": [], "diagnostics": [],
-        "roll_moment_arm": []})
+        "state": [], "accel": [], "roll": [], "prediction": [], "warning": [],
+        "diagnostics": [], "roll_moment_arm": []})
     topics: dict[str, tuple[str, str]] = field(default_factory=dict)
 
     def subscribe(self, name: str, msg_class: type, topic: str) -> None:
@@ -101,7 +101,8 @@ class _Recorder:
         out = self.outputs
         arms = steps - len(out["roll_moment_arm"]) if "roll_moment_arm" in self.topics else 0
         return max(steps - len(out["prediction"]), steps - len(out["warning"]),
-                   active - len(out["state"]), active - len(out["accel"]), arms)
+                   active - len(out["state"]), active - len(out["accel"]),
+                   active - len(out["roll"]), arms)
 
     def rows(self) -> list[Row]:
         """Join the outputs step by step (the k-th active step has the k-th state).
@@ -109,6 +110,7 @@ class _Recorder:
         ``~/roll_moment_arm``, when published, has one message per step like ``~/prediction``.
         """
         states, accels = iter(self.outputs["state"]), iter(self.outputs["accel"])
+        rolls = iter(self.outputs["roll"])
         arms = iter(self.outputs["roll_moment_arm"])
         enabled = "roll_moment_arm" in self.topics
         rows = []
@@ -119,7 +121,7 @@ class _Recorder:
             if prediction["active"] == 1.0:
                 state = cv.state_from_message(next(states))
                 rows.append(make_row(prediction, state, next(accels).accel.accel.linear.y,
-                                     arm))
+                                     arm, cv.parse_roll(next(rolls))))
             else:
                 rows.append(make_row(prediction, None, None, arm))
         return rows
@@ -136,8 +138,11 @@ class _Recorder:
         records = []
         for name, messages in out.items():
             for k, msg in enumerate(messages):
-                ns = (step_ns[k] if name in ("prediction", "warning", "roll_moment_arm")
-                      else msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+                if name == "roll":  # active steps only: its own stamp field
+                    ns = int(round(msg.data[0] * 1e9))
+                else:
+                    ns = (step_ns[k] if name in ("prediction", "warning", "roll_moment_arm")
+                          else msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
                 records.append((ns, name, msg))
         records.sort(key=lambda r: r[0])
         for ns, name, msg in records:

@@ -18,6 +18,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8
 from ..message_values import (  # noqa: F401  (re-exported: the node's and tests' one import)
     PREDICTION_FIELDS,
     PREDICTION_LABEL,
+    ROLL_FIELDS,
+    ROLL_LABEL,
     ROLL_MOMENT_ARM_FIELDS,
     ROLL_MOMENT_ARM_LABEL,
     UNKNOWN_VARIANCE,
@@ -29,11 +31,13 @@ from ..message_values import (  # noqa: F401  (re-exported: the node's and tests
     joint_position,
     odometry_speed,
     parse_prediction,
+    parse_roll,
     parse_roll_moment_arm,
     pose_covariance,
     prediction_values,
     roll_moment_arm_values,
     roll_quaternion,
+    roll_values,
     stamp_seconds,
     state_from_message,
     twist_covariance,
@@ -55,8 +59,8 @@ def state_message(result: Estimate, stamp: Any, frame_id: str,
                   odom_frame: str = ODOM_FRAME) -> Odometry:
     """``nav_msgs/Odometry`` of an (active) estimate (:class:`StateFields`).
 
-    ``pose.pose.orientation`` is the roll ``phi`` alone (pitch and yaw unknown, position zero
-    and unknown); the twist, in ``child_frame_id = frame_id``, is ``linear.x = V``,
+    ``pose.pose.orientation`` is the roll relative to the gravity-aligned frame alone (body
+    roll plus road bank; pitch and yaw unknown, position zero and unknown); the twist, in ``child_frame_id = frame_id``, is ``linear.x = V``,
     ``linear.y = V tan(beta)``, ``angular.x = phi_dot``, ``angular.z = r``.
     """
     fields = StateFields.of(result)
@@ -66,7 +70,7 @@ def state_message(result: Estimate, stamp: Any, frame_id: str,
     msg.child_frame_id = frame_id
     q = msg.pose.pose.orientation
     q.x, q.y, q.z, q.w = fields.quaternion
-    msg.pose.covariance = pose_covariance(result.covariance).ravel()
+    msg.pose.covariance = pose_covariance(result.roll_gravity_var).ravel()
     tw = msg.twist.twist
     tw.linear.x = fields.speed
     tw.linear.y = fields.lateral_velocity
@@ -105,6 +109,11 @@ def _labelled_message(label: str, values: list[float]) -> Float64MultiArray:
     msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
     msg.data = values
     return msg
+
+
+def roll_message(result: Estimate) -> Float64MultiArray:
+    """``std_msgs/Float64MultiArray`` of :func:`roll_values` (body roll, bank), labelled."""
+    return _labelled_message(ROLL_LABEL, roll_values(result))
 
 
 def roll_moment_arm_message(result: StepResult) -> Float64MultiArray:

@@ -53,6 +53,8 @@ STEERING_TOPIC = "vehicle/steering_angle"
 SPEED_TOPIC = "vehicle/speed"
 STATE_TOPIC = "~/state"
 ACCEL_TOPIC = "~/lateral_acceleration"
+#: Body roll, road bank and gravity-referenced roll with variances, one per active step.
+ROLL_TOPIC = "~/roll"
 PREDICTION_TOPIC = "~/prediction"
 WARNING_TOPIC = "~/warning_level"
 #: Published only with ``load_estimation.enabled``, one message per filter step.
@@ -119,6 +121,7 @@ class RollPredictorNode(Node):
         self.state_pub = self.create_publisher(Odometry, STATE_TOPIC, OUTPUT_QOS)
         self.accel_pub = self.create_publisher(AccelWithCovarianceStamped, ACCEL_TOPIC,
                                                OUTPUT_QOS)
+        self.roll_pub = self.create_publisher(Float64MultiArray, ROLL_TOPIC, OUTPUT_QOS)
         self.prediction_pub = self.create_publisher(Float64MultiArray, PREDICTION_TOPIC,
                                                     OUTPUT_QOS)
         self.warning_pub = self.create_publisher(UInt8, WARNING_TOPIC, OUTPUT_QOS)
@@ -243,11 +246,12 @@ class RollPredictorNode(Node):
 
     # ------------------------------------------------------------------ outputs
     def publish_estimate(self, result: Estimate, stamp: Any) -> None:
-        """Publish the estimate of a step (state and a_y), when active."""
+        """Publish the estimate of a step (state, a_y, roll and bank), when active."""
         if result.active:
             self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
             self.accel_pub.publish(
                 conversions.lateral_acceleration_message(result, stamp, self.frame_id))
+            self.roll_pub.publish(conversions.roll_message(result))
 
     def publish_step(self, result: StepResult, stamp: Any) -> None:
         """Publish the rest of a finished step: prediction and warning level (always).
