@@ -32,3 +32,8 @@
       delay: 0.2  # [s] CAN wheel speed late against the IMU
     imu:
       lever_arm: 1.4  # [m] IMU in the cab, above the frame's roll axis
+    filter:
+      # the ground is not level where the truck starts (about 1.5 deg); the IMU's accelerometer
+      # zero offset is calibrated to about 5 mg (0.05 m/s^2), the gyros to 0.01 rad/s
+      initial_bank_std: [0.026, 0.0005]  # [rad, rad/s]
+      initial_bias_std: [0.05, 0.01, 0.01]  # [m/s^2, rad/s, rad/s]

@@ -38,6 +38,8 @@ from .adaptation import Adaptation, NoAdaptation, Step, make_adaptation
 from .divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
 from .estimator import MODEL_MODES, EstimatorConfig, RollEstimator, model_blend
 from .horizon_anchor import HorizonAnchor
+from .imu_pitch import ImuPitch, corrected_roll_rate
+from .input_delay import DelayLine
 from .load_estimation import LoadEstimationConfig
 from .plausibility import PlausibilityConfig
 from .prediction import Prediction, PredictionConfig, Predictor
@@ -103,6 +105,18 @@ class InputConfig:
     filter_rate: float = setting(
         "filter steps per second; the IMU samples between two steps are averaged (0: one "
         "filter step per IMU sample)", "Hz", 0.0, 1000.0, name="filter.rate", default=0.0)
+    steering_delay: float = setting(
+        "the steering sample stamped t describes the moment t - delay (CAN latency against the "
+        "IMU's stamps); the filter then runs max(steering.delay, speed.delay) behind the newest "
+        "IMU sample, inputs aligned (docs/estimation.md)", "s", 0.0, 1.0,
+        name="steering.delay", read_only=True, default=0.0)
+    speed_delay: float = setting(
+        "the speed sample stamped t describes the moment t - delay (see steering.delay)", "s",
+        0.0, 1.0, name="speed.delay", read_only=True, default=0.0)
+    pitch_compensation: bool = setting(
+        "remove from the roll gyro the yaw rate a pitched IMU (road grade, mount tilt) mixes "
+        "into it, the pitch from the longitudinal specific force minus dV/dt (docs/estimation.md)",
+        name="imu.pitch_compensation", default=True)
     plausibility: PlausibilityConfig = PlausibilityConfig()
 
     def __post_init__(self) -> None:
@@ -306,6 +320,11 @@ class RollPipeline:
         self._last_imu = math.nan
         self._last_step = math.nan  # time of the last filter step
         self._average = _Average()
+        #: Input delays (:mod:`roll_predictor.input_delay`); None without delays.
+        self.delay_line = _delay_line(inputs)
+        #: Pitch of the IMU above the horizontal (grade and mount tilt, :mod:`.imu_pitch`).
+        self.pitch = ImuPitch()
+        self._lateral_velocity = 0.0  # v_y [m/s] of the latest active estimate
         self.sample_dropped = False  # whether estimate() dropped its sample
         self.last_reset = ""  # why the filter was last reset, with the detail
         # bias state -> (first, last) time of the current episode of divergences implicating it
@@ -384,6 +403,9 @@ class RollPipeline:
         self.kinematic.reset(keep_biases=True)
         self._last_imu = self._last_step = math.nan
         self._average = _Average()
+        if self.delay_line is not None:
+            self.delay_line.clear()
+        self.pitch.reset()
         if now is not None:
             if self._steer.t > now:
                 self._steer, self._steer_rate = _Held(), 0.0
@@ -418,7 +440,17 @@ class RollPipeline:
         return True
 
     def on_steering(self, t: float, raw: float) -> bool:
-        """Steering sample at message time ``t`` [s], raw units; returns whether it was used."""
+        """Steering sample at message time ``t`` [s], raw units; returns whether it was used.
+
+        With input delays the sample is held until the filter reaches the moment it describes
+        (``t - steering.delay``) and True is returned; a drop is then counted in
+        :attr:`health` when it is taken.
+        """
+        if self.delay_line is not None:
+            return self._hold("steering", t, raw)
+        return self._take_steering(t, raw)
+
+    def _take_steering(self, t: float, raw: float) -> bool:
         if not self._accept_held("steering", self._steer, t, raw):
             return False
         delta = (raw - self.inputs.steering_offset) / self.inputs.steering_ratio
@@ -438,7 +470,24 @@ class RollPipeline:
         return True
 
     def on_speed(self, t: float, speed: float) -> bool:
-        """Forward speed sample [m/s] at message time ``t`` [s]; returns whether it was used."""
+        """Forward speed sample [m/s] at message time ``t`` [s]; returns whether it was used.
+
+        With input delays: as :meth:`on_steering` (the moment ``t - speed.delay``).
+        """
+        if self.delay_line is not None:
+            return self._hold("speed", t, speed)
+        return self._take_speed(t, speed)
+
+    def _hold(self, name: str, t: float, value: float) -> bool:
+        """Put a held input's sample into the delay line (a non-finite stamp is dropped)."""
+        if not math.isfinite(t):
+            self.health[name].received += 1
+            self.health[name].drop("non-finite", t)
+            return False
+        self.delay_line.push(name, t, value)
+        return True
+
+    def _take_speed(self, t: float, speed: float) -> bool:
         if not self._accept_held("speed", self._speed, t, speed):
             return False
         implausible = self.inputs.plausibility.speed(speed)
@@ -477,7 +526,30 @@ class RollPipeline:
 
         Must be followed by :meth:`finish` with the returned estimate before the next sample.
         :attr:`sample_dropped` tells a dropped sample from an accumulated one (both None).
+        With input delays the step is that of the oldest IMU sample the delay line completes
+        (``max(steering.delay, speed.delay)`` before ``t``, its inputs taken first), None
+        while none is complete.
         """
+        line = self.delay_line
+        if line is None:
+            return self._take_imu(t, angular_velocity, linear_acceleration, std, received)
+        self.sample_dropped = False
+        if not math.isfinite(t):
+            return self._take_imu(t, angular_velocity, linear_acceleration, std, received)
+        if t < line.newest_imu - self.inputs.backward_jump:
+            line.clear()  # a time jump: what is held belongs to the old time line
+        line.push("imu", t, (angular_velocity, linear_acceleration, std, received))
+        for name, moment, value in line.release():
+            if name == "steering":
+                self._take_steering(moment, value)
+            elif name == "speed":
+                self._take_speed(moment, value)
+            else:
+                return self._take_imu(moment, *value)
+        return None
+
+    def _take_imu(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
+                  std: Mapping[str, float] | None, received: float) -> Estimate | None:
         health = self.health["imu"]
         health.received += 1
         self.sample_dropped = True
@@ -500,6 +572,8 @@ class RollPipeline:
         health.ahead = t - received
         self._last_imu = t
         z = self._channels(t, angular_velocity, linear_acceleration)
+        if self.inputs.pitch_compensation:
+            self._compensate_pitch(dt, linear_acceleration, z)
         step_dt = t - self._last_step if math.isfinite(self._last_step) else math.nan
         if self.inputs.filter_rate > 0.0 and math.isfinite(step_dt):
             self._average.add(z, std)
@@ -630,6 +704,18 @@ class RollPipeline:
                 health.drop(f"out-of-range {name}", t, implausible)
         return z
 
+    def _compensate_pitch(self, dt: float, linear_acceleration: np.ndarray,
+                          z: dict[str, float]) -> None:
+        """Update the IMU pitch and take its yaw share out of the roll gyro (in ``z``)."""
+        acc_x = float(self._rotation[0] @ np.asarray(linear_acceleration, dtype=float))
+        speed, yaw_rate = self._speed.value, z.get("yaw_rate", math.nan)
+        if not (math.isfinite(acc_x) and math.isfinite(speed) and math.isfinite(yaw_rate)):
+            return
+        pitch = self.pitch.update(dt, acc_x, speed, yaw_rate,
+                                  self._lateral_velocity)
+        if "roll_rate" in z:
+            z["roll_rate"] = corrected_roll_rate(z["roll_rate"], yaw_rate, pitch)
+
     def _finite_part(self, name: str, vectors: tuple[np.ndarray, np.ndarray]) -> float | None:
         """Channel ``name`` from the components the rotation uses, None if one is not finite."""
         vector, row = {"yaw_rate": (0, 2), "roll_rate": (0, 0), "lateral_accel": (1, 1)}[name]
@@ -671,6 +757,9 @@ class RollPipeline:
             self._coast = coast = None
         was = (dyn.active, kin.active)
         self.model_blend = model_blend(self._low_passed_speed(dt, speed), dyn.config)
+        # The kinematic single track turns with tan(delta): r = V tan(delta) / L at low speed
+        # (27 deg of road-wheel angle is 8 % more than delta); the same as delta at speed.
+        delta = math.tan(delta)
         on_dyn = dyn.predict(dt, speed, delta)
         if coast is not None and on_dyn:
             self._widen(dt)
@@ -777,6 +866,7 @@ class RollPipeline:
             return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
                             math.nan, math.nan, (), (), speed, steer, record=record)
         x, p, ay, ay_var, bias, bank = self._published()
+        self._lateral_velocity = speed * math.tan(float(x[0]))
         return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
                         report.rejected, speed, steer, bias, self.model_blend, *bank, record)
 
@@ -808,6 +898,12 @@ class RollPipeline:
                 wd * cd + wk * ck + spread * diff[3])
         return (wd * xd + wk * xk, p, wd * ay_d + wk * ay_k, ay_var,
                 wd * dyn.accel_bias + wk * kin.accel_bias, bank)
+
+
+def _delay_line(inputs: InputConfig) -> DelayLine | None:
+    """The delay line of ``inputs``' steering and speed delays, None when both are 0."""
+    delays = {"steering": inputs.steering_delay, "speed": inputs.speed_delay}
+    return DelayLine(delays) if any(delays.values()) else None
 
 
 def _rebuilt(old: RollEstimator, new: RollEstimator) -> RollEstimator:

@@ -85,7 +85,8 @@ class RecordingSensors:
     speed_delay: float = 0.21  # CAN speed stamped this late [s]
     mount_pitch: float = math.radians(2.0)  # IMU nose-up in its mount [rad]
     sensors: SensorConfig = SensorConfig(imu_rate_hz=100.0, steering_rate_hz=50.0,
-                                         speed_rate_hz=20.0, speed_noise=0.03)
+                                         speed_rate_hz=20.0, speed_noise=0.03,
+                                         acc_y_bias=0.02)  # a zero-offset calibrated IMU
 
 
 @dataclass(frozen=True)

@@ -210,7 +210,9 @@ class RollPredictorNode(Node):
             if self.pipeline.sample_dropped:
                 self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
                            "stamp); see /diagnostics")
-            return  # else averaged into the next filter step (filter.rate)
+            return  # else averaged into the next filter step (filter.rate) or delayed
+        if estimate.t != t:  # an earlier sample, released by the input delays
+            stamp = conversions.seconds_stamp(estimate.t)
         self.publish_estimate(estimate, stamp)  # first, so its latency excludes the prediction
         self.publish_step(self.pipeline.finish(estimate), stamp)
 
