@@ -16,6 +16,15 @@ largest step of the published roll.
     .venv/bin/python benchmarks/bench_estimator.py [--seeds 3] [--learning on|off]
     .venv/bin/python benchmarks/bench_estimator.py --costs-only
     .venv/bin/python benchmarks/bench_estimator.py --family [--groups parameter,cab,low_speed]
+    .venv/bin/python benchmarks/bench_estimator.py --family recording [--seeds 3]
+
+``--family recording`` runs the replica of a tractor's first recording
+(:mod:`roll_predictor.plant.replica`: terrain, hand-wheel lash, CAN delays, cab, tilted IMU,
+tight turns), configured with ``config/class8_tractor.yaml`` (typical values) and learning as
+that file and ``--learning`` say: per seed the gravity-referenced roll RMSE (against the INS),
+the body roll and bank RMSE, the calibrated kinematic estimate, the mean gravity-referenced
+error, the active share and the final h_s; then the same with the delays, the pitch
+compensation and both off (what each costs).
 """
 
 from __future__ import annotations
@@ -23,16 +32,24 @@ from __future__ import annotations
 import argparse
 import statistics
 import time
+from pathlib import Path
 
 import numpy as np
 
-from roll_predictor.accuracy import ALTERNATIVES, case_accuracy, roll_accuracy
+from roll_predictor.accuracy import (
+    ALTERNATIVES,
+    case_accuracy,
+    recording_accuracy,
+    roll_accuracy,
+)
 from roll_predictor.estimator import RollEstimator
 from roll_predictor.load_estimation import LoadEstimationConfig
 from roll_predictor.offline import events, feed
+from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
 from roll_predictor.plant.mismatch import family
+from roll_predictor.plant.replica import simulate_recording
 from roll_predictor.vehicle import PRESETS
 
 SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "fishhook",
@@ -82,6 +99,44 @@ def family_table(seeds: int, groups: tuple[str, ...], label: str = "", **configs
                   f"{max(r['max_step'] for r in rows):5.2f}", flush=True)
 
 
+#: The user's configuration of the replica's truck (typical values, not fitted).
+RECORDING_CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
+#: What the recording table switches off, one at a time: (label, parameter overrides).
+RECORDING_VARIANTS: tuple[tuple[str, dict], ...] = (
+    ("as configured", {}),
+    ("no input delays", {"steering.delay": 0.0, "speed.delay": 0.0}),
+    ("no pitch compensation", {"imu.pitch_compensation": False}),
+    ("default priors (level start)", {"filter.initial_bank_std": [0.002, 0.0005],
+                                      "filter.initial_bias_std": [0.5, 0.01, 0.01]}),
+)
+
+
+def recording_table(seeds: int, learning: str, variants: int) -> None:
+    """Print the recording replica's figures per seed (RMSE in degrees)."""
+    flat = flat_parameters_from_yaml([RECORDING_CONFIG])
+    flat["load_estimation.enabled"] = learning == "on"
+    print(f"\nrecording replica, {RECORDING_CONFIG.name}, learning {learning}; RMSE over the "
+          "whole run (moving, active) from a cold start")
+    print(f"{'variant':30s} {'seed':>4s} {'gravity':>7s} {'body':>6s} {'bank':>6s} "
+          f"{'cal.kin':>7s} {'/kin':>5s} {'mean':>6s} {'active':>6s} {'h_s':>5s}")
+    results = [simulate_recording(seed) for seed in range(seeds)]
+    for label, overrides in RECORDING_VARIANTS[:variants]:
+        configs = configs_from_parameters(flat | overrides)
+        rows = []
+        for seed, result in enumerate(results):
+            r = recording_accuracy(result, configs)
+            rows.append(r)
+            print(f"{label:30s} {seed:4d} {r['gravity']:7.3f} {r['body']:6.3f} {r['bank']:6.3f} "
+                  f"{r['calibrated_kinematic']:7.3f} "
+                  f"{r['gravity'] / r['calibrated_kinematic']:5.2f} {r['mean_gravity']:6.2f} "
+                  f"{r['active_moving']:6.3f} {r['roll_moment_arm']:5.2f}", flush=True)
+        mean = {k: statistics.fmean(r[k] for r in rows) for k in rows[0]}
+        print(f"{label:30s} {'mean':>4s} {mean['gravity']:7.3f} {mean['body']:6.3f} "
+              f"{mean['bank']:6.3f} {mean['calibrated_kinematic']:7.3f} "
+              f"{max(r['gravity'] / r['calibrated_kinematic'] for r in rows):5.2f} "
+              f"(worst seed)", flush=True)
+
+
 def _quantiles(samples: list[float]) -> str:
     us = np.array(samples) * 1e6
     return f"median {np.median(us):6.1f} us, p99 {np.percentile(us, 99):6.1f} us"
@@ -123,8 +178,13 @@ def main() -> None:
     """Run the benchmark."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--family", action="store_true",
-                        help="print the mismatch family instead of the standard table")
+    parser.add_argument("--family", nargs="?", const="mismatch",
+                        choices=("mismatch", "recording"),
+                        help="print a family instead of the standard table: the mismatch "
+                             "family (default) or the recording replica")
+    parser.add_argument("--variants", type=int, default=len(RECORDING_VARIANTS),
+                        help="recording family: how many of its variants to run (1: as "
+                             "configured only)")
     parser.add_argument("--groups", default="parameter,cab,low_speed",
                         help="family groups (comma-separated: parameter, cab, low_speed)")
     parser.add_argument("--learning", choices=("on", "off"), default="on",
@@ -136,6 +196,9 @@ def main() -> None:
         step_costs()
         return
     configs = {"load_estimation_config": LoadEstimationConfig(enabled=args.learning == "on")}
+    if args.family == "recording":
+        recording_table(args.seeds, args.learning, args.variants)
+        return
     if args.family:
         family_table(args.seeds, tuple(args.groups.split(",")), f"learning {args.learning}",
                      **configs)

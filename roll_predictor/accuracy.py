@@ -125,3 +125,41 @@ def _max_step(run: dict[str, np.ndarray]) -> float:
     both = settled[1:] & settled[:-1]
     steps = np.abs(np.diff(run["phi"]))[both]
     return math.degrees(float(steps.max())) if steps.size else 0.0
+
+
+def recording_accuracy(result: Any, configs: Any) -> dict[str, float]:
+    """RMSE [deg] on a recording replica (:mod:`roll_predictor.plant.replica`), whole run.
+
+    The pipeline of ``configs`` (:class:`roll_predictor.configs.Configs`, e.g. from a params
+    YAML) runs from a cold start; errors count on the steps where the truck moves and the
+    estimate is active. ``gravity``: the published ``roll_gravity`` (``~/state``'s orientation)
+    against the roll of the IMU's body relative to the gravity-aligned frame (what an INS in
+    the cab shows); ``body``: the body roll ``phi`` against frame plus cab roll relative to the
+    road; ``bank``: the bank estimate against the road bank; ``calibrated_kinematic``: the
+    kinematic roll ``asin((acc_y - V gyro_z) / g)`` (0.3 s low-pass, the speed as stamped)
+    calibrated after the fact, i.e. with the constant offset that minimises its error against
+    the INS; ``mean_gravity``: the mean gravity-referenced error; ``roll_moment_arm``: the
+    learned (or configured) h_s at the end [m].
+    """
+    from .offline import collect, events, feed
+
+    pipeline = configs.pipeline()
+    run = collect([step for t, name, value in events(result)
+                   if (step := feed(pipeline, t, name, value)) is not None])
+    truth, t = result.truth, run["t"]
+    at = {name: np.interp(t, truth["t"], truth[name])
+          for name in ("roll_gravity", "body_roll", "bank", "speed")}
+    moving = at["speed"] > MOVING_SPEED
+    counted = moving & run["active"]
+    reference = at["roll_gravity"][counted]
+    imu_at = np.searchsorted(np.asarray(result.imu["t"], dtype=float), t[counted])
+    kinematic = baselines.kinematic_roll(result)[imu_at]
+    kinematic = kinematic - float(np.mean(kinematic - reference))
+    error = run["roll_gravity"][counted] - reference
+    return {"gravity": rmse_deg(run["roll_gravity"][counted], reference),
+            "body": rmse_deg(run["phi"][counted], at["body_roll"][counted]),
+            "bank": rmse_deg(run["bank"][counted], at["bank"][counted]),
+            "calibrated_kinematic": rmse_deg(kinematic, reference),
+            "mean_gravity": math.degrees(float(np.mean(error))),
+            "active_moving": float(run["active"][moving].mean()),
+            "roll_moment_arm": float(run["roll_moment_arm"][-1])}

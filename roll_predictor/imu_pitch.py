@@ -25,6 +25,8 @@ from .vehicle import GRAVITY
 
 #: Time constant [s] of each of the two low-passes.
 PITCH_TIME_CONSTANT = 0.5
+#: Uncertainty [m/s²] of ``r v_y`` (0.18 deg of pitch) at which the pitch follows at half speed.
+FORCE_STD = 0.03
 
 
 class ImuPitch:
@@ -42,13 +44,18 @@ class ImuPitch:
         self.__init__(self.tau)
 
     def update(self, dt: float, accel_x: float, speed: float, yaw_rate: float,
-               lateral_velocity: float) -> float:
-        """One IMU step ``dt`` [s]: ``accel_x`` [m/s²], ``speed`` [m/s], ``yaw_rate`` [rad/s],
-        ``lateral_velocity`` ``v_y`` [m/s] of the estimate; returns the pitch [rad].
+               lateral_velocity: tuple[float, float]) -> float:
+        """Take one IMU step and return the pitch [rad].
 
-        A step that is not finite and positive (the first one) starts the low-passes at the
-        sample, steady."""
-        force = accel_x + yaw_rate * lateral_velocity
+        ``dt`` [s], ``accel_x`` [m/s²], ``speed`` [m/s], ``yaw_rate`` [rad/s] and
+        ``lateral_velocity`` ``(v_y, std)`` [m/s] of the estimate. The pitch follows only as
+        far as ``r v_y`` is known: the second low-pass's gain is scaled by
+        ``1 / (1 + (r std / FORCE_STD)²)`` (a fast turn on an uncertain side slip holds the
+        pitch where it was instead of taking the side slip's error for grade). A step that is
+        not finite and positive (the first one) starts the low-passes at the sample, steady.
+        """
+        v_y, v_y_std = lateral_velocity
+        force = accel_x + yaw_rate * v_y
         if not (math.isfinite(self._speed) and dt > 0.0):
             self._speed, self._force = speed, force
             self._sine = force
@@ -56,7 +63,9 @@ class ImuPitch:
             a = -math.expm1(-dt / self.tau)
             self._speed += a * (speed - self._speed)
             self._force += a * (force - self._force)
-            self._sine += a * (self._force - (speed - self._speed) / self.tau - self._sine)
+            trust = 1.0 / (1.0 + (yaw_rate * v_y_std / FORCE_STD) ** 2)
+            self._sine += a * trust * (self._force - (speed - self._speed) / self.tau
+                                       - self._sine)
         self.pitch = math.asin(max(-1.0, min(1.0, self._sine / GRAVITY)))
         return self.pitch
 

@@ -174,7 +174,7 @@ class StateFields:
                    roll_quaternion(result.roll_gravity))
 
     def decoded(self) -> dict[str, float]:
-        """``beta, r, phi_dot, roll_gravity`` and ``speed`` as a reader of ``~/state`` gets them."""
+        """``beta, r, phi_dot, roll_gravity``, ``speed`` as a reader of ``~/state`` gets them."""
         qx, _, _, qw = self.quaternion
         speed = self.speed
         return {"beta": math.atan2(self.lateral_velocity, speed) if speed else 0.0,

@@ -324,7 +324,7 @@ class RollPipeline:
         self.delay_line = _delay_line(inputs)
         #: Pitch of the IMU above the horizontal (grade and mount tilt, :mod:`.imu_pitch`).
         self.pitch = ImuPitch()
-        self._lateral_velocity = 0.0  # v_y [m/s] of the latest active estimate
+        self._lateral_velocity = (0.0, 0.0)  # v_y and its std [m/s] of the latest estimate
         self.sample_dropped = False  # whether estimate() dropped its sample
         self.last_reset = ""  # why the filter was last reset, with the detail
         # bias state -> (first, last) time of the current episode of divergences implicating it
@@ -866,7 +866,8 @@ class RollPipeline:
             return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
                             math.nan, math.nan, (), (), speed, steer, record=record)
         x, p, ay, ay_var, bias, bank = self._published()
-        self._lateral_velocity = speed * math.tan(float(x[0]))
+        gain = speed / math.cos(float(x[0])) ** 2
+        self._lateral_velocity = (speed * math.tan(float(x[0])), gain * math.sqrt(p[0, 0]))
         return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
                         report.rejected, speed, steer, bias, self.model_blend, *bank, record)
 
@@ -901,7 +902,7 @@ class RollPipeline:
 
 
 def _delay_line(inputs: InputConfig) -> DelayLine | None:
-    """The delay line of ``inputs``' steering and speed delays, None when both are 0."""
+    """Return the delay line of ``inputs``' steering and speed delays (None when both are 0)."""
     delays = {"steering": inputs.steering_delay, "speed": inputs.speed_delay}
     return DelayLine(delays) if any(delays.values()) else None
 

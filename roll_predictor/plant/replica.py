@@ -174,7 +174,7 @@ class _Sampled:
 
 def _turn_plan(t: np.ndarray, turns: list[tuple[float, float]], vehicle: VehicleParams
                ) -> np.ndarray:
-    """The driver's road-wheel angle [rad]: ``atan(L / R_rear)`` in each arc, ramped."""
+    """Return the driver's road-wheel angle [rad]: ``atan(L / R_rear)`` in each arc, ramped."""
     plan = np.zeros_like(t)
     ramp = TIMES["steer_ramp"]
     for (start, end), (_, radius) in zip(turns, TURNS):
@@ -188,7 +188,7 @@ def _turn_plan(t: np.ndarray, turns: list[tuple[float, float]], vehicle: Vehicle
 
 def scenario(terrain: Terrain = Terrain(), sensors: RecordingSensors = RecordingSensors(),
              seed: int = 0) -> tuple[Scenario, dict[str, np.ndarray]]:
-    """The replica's scenario and the driver's signals on a 10 ms grid.
+    """Return the replica's scenario and the driver's signals on a 10 ms grid.
 
     Returns the :class:`Scenario` (bank from ``terrain`` at the distance the prescribed speed
     covers, road wheel through the lash) and ``{"t", "distance", "hand_wheel", "road_wheel"}``.
@@ -256,7 +256,7 @@ def simulate_recording(seed: int = 0, vehicle: VehicleParams = TRUTH,
 
 def _add_grade(imu: dict[str, np.ndarray], truth: dict[str, np.ndarray], grade: np.ndarray,
                grade_rate: np.ndarray) -> None:
-    """What the road grade adds to the (body-axes) IMU channels, in place."""
+    """Add what the road grade does to the (body-axes) IMU channels, in place."""
     chi = truth["roll_gravity"] + truth["tip_angle"]
     r = truth["yaw_rate"]
     imu["gyro_x"] = imu["gyro_x"] + r * np.tan(grade)

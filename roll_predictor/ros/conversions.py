@@ -60,8 +60,9 @@ def state_message(result: Estimate, stamp: Any, frame_id: str,
     """``nav_msgs/Odometry`` of an (active) estimate (:class:`StateFields`).
 
     ``pose.pose.orientation`` is the roll relative to the gravity-aligned frame alone (body
-    roll plus road bank; pitch and yaw unknown, position zero and unknown); the twist, in ``child_frame_id = frame_id``, is ``linear.x = V``,
-    ``linear.y = V tan(beta)``, ``angular.x = phi_dot``, ``angular.z = r``.
+    roll plus road bank; pitch and yaw unknown, position zero and unknown); the twist, in
+    ``child_frame_id = frame_id``, is ``linear.x = V``, ``linear.y = V tan(beta)``,
+    ``angular.x = phi_dot``, ``angular.z = r``.
     """
     fields = StateFields.of(result)
     msg = Odometry()
