@@ -47,6 +47,8 @@
       lever_arm: 0.3
       # (roll, pitch, yaw) of the IMU frame in the vehicle frame; [-3.14159, 3.14159] rad
       rotation: [0.0, 0.0, 0.0]
+      # remove from the roll gyro the yaw rate a pitched IMU (road grade, mount tilt) mixes into it, the pitch from the longitudinal specific force minus dV/dt (docs/estimation.md)
+      pitch_compensation: true
       # update with the roll-rate gyro (angular_velocity.x); false for chassis (read-only)
       use_roll_rate: true
     filter:
@@ -98,9 +100,9 @@
       gate_threshold: 30.0
       # after this many rejections in a row a channel is accepted again (the pipeline then drops it as inconsistent or restarts the filter, see docs/faults.md), so a persistent change is followed instead of ignored; [1, 100000]
       max_consecutive_rejections: 25
-      # initial standard deviations of the sensor biases b_ay [m/s^2], b_gz, b_gx [rad/s] (the IMU's turn-on bias: its datasheet or calibration); (0, 10] (read-only)
+      # initial standard deviations of the sensor biases b_ay [m/s^2], b_gz, b_gx [rad/s] (the IMU's turn-on bias: its datasheet or calibration); (0, 10]
       initial_bias_std: [0.5, 0.01, 0.01]
-      # initial standard deviations of the road bank [rad] and its rate [rad/s] where the filter starts (default: a nearly level, steady road; about the ground's bank where it is not level: an accelerometer offset at the start is shared between bank and b_ay by these priors); (0, 1] (read-only)
+      # initial standard deviations of the road bank [rad] and its rate [rad/s] where the filter starts (default: a nearly level, steady road; about the ground's bank where it is not level: an accelerometer offset at the start is shared between bank and b_ay by these priors; used when the filter starts); (0, 1]
       initial_bank_std: [0.002, 0.0005]
     prediction:
       # prediction horizon; [0.05, 60] s
@@ -159,12 +161,12 @@
       ratio: 1.0
       # raw steering value when the wheels point straight ahead; [-10, 10]
       offset: 0.0
-      # the steering sample stamped t describes the moment t - delay (CAN latency against the IMU's stamps); the filter then runs max(steering.delay, speed.delay) behind the newest IMU sample, inputs aligned (docs/estimation.md); [0, 1] s (read-only)
+      # the steering sample stamped t describes the moment t - delay (CAN latency against the IMU's stamps); the filter then runs max(steering.delay, speed.delay) behind the newest IMU sample, inputs aligned (docs/estimation.md); [0, 1] s
       delay: 0.0
     speed:
       # message type on vehicle/speed: std_msgs/Float64, nav_msgs/Odometry (twist.twist.linear.x) or geometry_msgs/TwistStamped (twist.linear.x); float64 | odometry | twist_stamped (read-only)
       type: float64
-      # the speed sample stamped t describes the moment t - delay (see steering.delay); [0, 1] s (read-only)
+      # the speed sample stamped t describes the moment t - delay (see steering.delay); [0, 1] s
       delay: 0.0
     # steering or speed older than this (message time) is stale; [0.001, 60] s
     input_timeout: 0.5

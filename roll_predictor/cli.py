@@ -323,6 +323,9 @@ def _not_identified(result: Any) -> str:
         return ("nothing to fit: every --fit parameter is given with --fix; pass "
                 "--allow-unidentified to write the base vehicle with them")
     why = "; ".join(f"{', '.join(names)}: {reason}" for reason, names in reasons.items())
+    gradient = getattr(result, "roll_gradient", None)
+    if gradient is not None and not gradient.identifiable:
+        why += f"; roll gradient: {gradient.reason}"
     return (f"nothing identified ({why}); record turns or lane changes, or pass "
             "--allow-unidentified to write the base vehicle")
 

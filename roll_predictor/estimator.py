@@ -193,12 +193,12 @@ class EstimatorConfig:
     initial_bias_std: tuple[float, float, float] = setting(
         "initial standard deviations of the sensor biases b_ay [m/s^2], b_gz, b_gx [rad/s] "
         "(the IMU's turn-on bias: its datasheet or calibration)", "", 0.0, 10.0,
-        low_exclusive=True, read_only=True, default=(0.5, 0.01, 0.01))
+        low_exclusive=True, default=(0.5, 0.01, 0.01))
     initial_bank_std: tuple[float, float] = setting(
         "initial standard deviations of the road bank [rad] and its rate [rad/s] where the "
         "filter starts (default: a nearly level, steady road; about the ground's bank where it "
         "is not level: an accelerometer offset at the start is shared between bank and b_ay "
-        "by these priors)", "", 0.0, 1.0, low_exclusive=True, read_only=True,
+        "by these priors; used when the filter starts)", "", 0.0, 1.0, low_exclusive=True,
         default=(0.002, 0.0005))
     noise: FilterNoise = FilterNoise()
 

@@ -109,10 +109,10 @@ class InputConfig:
         "the steering sample stamped t describes the moment t - delay (CAN latency against the "
         "IMU's stamps); the filter then runs max(steering.delay, speed.delay) behind the newest "
         "IMU sample, inputs aligned (docs/estimation.md)", "s", 0.0, 1.0,
-        name="steering.delay", read_only=True, default=0.0)
+        name="steering.delay", default=0.0)
     speed_delay: float = setting(
         "the speed sample stamped t describes the moment t - delay (see steering.delay)", "s",
-        0.0, 1.0, name="speed.delay", read_only=True, default=0.0)
+        0.0, 1.0, name="speed.delay", default=0.0)
     pitch_compensation: bool = setting(
         "remove from the roll gyro the yaw rate a pitched IMU (road grade, mount tilt) mixes "
         "into it, the pitch from the longitudinal specific force minus dV/dt (docs/estimation.md)",
@@ -377,6 +377,9 @@ class RollPipeline:
             self.anchor = HorizonAnchor(self.predictor.axles,
                                         self.predictor.config.residual_time_constant)
         if inputs is not None:
+            if (inputs.steering_delay, inputs.speed_delay) != (self.inputs.steering_delay,
+                                                               self.inputs.speed_delay):
+                self.delay_line = _delay_line(inputs)  # what the old one held is dropped
             self.inputs = inputs
             self._rotation = rotation_matrix(*inputs.imu_rotation)
             self.warning.backward_jump = inputs.backward_jump

@@ -518,3 +518,31 @@ def test_diagnostics_timer_runs_on_ros_time(make_harness):
                      "/roll_predictor: speed input", "/roll_predictor: filter",
                      "/roll_predictor: load estimation"}
     assert cv.stamp_seconds(h.out["diag"][-1].header.stamp) >= T0 + 0.5
+
+
+def test_input_delays_publish_the_moment_each_step_describes(make_harness):
+    """With steering.delay / speed.delay the node runs the largest delay behind the IMU."""
+    h = make_harness(**{"steering.delay": 0.05, "speed.delay": 0.1})
+    core = params.configs_from_parameters(h.overrides).pipeline()
+    results, released_at = [], []
+    for t, _, kind, value in plant_events(n_imu=150):
+        t_msg = cv.stamp_seconds(cv.seconds_stamp(t))
+        if kind == "steering":
+            h.steering(t, value)
+            core.on_steering(t_msg, value)
+        elif kind == "speed":
+            h.speed(t, value)
+            core.on_speed(t_msg, value)
+        else:
+            msg = h.imu(t, *value, expect_output=False)
+            omega, acc = cv.imu_vectors(msg)
+            step = core.on_imu(t_msg, omega, acc)
+            if step is not None:
+                results.append(step)
+                released_at.append(t_msg)
+    # 0.1 s at 100 Hz: the first ten IMU samples only fill the delay line
+    assert len(results) == 150 - 10
+    assert np.allclose(np.subtract(released_at, [r.t for r in results]), 0.1, atol=1e-6)
+    assert_same(h, results)
+    for msg, r in zip(h.out["state"], [r for r in results if r.active]):
+        assert cv.stamp_seconds(msg.header.stamp) == pytest.approx(r.t, abs=1e-9)

@@ -34,13 +34,15 @@ def test_every_dataclass_field_has_a_parameter():
     expected = ([f"vehicle.{n}" for n in FIELD_NAMES]
                 + [f"filter.{f.name}" for f in fields(FilterNoise)]
                 + [f"filter.{n}" for n in ("min_speed", "standstill_speed", "speed_hysteresis",
-                                           "gate_threshold", "max_consecutive_rejections")]
+                                           "gate_threshold", "max_consecutive_rejections",
+                                           "initial_bias_std", "initial_bank_std")]
                 + [f"prediction.{f.name}" for f in fields(PredictionConfig)]
                 + [f"warning.{f.name}" for f in fields(WarningConfig)]
                 + [f"load_estimation.{f.name}" for f in fields(LoadEstimationConfig)]
                 + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.rotation",
                    "imu.use_roll_rate", "steering.type", "steering.joint_name",
-                   "steering.ratio", "steering.offset", "speed.type", "input_timeout",
+                   "steering.ratio", "steering.offset", "steering.delay", "speed.delay",
+                   "imu.pitch_compensation", "speed.type", "input_timeout",
                    "max_gap", "backward_jump", "filter.rate", "diagnostics_period",
                    "frame_id"]
                 + [f"plausibility.{f.name}" for f in fields(PlausibilityConfig)])
@@ -240,7 +242,7 @@ def test_config_roll_predictor_yaml_is_current_and_complete():
         "regenerate: python -m roll_predictor.params yaml > config/roll_predictor.yaml"
     flat = params.flatten(ros_parameters(yaml.safe_load(text)))
     expected = {k: v for k, v in params.defaults().items() if not k.startswith("vehicle.")}
-    expected["imu.rotation"] = list(expected["imu.rotation"])
+    expected = {k: list(v) if isinstance(v, tuple) else v for k, v in expected.items()}
     assert flat == expected
     for name, value in flat.items():  # floats written as floats
         assert type(value) is type(expected[name]), name

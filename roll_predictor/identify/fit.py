@@ -333,7 +333,9 @@ def unexcited(base: VehicleParams, names: Sequence[str], segments: list[Segment]
                   f"{config.min_excitation:g} m/s^2 (best {best:.3f} m/s^2)")
     else:
         reason = (f"no driving segment of >= {config.min_segment:g} s at >= "
-                  f"{config.min_speed:g} m/s")
+                  f"{config.min_speed:g} m/s (slower, the tyres barely slip: a yard turn "
+                  f"follows the kinematic single track r = V tan(delta) / L whatever the "
+                  f"cornering stiffness; drive lane changes or a 30 m circle at 30-50 km/h)")
     return [ParameterEstimate(n, FIELD_SPECS[n].unit, math.nan, math.nan, math.nan,
                               getattr(base, n), False, reason) for n in names]
 

@@ -155,10 +155,26 @@ def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[Standstill
                   f"{config.turn_max_jerk:g} m/s^3)")
     elif not value > 0.0 or Z95 * std > config.max_relative_ci * value:
         reason = (f"95 % interval +-{100 * Z95 * std / abs(value):.0f} % is wider than "
-                  f"+-{100 * config.max_relative_ci:.0f} % (or the slope is not positive)")
+                  f"+-{100 * config.max_relative_ci:.0f} % (or the slope is not positive): "
+                  f"{_missing_turning(value, std, duration, config)}")
     return RollGradientFit(value, std, gyro_value, gyro_std, duration, excitation,
                            float(np.max(np.abs(a))), (float(speed.min()), float(speed.max())),
                            reason)
+
+
+def _missing_turning(value: float, std: float, duration: float, config: IdentifyConfig
+                     ) -> str:
+    """Say what driving would narrow a too wide roll-gradient interval (one line)."""
+    advice = ("the offset is one per recording, so ground whose bank changes along the turns "
+              "scatters the fit; drive steady circles in both directions, on level ground if "
+              "there is one")
+    if not value > 0.0:
+        return advice
+    # The half-width shrinks at best as 1/sqrt(duration) for more of the same turning (not
+    # at all for a scatter the terrain repeats).
+    needed = duration * (Z95 * std / (config.max_relative_ci * value)) ** 2
+    return (f"at least {needed - duration:.0f} s more quasi-steady turning like this (fitted "
+            f"{math.degrees(value):.2f} deg/(m/s^2)); {advice}")
 
 
 def apply_roll_gradient(result: "IdentificationResult", fit: RollGradientFit,
