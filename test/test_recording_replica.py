@@ -33,7 +33,8 @@ def replica():
 def test_the_users_yaml_is_the_typical_truck_and_not_the_truth():
     assert load_yaml(CONFIG) == TYPICAL
     differs = [k for k, v in TYPICAL.to_dict().items() if v != getattr(TRUTH, k)]
-    assert {"mass", "roll_moment_arm", "roll_stiffness", "front_cornering_stiffness"} <= set(differs)
+    assert {"mass", "roll_moment_arm", "roll_stiffness",
+            "front_cornering_stiffness"} <= set(differs)
     assert 10000.0 <= TYPICAL.mass <= 12000.0 and 10000.0 <= TRUTH.mass <= 12000.0
 
 
