@@ -196,8 +196,12 @@ def plant_events(n_imu=None, steer_scale=1.0, steer_offset=0.0):
     return [(T0 + t, k, kind, v) for t, k, kind, v in sorted(events, key=lambda e: e[:2])]
 
 
-def run_against_core(h, events, sim_time=False, cov=None):
-    """Publish events to the node and feed the core; return (node outputs, core results)."""
+def run_against_core(h, events, sim_time=False, cov=None, every_imu=True):
+    """Publish events to the node and feed the core; return the core's results.
+
+    ``every_imu`` False: an IMU message may give no step (input delays), and the steps
+    there are are returned.
+    """
     core = params.configs_from_parameters(h.overrides).pipeline()
     results = []
     for t, _, kind, value in events:
@@ -211,10 +215,10 @@ def run_against_core(h, events, sim_time=False, cov=None):
             h.speed(t, value)
             core.on_speed(t_msg, value)
         else:
-            msg = h.imu(t, *value, cov=cov)
+            msg = h.imu(t, *value, cov=cov, expect_output=every_imu)
             omega, acc = cv.imu_vectors(msg)
             results.append(core.on_imu(t_msg, omega, acc, cv.imu_std(msg, np.eye(3))))
-    return results
+    return results if every_imu else [r for r in results if r is not None]
 
 
 def assert_same(h, results):
@@ -523,26 +527,13 @@ def test_diagnostics_timer_runs_on_ros_time(make_harness):
 def test_input_delays_publish_the_moment_each_step_describes(make_harness):
     """With steering.delay / speed.delay the node runs the largest delay behind the IMU."""
     h = make_harness(**{"steering.delay": 0.05, "speed.delay": 0.1})
-    core = params.configs_from_parameters(h.overrides).pipeline()
-    results, released_at = [], []
-    for t, _, kind, value in plant_events(n_imu=150):
-        t_msg = cv.stamp_seconds(cv.seconds_stamp(t))
-        if kind == "steering":
-            h.steering(t, value)
-            core.on_steering(t_msg, value)
-        elif kind == "speed":
-            h.speed(t, value)
-            core.on_speed(t_msg, value)
-        else:
-            msg = h.imu(t, *value, expect_output=False)
-            omega, acc = cv.imu_vectors(msg)
-            step = core.on_imu(t_msg, omega, acc)
-            if step is not None:
-                results.append(step)
-                released_at.append(t_msg)
-    # 0.1 s at 100 Hz: the first ten IMU samples only fill the delay line
-    assert len(results) == 150 - 10
-    assert np.allclose(np.subtract(released_at, [r.t for r in results]), 0.1, atol=1e-6)
+    events = plant_events(n_imu=150)
+    results = run_against_core(h, events, every_imu=False)
+    # 0.1 s at 100 Hz: the first ten IMU messages only fill the delay line, and each one after
+    # gives the step of the IMU sample ten before it
+    imu_stamps = [cv.stamp_seconds(cv.seconds_stamp(t)) for t, _, kind, _ in events
+                  if kind == "imu"]
+    assert [r.t for r in results] == imu_stamps[:150 - 10]
     assert_same(h, results)
     for msg, r in zip(h.out["state"], [r for r in results if r.active]):
         assert cv.stamp_seconds(msg.header.stamp) == pytest.approx(r.t, abs=1e-9)
