@@ -14,12 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from roll_predictor import cli
 from roll_predictor.accuracy import recording_accuracy
 from roll_predictor.imu_pitch import ImuPitch, corrected_roll_rate
 from roll_predictor.input_delay import DelayLine
 from roll_predictor.offline import events, feed
 from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
 from roll_predictor.plant.replica import TRUTH, TYPICAL, RecordingSensors, simulate_recording
+from roll_predictor.plant.simulate import write_csv
 from roll_predictor.vehicle import GRAVITY, load_yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
@@ -133,3 +135,14 @@ def test_estimate_on_the_replica_holds_against_the_ins(replica):
     off = configs_from_parameters(flat_parameters_from_yaml([CONFIG])
                                   | {"imu.pitch_compensation": False})
     assert recording_accuracy(replica, off)["gravity"] > 2.0 * r["gravity"]
+
+
+def test_identify_on_the_replica_says_which_driving_is_missing(replica, tmp_path, capsys):
+    write_csv(replica, tmp_path / "replica")
+    status = cli.main(["identify", str(tmp_path / "replica"), "--vehicle", str(CONFIG),
+                       "--params", str(CONFIG)])
+    assert status == cli.EXIT_NOT_IDENTIFIED
+    err = capsys.readouterr().err
+    assert "nothing written" in err
+    assert "at >= 8 m/s" in err and "kinematic single track" in err  # why not at yard speed
+    assert "roll gradient" in err and "circles in both directions" in err  # what driving would
