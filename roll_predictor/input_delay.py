@@ -26,6 +26,9 @@ import heapq
 import itertools
 from typing import Any, Iterator
 
+#: Stamps are whole nanoseconds: a moment within this of the horizon [s] is complete (the
+#: float difference of two stamps is not exact).
+STAMP_RESOLUTION = 1e-9
 #: Release order of samples describing the same moment: held inputs first, then the IMU step
 #: (as :func:`roll_predictor.offline.events` orders samples that share a stamp).
 ORDER = {"steering": 0, "speed": 1, "imu": 2}
@@ -67,7 +70,7 @@ class DelayLine:
         Complete: describing a moment at most :attr:`latency` before the newest IMU stamp.
         At most one IMU sample per call (one filter step per IMU sample received).
         """
-        horizon = self.newest_imu - self.latency
+        horizon = self.newest_imu - self.latency + STAMP_RESOLUTION
         heap = self._heap
         while heap and heap[0][0] <= horizon:
             moment, _, _, name, value = heapq.heappop(heap)

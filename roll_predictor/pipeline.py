@@ -430,7 +430,8 @@ class RollPipeline:
     # ----------------------------------------------------------------------- held inputs
     def _accept_held(self, name: str, held: _Held, t: float, value: float) -> bool:
         health = self.health[name]
-        health.received += 1
+        if self.delay_line is None:  # else counted on arrival
+            health.received += 1
         if not (math.isfinite(t) and math.isfinite(value)):
             health.drop("non-finite", t)
             return False
@@ -483,8 +484,8 @@ class RollPipeline:
 
     def _hold(self, name: str, t: float, value: float) -> bool:
         """Put a held input's sample into the delay line (a non-finite stamp is dropped)."""
+        self.health[name].received += 1
         if not math.isfinite(t):
-            self.health[name].received += 1
             self.health[name].drop("non-finite", t)
             return False
         self.delay_line.push(name, t, value)
@@ -533,6 +534,7 @@ class RollPipeline:
         (``max(steering.delay, speed.delay)`` before ``t``, its inputs taken first), None
         while none is complete.
         """
+        self.health["imu"].received += 1  # on arrival (with delays: taken later, in order)
         line = self.delay_line
         if line is None:
             return self._take_imu(t, angular_velocity, linear_acceleration, std, received)
@@ -554,7 +556,6 @@ class RollPipeline:
     def _take_imu(self, t: float, angular_velocity: np.ndarray, linear_acceleration: np.ndarray,
                   std: Mapping[str, float] | None, received: float) -> Estimate | None:
         health = self.health["imu"]
-        health.received += 1
         self.sample_dropped = True
         if not math.isfinite(t):
             health.drop("non-finite stamp", t)
