@@ -107,6 +107,16 @@ def test_node_path_equals_fast_path_with_load_estimation(bag, tmp_path):
     assert io.bag_info(tmp_path / "outputs").counts["/roll_predictor/roll_moment_arm"] == len(node)
 
 
+def test_node_path_equals_fast_path_with_input_delays(bag, node_rows, tmp_path):
+    plan = make_plan(bag, load_parameters() | {"steering.delay": 0.05, "speed.delay": 0.08})
+    node, _ = run_node(plan)
+    fast, _ = run_fast(plan)
+    assert _csv(tmp_path, "n.csv", node) == _csv(tmp_path, "f.csv", fast)
+    # the last 0.08 s of IMU samples stay in the delay line; the rest are the same steps
+    assert len(node_rows) - 10 <= len(node) < len(node_rows)
+    assert [row[0] for row in node] == [row[0] for row in node_rows[:len(node)]]
+
+
 def test_two_node_runs_identical(bag, node_rows, tmp_path):
     again, _ = run_node(make_plan(bag, load_parameters()))
     assert _csv(tmp_path, "a.csv", node_rows) == _csv(tmp_path, "b.csv", again)
