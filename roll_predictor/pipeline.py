@@ -710,13 +710,17 @@ class RollPipeline:
 
     def _compensate_pitch(self, dt: float, linear_acceleration: np.ndarray,
                           z: dict[str, float]) -> None:
-        """Update the IMU pitch and take its yaw share out of the roll gyro (in ``z``)."""
+        """Update the IMU pitch and take its yaw share out of the roll gyro (in ``z``).
+
+        Without a finite longitudinal specific force or speed the pitch is held.
+        """
         acc_x = float(self._rotation[0] @ np.asarray(linear_acceleration, dtype=float))
         speed, yaw_rate = self._speed.value, z.get("yaw_rate", math.nan)
-        if not (math.isfinite(acc_x) and math.isfinite(speed) and math.isfinite(yaw_rate)):
+        if not math.isfinite(yaw_rate):
             return
-        pitch = self.pitch.update(dt, acc_x, speed, yaw_rate,
-                                  self._lateral_velocity)
+        pitch = self.pitch.pitch
+        if math.isfinite(acc_x) and math.isfinite(speed):
+            pitch = self.pitch.update(dt, acc_x, speed, yaw_rate, self._lateral_velocity)
         if "roll_rate" in z:
             z["roll_rate"] = corrected_roll_rate(z["roll_rate"], yaw_rate, pitch)
 

@@ -145,8 +145,10 @@ def test_out_of_range_values_are_dropped_and_named():
 def test_nan_in_an_unused_axis_keeps_the_used_channels():
     fault = next(f for f in faults.FAULTS if f.name.startswith("NaN"))
     steps, pipeline = _faulted(fault, START)
-    for a, b in zip(steps, _clean(), strict=True):  # the copied pipeline goes on exactly
-        np.testing.assert_array_equal(a.state, b.state)
+    # The copied pipeline goes on with the same channels; acc x only feeds the IMU pitch's
+    # low-pass (held through the fault), so the roll gyro's pitch correction hardly differs.
+    for a, b in zip(steps, _clean(), strict=True):
+        np.testing.assert_allclose(a.state, b.state, rtol=0.0, atol=1e-4)
     assert not pipeline.health["imu"].dropped
     # A rotated IMU mixes x into y: then (only) the lateral channel is spoilt.
     p = RollPipeline(LOADED, inputs=InputConfig(imu_rotation=(0.0, 0.0, 0.1)))
