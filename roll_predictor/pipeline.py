@@ -53,6 +53,9 @@ INPUTS: tuple[str, ...] = ("imu", "steering", "speed")
 #: Time constant [s] of the low-passed speed that sets the 3-DOF filter's share: the share
 #: changes smoothly in time, not with every speed sample's noise.
 BLEND_TIME_CONSTANT = 0.5
+#: Share of the rear tyres' slip angle by which the estimated side slip is uncertain (the
+#: linear tyres' error; it limits how far the IMU pitch follows in a turn, :mod:`.imu_pitch`).
+TYRE_SLIP_SHARE = 0.3
 #: Inactive reason at standstill (below ``filter.standstill_speed``).
 STANDSTILL = "speed below minimum (standstill)"
 
@@ -874,10 +877,22 @@ class RollPipeline:
             return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
                             math.nan, math.nan, (), (), speed, steer, record=record)
         x, p, ay, ay_var, bias, bank = self._published()
-        gain = speed / math.cos(float(x[0])) ** 2
-        self._lateral_velocity = (speed * math.tan(float(x[0])), gain * math.sqrt(p[0, 0]))
+        self._lateral_velocity = self._side_velocity(speed, float(x[0]), float(p[0, 0]), ay)
         return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
                         report.rejected, speed, steer, bias, self.model_blend, *bank, record)
+
+    def _side_velocity(self, speed: float, beta: float, beta_var: float, ay: float
+                       ) -> tuple[float, float]:
+        """``v_y = V tan(beta)`` [m/s] of the estimate and how well it is known [m/s].
+
+        The filter's own spread, and the tyres' share: the linear tyres' side slip is uncertain
+        by about :data:`TYRE_SLIP_SHARE` of the rear axle's slip angle ``m l_f a_y / (L K_r)``
+        (the side slip is the rear slip plus the kinematic ``l_r r / V``, which is exact).
+        """
+        v = self.vehicle
+        rear_slip = v.mass * v.cg_to_front_axle * ay / (v.wheelbase * v.rear_cornering_stiffness)
+        filter_std = speed / math.cos(beta) ** 2 * math.sqrt(max(beta_var, 0.0))
+        return speed * math.tan(beta), math.hypot(filter_std, TYRE_SLIP_SHARE * speed * rear_slip)
 
     def _published(self) -> tuple[np.ndarray, np.ndarray, float, float, float,
                                   tuple[float, float, float]]:
