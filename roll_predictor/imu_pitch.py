@@ -37,6 +37,7 @@ class ImuPitch:
         self.pitch = 0.0
         self._speed = math.nan  # low-passed speed [m/s]
         self._force = 0.0  # low-passed f_x + r v_y [m/s²]
+        self._doubt = 0.0  # low-passed uncertainty |r| std(v_y) of it [m/s²]
         self._sine = 0.0  # second low-pass of g sin(pitch) [m/s²]
 
     def reset(self) -> None:
@@ -50,20 +51,24 @@ class ImuPitch:
         ``dt`` [s], ``accel_x`` [m/s²], ``speed`` [m/s], ``yaw_rate`` [rad/s] and
         ``lateral_velocity`` ``(v_y, std)`` [m/s] of the estimate. The pitch follows only as
         far as ``r v_y`` is known: the second low-pass's gain is scaled by
-        ``1 / (1 + (r std / FORCE_STD)²)`` (a fast turn on an uncertain side slip holds the
-        pitch where it was instead of taking the side slip's error for grade). A step that is
-        not finite and positive (the first one) starts the low-passes at the sample, steady.
+        ``1 / (1 + (u / FORCE_STD)²)`` with ``u`` the uncertainty ``|r| std`` through the first
+        low-pass (what of it the first low-pass still holds), so a fast turn on an uncertain
+        side slip holds the pitch where it was instead of taking the side slip's error for
+        grade, also for a while after it. A step that is not finite and positive (the first
+        one) starts the low-passes at the sample, steady.
         """
         v_y, v_y_std = lateral_velocity
         force = accel_x + yaw_rate * v_y
+        doubt = abs(yaw_rate) * v_y_std
         if not (math.isfinite(self._speed) and dt > 0.0):
-            self._speed, self._force = speed, force
+            self._speed, self._force, self._doubt = speed, force, doubt
             self._sine = force
         else:
             a = -math.expm1(-dt / self.tau)
             self._speed += a * (speed - self._speed)
             self._force += a * (force - self._force)
-            trust = 1.0 / (1.0 + (yaw_rate * v_y_std / FORCE_STD) ** 2)
+            self._doubt += a * (doubt - self._doubt)
+            trust = 1.0 / (1.0 + (self._doubt / FORCE_STD) ** 2)
             self._sine += a * trust * (self._force - (speed - self._speed) / self.tau
                                        - self._sine)
         self.pitch = math.asin(max(-1.0, min(1.0, self._sine / GRAVITY)))
