@@ -21,8 +21,12 @@ only at standstill, where the gyro samples update the gyro biases
 (:meth:`RollEstimator.standstill_update`).
 
 IMU vectors are given in the IMU frame and rotated into the vehicle frame (x forward, y left,
-z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame).
-The steering input is converted to a road-wheel angle as ``(raw - offset) / ratio``.
+z up) with the configured mounting rotation (roll, pitch, yaw of the IMU in the vehicle frame);
+the yaw rate a pitched IMU (road grade, mount tilt) mixes into the roll gyro is taken out
+(:mod:`roll_predictor.imu_pitch`). The steering input is converted to a road-wheel angle as
+``(raw - offset) / ratio`` and enters the filters as ``tan`` of it (the kinematic single
+track). Steering and speed stamped late (``steering.delay``, ``speed.delay``) are put back in
+the order of the moments they describe by :mod:`roll_predictor.input_delay`.
 """
 
 from __future__ import annotations
