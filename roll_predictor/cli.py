@@ -122,6 +122,10 @@ def _add_simulate_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--near-limit", type=int, default=0, metavar="N",
                         help="normal_driving only: N of its curves near the rollover limit "
                         "(80-100 %% of the linear lift a_y; default 0)")
+    parser.add_argument("--plant", choices=("ours", "commonroad"), default="ours",
+                        help="truth plant: the project's (default) or the CommonRoad medium "
+                        "truck (commonroad-vehicle-models; the vehicle defaults to its linear "
+                        "equivalent, config/commonroad_medium_truck.yaml)")
 
 
 def _run_simulate(args: argparse.Namespace) -> int:
@@ -135,13 +139,20 @@ def _run_simulate(args: argparse.Namespace) -> int:
     if args.scenario is None or args.output is None:
         raise ValueError("give SCENARIO and -o BAG (or --list)")
     from .bag.io import write_simulation
+    from .plant.kinds import default_config
 
     vehicle, source = vehicle_from_args(args)
-    result = simulate(_scenario_from_args(args), vehicle, seed=args.seed)
+    if args.plant == "commonroad" and args.preset is None and args.vehicle is None:
+        from .plant.commonroad import commonroad_vehicle
+
+        vehicle, source = commonroad_vehicle(), "the CommonRoad truck's linear equivalent"
+    result = simulate(_scenario_from_args(args), vehicle, seed=args.seed,
+                      config=default_config(args.plant))
     path = write_simulation(result, args.output, args.storage, args.start_time)
     info = summarize(result)
     print(f"wrote {path} ({args.storage}): {args.scenario} on {source}, seed {args.seed}, "
-          f"{info['duration']:.2f} s, peak |LTR| {info['peak_ltr']:.2f}, wheel lift "
+          f"{info['duration']:.2f} s on the {args.plant} plant, peak |LTR| "
+          f"{info['peak_ltr']:.2f}, wheel lift "
           f"{'yes' if info['wheel_lift'] else 'no'}, rolled over "
           f"{'yes' if info['rolled_over'] else 'no'}")
     return 0

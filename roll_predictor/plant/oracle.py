@@ -22,7 +22,8 @@ from typing import Any, Optional
 import numpy as np
 
 from ..vehicle import VehicleParams
-from .dynamics import AUX_INDEX, Plant, PlantConfig
+from .dynamics import AUX_INDEX, PlantConfig
+from .kinds import PlantSettings, make_plant
 from .scenarios import Manoeuvre, Scenario, get_scenario
 from .simulate import SimulationResult
 
@@ -70,17 +71,23 @@ class HeldSteerOracle:
     """
 
     def __init__(self, scenario: Scenario | str, vehicle: VehicleParams,
-                 config: PlantConfig = PlantConfig(), seed: int = 0, horizon: float = 3.0,
+                 config: PlantSettings = PlantConfig(), seed: int = 0, horizon: float = 3.0,
                  limit: float = 0.9) -> None:
         self.manoeuvre = get_scenario(scenario).build(vehicle, seed, config)
-        self.plant = Plant(vehicle, config)
+        self.plant = make_plant(vehicle, config)
         self.horizon = float(horizon)
         self.limit = float(limit)
 
-    def fork(self, truth: dict[str, np.ndarray], index: int) -> ForkResult:
-        """Fork at truth sample ``index`` (see the module docstring)."""
+    def fork(self, truth: dict[str, np.ndarray], index: int,
+             state: Optional[np.ndarray] = None) -> ForkResult:
+        """Fork at truth sample ``index`` (see the module docstring).
+
+        ``state``: the plant's full state at that sample where the truth columns do not make
+        it up (:attr:`SimulationResult.plant_state` of the CommonRoad truck).
+        """
         t0 = float(truth["t"][index])
-        start = tuple(float(truth[name][index]) for name in STATE_COLUMNS)
+        start = (tuple(float(truth[name][index]) for name in STATE_COLUMNS) if state is None
+                 else tuple(float(v) for v in state))
         steer = float(truth["steer"][index])
         ltr0 = float(truth["ltr"][index])
         if abs(ltr0) >= self.limit:
@@ -112,7 +119,9 @@ class HeldSteerOracle:
         """Forks at the truth samples nearest ``times`` [s] (within the run)."""
         truth = result.truth
         idx = np.clip(np.searchsorted(truth["t"], times), 0, len(truth["t"]) - 1)
-        return [self.fork(truth, int(i)) for i in idx]
+        states = result.plant_state
+        return [self.fork(truth, int(i), None if states is None else states[int(i)])
+                for i in idx]
 
 
 def fork_window(result: SimulationResult, period: float, steer_threshold: float = 0.002,

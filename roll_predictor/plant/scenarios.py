@@ -37,7 +37,8 @@ from typing import Any, Callable, Optional
 import numpy as np
 
 from ..vehicle import VehicleParams
-from .dynamics import AUX_INDEX, BankFn, Plant, PlantConfig, SpeedFn, SteerFn
+from .dynamics import AUX_INDEX, BankFn, PlantConfig, SpeedFn, SteerFn
+from .kinds import make_plant
 from .linear import lift_lateral_acceleration, steady_state_gains
 
 KMH = 1.0 / 3.6
@@ -342,7 +343,7 @@ def lane_change_offset(vehicle: VehicleParams, speed: float, amplitude: float,
                        distance: float = 50.0, config: PlantConfig = PlantConfig()) -> float:
     """Lateral offset [m] after ``distance`` of travel from the start of the sine steer."""
     man = _sine_lane_change(speed, amplitude, distance, LEAD_IN + distance / speed + 1.0, "tune")
-    plant = Plant(vehicle, config)
+    plant = make_plant(vehicle, config)
     start = LEAD_IN * speed
     rec, _, _ = plant.run(man, {"all": (1, 0)}, stop_distance=start + distance)
     iy, idist = AUX_INDEX["y"], AUX_INDEX["distance"]
@@ -434,7 +435,7 @@ def fishhook_lifts(vehicle: VehicleParams, amplitude: float, speed: float = FISH
                    config: PlantConfig = PlantConfig()) -> bool:
     """Whether the fishhook of ``amplitude`` [rad] lifts any wheel of ``vehicle``."""
     man = fishhook(amplitude, speed).build(vehicle, 0, config)
-    rec, rolled, _ = Plant(vehicle, config).run(man, {"all": (1, 0)})
+    rec, rolled, _ = make_plant(vehicle, config).run(man, {"all": (1, 0)})
     if rolled:
         return True
     i = AUX_INDEX["fz_fl"]

@@ -47,7 +47,8 @@ import numpy as np
 
 from ..vehicle import VehicleParams
 from .cab import CabConfig, cab_imu
-from .dynamics import AUX_FIELDS, Plant, PlantConfig
+from .dynamics import AUX_FIELDS, PlantConfig
+from .kinds import PlantSettings, make_plant, plant_name
 from .scenarios import Scenario, get_scenario
 from .sensors import (
     IMU_CHANNELS,
@@ -93,6 +94,7 @@ class SimulationResult:
     config: PlantConfig = field(default_factory=PlantConfig)
     info: dict[str, Any] = field(default_factory=dict)
     cab: Optional[CabConfig] = None
+    plant_state: Optional[np.ndarray] = None
 
 
 def _ticks(rate: float, offset: float, dt: float, name: str) -> tuple[int, int]:
@@ -152,14 +154,18 @@ def _ideal_imu(aux: dict[str, np.ndarray], vehicle: VehicleParams, sensors: Sens
 
 def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
              sensors: SensorConfig = SensorConfig(),
-             config: PlantConfig = PlantConfig(),
+             config: PlantSettings = PlantConfig(),
              cab: Optional[CabConfig] = None) -> SimulationResult:
     """Simulate ``scenario`` (a :class:`Scenario` or a name in ``SCENARIOS``) on ``vehicle``.
 
     ``seed`` fixes the scenario's random driving and the sensor errors. Sensor rates must have
     periods that are whole multiples of ``config.dt``. With ``cab`` the IMU sits on a cab on
     its own roll suspension (:mod:`.cab`) and ``sensors.imu_height_above_roll_axis`` is not
-    used (the cab gives the IMU's height).
+    used (the cab gives the IMU's height). ``config`` selects the plant (:mod:`.kinds`): a
+    :class:`~.dynamics.PlantConfig` the project's, a
+    :class:`~.commonroad.CommonRoadConfig` the CommonRoad truck (``vehicle`` is then the
+    configured equivalent linear truck, used by the drivers and the sensor models); its full
+    state per IMU sample is kept in ``plant_state`` (for forks).
     """
     sc = get_scenario(scenario)
     dt = config.dt
@@ -168,8 +174,9 @@ def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
                                 "steering"),
              "speed": _ticks(sensors.speed_rate_hz, sensors.speed_time_offset, dt, "speed")}
     man = sc.build(vehicle, seed, config)
-    plant = Plant(vehicle, config)
+    plant = make_plant(vehicle, config)
     records, rolled, t_end = plant.run(man, ticks)
+    states = getattr(plant, "states", {}).get("imu")
     aux = _arrays(records["imu"])
     truth = truth_from_aux(aux)
     streams = [np.random.default_rng(s) for s in np.random.SeedSequence(int(seed)).spawn(3)]
@@ -190,7 +197,8 @@ def simulate(scenario: Scenario | str, vehicle: VehicleParams, seed: int = 0,
         biases={"t": aux["t"].copy(), **bias},
         steering_offset=sensors.steering_offset if sensors.noise else 0.0,
         rolled_over=rolled, rollover_time=t_end if rolled else None, seed=int(seed),
-        sensors=sensors, config=config, info=info, cab=cab)
+        sensors=sensors, config=config, info=info, cab=cab,
+        plant_state=None if states is None else np.array(states))
 
 
 def summarize(result: SimulationResult) -> dict[str, Any]:
@@ -219,6 +227,7 @@ def write_csv(result: SimulationResult, directory: str | Path) -> dict[str, Path
             "rolled_over": result.rolled_over, "rollover_time": result.rollover_time,
             "steering_offset": result.steering_offset, "vehicle": result.vehicle.to_dict(),
             "sensors": asdict(result.sensors), "plant": asdict(result.config),
+            "plant_model": plant_name(result.config),
             "cab": None if result.cab is None else asdict(result.cab),
             "info": _jsonable(result.info)}
     paths["meta"] = out / "meta.json"
