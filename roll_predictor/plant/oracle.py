@@ -209,3 +209,92 @@ def summary(rows: list[dict[str, np.ndarray]]) -> dict[str, float]:
     out["level_false_critical"] = float(np.mean(level & ~cat["oracle_critical"]))
     out["level_missed_critical"] = float(np.mean(cat["oracle_critical"] & ~level))
     return out
+
+
+#: Lead rule: a level is due at the first instant the held plant crosses within its time less
+#: this margin [s] (so that a borderline instant does not count) ...
+LEAD_MARGIN = 0.1
+#: ... and must come no later than this [s] after that instant.
+LEAD_LAG = 0.15
+
+
+@dataclass(frozen=True)
+class LeadCheck:
+    """The lead rule for one warning level on one run.
+
+    Attributes:
+        level: ``"caution"`` or ``"critical"``.
+        first: the prediction's first instant [s] at (or above) the level (nan: never).
+        earliest: first fork instant [s] whose held plant crosses within the level's time
+            (nan: none); a warning before it is false.
+        due: first fork instant [s] whose held plant crosses within the level's time less
+            :data:`LEAD_MARGIN` (nan: none); on a run that reaches the limit the warning is late
+            after ``due + LEAD_LAG``.
+        reaches: whether the run's |LTR| reaches the limit.
+        ok: the rule holds.
+        reason: ``""`` if it holds, else ``"early by ..."``, ``"late by ..."`` or ``"missing"``.
+    """
+
+    level: str
+    first: float
+    earliest: float
+    due: float
+    reaches: bool
+    ok: bool
+    reason: str
+
+
+def lead_check(level: str, first: float, earliest: float, due: float, reaches: bool,
+               resolution: float = 0.0, lag: float = LEAD_LAG) -> LeadCheck:
+    """Apply the lead rule (see :class:`LeadCheck`).
+
+    ``resolution`` [s]: the fork period; a warning up to that much before ``earliest`` is not
+    early (the held plant may have crossed within the time between two forks).
+    """
+    reason = ""
+    if math.isfinite(first) and not (math.isfinite(earliest) and first >= earliest - resolution):
+        ahead = earliest - first if math.isfinite(earliest) else math.inf
+        reason = f"early by {ahead:.2f} s" if math.isfinite(ahead) else "early (never due)"
+    elif reaches and math.isfinite(due):
+        if not math.isfinite(first):
+            reason = "missing"
+        elif first > due + lag:
+            reason = f"late by {first - due - lag:.2f} s"
+    return LeadCheck(level, first, earliest, due, reaches, not reason, reason)
+
+
+def monotonicity_violations(firsts: list[float], tolerance: float) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)``, ``i < j``, where run ``j`` (more severe) warns later than run ``i``.
+
+    ``firsts``: first instants [s] of one warning level over a sweep, least severe first, on a
+    common clock (nan: never, i.e. later than any instant). A pair violates if run ``j``'s
+    first instant is more than ``tolerance`` [s] (one prediction period) after run ``i``'s.
+    """
+    late = [math.inf if not math.isfinite(f) else f for f in firsts]
+    return [(i, j) for i in range(len(late)) for j in range(i + 1, len(late))
+            if math.isfinite(late[i]) and late[j] > late[i] + tolerance]
+
+
+def first_crossings(oracle: HeldSteerOracle, result: SimulationResult, times: np.ndarray,
+                    thresholds: dict[str, float], until: dict[str, float]
+                    ) -> dict[str, float]:
+    """First fork instant [s] whose held plant crosses within each threshold [s] (nan: none).
+
+    Forks in time order at ``times`` and stops for a threshold once found or past its
+    ``until`` [s] (beyond which its first instant does not change a verdict); every threshold
+    must be within the oracle's horizon.
+    """
+    found = {name: math.nan for name in thresholds}
+    open_ = set(thresholds)
+    truth, states = result.truth, result.plant_state
+    idx = np.clip(np.searchsorted(truth["t"], times), 0, len(truth["t"]) - 1)
+    for t, i in zip(times, idx):
+        open_ = {n for n in open_ if t <= until[n]}
+        if not open_:
+            break
+        fork = oracle.fork(truth, int(i), None if states is None else states[int(i)])
+        ttr = math.inf if fork.time_to_rollover is None else fork.time_to_rollover
+        for name in [n for n in open_ if ttr <= thresholds[n]]:
+            found[name] = float(t)
+            open_.discard(name)
+    return found

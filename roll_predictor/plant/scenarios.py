@@ -378,16 +378,21 @@ def lane_change_amplitude(vehicle: VehicleParams, speed: float, offset: float = 
 
 
 def lane_change(speed: float, offset: float = 3.6, distance: float = 50.0,
-                name: Optional[str] = None, tail: float = 6.0) -> Scenario:
+                name: Optional[str] = None, tail: float = 6.0,
+                amplitude: Optional[float] = None) -> Scenario:
     """Sine lane change at ``speed`` [m/s], ``offset`` [m] left after ``distance`` [m].
 
-    Followed by ``tail`` [s] of a driver holding the new lane.
+    Followed by ``tail`` [s] of a driver holding the lane ``offset`` to the left.
+    ``amplitude`` [rad]: the sine's road-wheel amplitude instead of the one tuned on the plant
+    for ``offset`` (a severity sweep; the truck then ends where it ends, and the driver still
+    aims at ``offset``).
     """
     label = name or f"lane_change_{speed / KMH:.0f}"
 
     def build(vehicle: VehicleParams, seed: int = 0,
               config: PlantConfig = PlantConfig()) -> Manoeuvre:
-        amp = lane_change_amplitude(vehicle, speed, offset, distance, config)
+        amp = (lane_change_amplitude(vehicle, speed, offset, distance, config)
+               if amplitude is None else amplitude)
         man = _sine_lane_change(speed, amp, distance, LEAD_IN + distance / speed + tail, label,
                                 vehicle, offset)
         man.info["offset"] = offset
@@ -612,17 +617,20 @@ def quasi_steady_turn(radius: float = 70.8, speed_start: float = 30.0 * KMH,
 
 def double_lane_change(speed: float, offset: float = 3.6, distance: float = 50.0,
                        gap: float = 25.0, tail: float = 5.0,
-                       name: Optional[str] = None) -> Scenario:
+                       name: Optional[str] = None,
+                       amplitude: Optional[float] = None) -> Scenario:
     """Two opposite sine lane changes at ``speed`` [m/s], then a driver holding the lane.
 
     Each is the single lane change's sine (``offset`` [m] over ``distance`` [m]); they are
-    ``gap`` [m] apart.
+    ``gap`` [m] apart. ``amplitude`` [rad]: the sines' road-wheel amplitude instead of the one
+    tuned for ``offset`` (a severity sweep).
     """
     label = name or f"double_lane_change_{speed / KMH:.0f}"
 
     def build(vehicle: VehicleParams, seed: int = 0,
               config: PlantConfig = PlantConfig()) -> Manoeuvre:
-        amp = lane_change_amplitude(vehicle, speed, offset, distance, config)
+        amp = (lane_change_amplitude(vehicle, speed, offset, distance, config)
+               if amplitude is None else amplitude)
         period, pause = distance / speed, gap / speed
         hold = PreviewDriver(vehicle, LinePath(0.0))
 
@@ -643,6 +651,131 @@ def double_lane_change(speed: float, offset: float = 3.6, distance: float = 50.0
 
     return Scenario(label, f"{speed / KMH:.0f} km/h double sine lane change, {offset} m over "
                            f"{distance:.0f} m each, {gap:.0f} m apart", build)
+
+
+class PolylinePath:
+    """A path through dense points (for curves whose offset has no closed form)."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        """``points``: (n, 2) positions [m] along the path, in order, about 1 m apart."""
+        self.points = np.asarray(points, dtype=float)
+        d = np.diff(self.points, axis=0)
+        self.tangents = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+
+    def error(self, px: float, py: float, distance: float) -> float:
+        """Offset [m] of the path to the left of the point (px, py) (nearest segment)."""
+        rel = np.array([px, py]) - self.points[:-1]
+        along = np.einsum("ij,ij->i", rel, self.tangents)
+        side = rel[:, 0] * self.tangents[:, 1] - rel[:, 1] * self.tangents[:, 0]
+        i = int(np.argmin(np.hypot(along, side) + np.where(along < 0.0, 1e3, 0.0)))
+        return float(side[i])
+
+
+def spiral_points(entry: float, radius_start: float, radius_end: float, spiral: float,
+                  tail: float, step: float = 1.0) -> np.ndarray:
+    """Points of a straight of ``entry`` [m] ending at the origin along +x, then a left curve.
+
+    The curve's curvature rises linearly with distance from ``1 / radius_start`` to
+    ``1 / radius_end`` over ``spiral`` [m] (a decreasing radius), then stays for ``tail`` [m].
+    """
+    s = np.arange(0.0, spiral + tail + step, step)
+    k0, k1 = 1.0 / radius_start, 1.0 / radius_end
+    kappa = np.where(s < spiral, k0 + (k1 - k0) * s / spiral, k1)
+    heading = np.concatenate(([0.0], np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * step)))
+    x = np.concatenate(([0.0], np.cumsum(np.cos(0.5 * (heading[1:] + heading[:-1])) * step)))
+    y = np.concatenate(([0.0], np.cumsum(np.sin(0.5 * (heading[1:] + heading[:-1])) * step)))
+    xs = np.arange(-entry, 0.0, step)
+    straight = np.column_stack((xs, np.zeros(xs.size)))
+    return np.vstack((straight, np.column_stack((x, y))))
+
+
+#: Off-ramp geometry: radius at the exit of the main road and at the ramp's end [m], length
+#: of the decreasing-radius spiral [m], seconds of straight before it and of the tightest
+#: radius held after it (at the run's speed).
+OFF_RAMP = {"radius_start": 400.0, "radius_end": 50.0, "spiral": 90.0, "entry_time": 3.0,
+            "hold_time": 4.0}
+
+
+def off_ramp(speed: float, name: Optional[str] = None) -> Scenario:
+    """Make a decreasing-radius off-ramp (:data:`OFF_RAMP`) taken at constant ``speed`` [m/s].
+
+    The truck leaves the straight main road into a left curve whose radius falls from 400 m
+    to 50 m over 90 m (a spiral) and then stays at 50 m; the preview driver follows the curve
+    and nobody brakes: too fast for the ramp, the lateral acceleration grows with the
+    curvature until the tightest radius. The curve starts ``entry_time`` s after the start
+    whatever the speed, so runs of a speed sweep can be compared in time.
+    """
+    g = OFF_RAMP
+    label = name or f"off_ramp_{speed / KMH:.0f}"
+    entry = g["entry_time"] * speed
+    tail = g["hold_time"] * speed + 30.0
+    path = PolylinePath(spiral_points(entry, g["radius_start"], g["radius_end"], g["spiral"],
+                                      tail))
+    duration = g["entry_time"] + g["spiral"] / speed + g["hold_time"]
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        return Manoeuvre(label, duration, constant(speed), PreviewDriver(vehicle, path),
+                         constant(0.0), start_x=-entry,
+                         info={"speed": speed, "entry_distance": entry, **g})
+
+    return Scenario(label, f"{speed / KMH:.0f} km/h into a left off-ramp, radius 400 -> 50 m "
+                           "over 90 m, driver following the curve, no braking", build)
+
+
+def j_turn(amplitude: float, speed: float, rate: float = FISHHOOK_STEER_RATE,
+           hold: float = FISHHOOK_HOLD, name: Optional[str] = None) -> Scenario:
+    """J-turn: a road-wheel step to the left to ``amplitude`` [rad] at ``rate`` [rad/s].
+
+    From 1 s, held ``hold`` s, then back to 0 at the same rate; ``speed`` [m/s] constant.
+    """
+    label = name or f"j_turn_{math.degrees(amplitude):.1f}deg"
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        t1 = 1.0 + amplitude / rate
+        steer = PiecewiseLinear([(1.0, 0.0), (t1, amplitude), (t1 + hold, amplitude),
+                                 (t1 + hold + amplitude / rate, 0.0)])
+        return Manoeuvre(label, steer.points[-1][0] + 2.0, constant(speed), steer,
+                         constant(0.0), info={"amplitude": amplitude, "speed": speed,
+                                              "steer_rate": rate})
+
+    return Scenario(label, f"J-turn, {math.degrees(amplitude):.1f} deg road-wheel step left at "
+                           f"{speed / KMH:.0f} km/h, held {hold:.0f} s", build)
+
+
+#: Steer-and-over-correct: seconds the first steer is held, ratio of the over-correction to
+#: it, seconds the over-correction is held.
+OVER_CORRECT = {"first_hold": 0.6, "ratio": 1.4, "second_hold": 2.0}
+
+
+def over_correct(amplitude: float, speed: float, rate: float = FISHHOOK_STEER_RATE,
+                 name: Optional[str] = None) -> Scenario:
+    """Steer and over-correct: a sudden steer right, then a larger one to the left.
+
+    A driver who has drifted towards the road's left edge jerks right by ``amplitude`` [rad],
+    holds it :data:`OVER_CORRECT` ``first_hold`` s, then over-corrects to the left by
+    ``ratio`` x ``amplitude`` and holds that ``second_hold`` s before steering back to 0; all at
+    ``rate`` [rad/s], from 1 s, at constant ``speed`` [m/s].
+    """
+    g = OVER_CORRECT
+    label = name or f"over_correct_{math.degrees(amplitude):.1f}deg"
+
+    def build(vehicle: VehicleParams, seed: int = 0,
+              config: PlantConfig = PlantConfig()) -> Manoeuvre:
+        a1, a2 = -amplitude, g["ratio"] * amplitude
+        t1 = 1.0 + amplitude / rate
+        t2 = t1 + g["first_hold"]
+        t3 = t2 + (a2 - a1) / rate
+        t4 = t3 + g["second_hold"]
+        steer = PiecewiseLinear([(1.0, 0.0), (t1, a1), (t2, a1), (t3, a2), (t4, a2),
+                                 (t4 + a2 / rate, 0.0)])
+        return Manoeuvre(label, steer.points[-1][0] + 2.0, constant(speed), steer,
+                         constant(0.0), info={"amplitude": amplitude, "speed": speed,
+                                              "steer_rate": rate, **g})
+
+    return Scenario(label, f"steer {math.degrees(amplitude):.1f} deg right and over-correct "
+                           f"{g['ratio']:.1f} x left at {speed / KMH:.0f} km/h", build)
 
 
 def _straight(vehicle: VehicleParams, seed: int = 0,
