@@ -47,6 +47,7 @@ from roll_predictor.plant import (
     simulate,
     smallest_lift_amplitude,
 )
+from roll_predictor.plant.kinds import PLANT_NAMES, default_config, plant_vehicles
 from roll_predictor.plant.oracle import (
     HeldSteerOracle,
     compare,
@@ -55,8 +56,11 @@ from roll_predictor.plant.oracle import (
     summary,
 )
 from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
+from roll_predictor.plant.sweeps import SWEEP_NAMES, SweepRun
+from roll_predictor.plant.sweeps import sweep as severity_sweep
 from roll_predictor.plant.warm_up import with_warm_up
 from roll_predictor.prediction import PredictionConfig, Predictor
+from roll_predictor.sweep_evaluation import leads_of, sweep_monotonicity
 from roll_predictor.vehicle import PRESETS
 from roll_predictor.warning import CRITICAL, WarningConfig, runs
 
@@ -64,6 +68,21 @@ LIMIT = 0.9
 FRICTION = ("brush", "anchored")
 #: The loaded fishhook sweep: amplitudes as multiples of the smallest that lifts a wheel.
 LIFT_FACTORS = (0.8, 0.9, 1.0, 1.1, 1.25, 1.5)
+
+
+def trucks(plants: tuple[str, ...]) -> list[tuple[str, str]]:
+    """``(plant, truck)`` pairs: the presets on the project's plant, the CommonRoad truck."""
+    return [(plant, name) for plant in plants for name in plant_vehicles(plant)]
+
+
+def truck(plant: str, name: str):
+    """Return the configured vehicle (= the plant's, nominal) and the plant configuration."""
+    return plant_vehicles(plant)[name], default_config(plant)
+
+
+def plants_of(choice: str) -> tuple[str, ...]:
+    """``--plant``: one plant or ``both``."""
+    return PLANT_NAMES if choice == "both" else (choice,)
 
 
 def timing(repeats: int = 5000) -> None:
@@ -128,17 +147,18 @@ def soak(minutes: float, seed: int = 7, frictions: tuple[str, ...] = FRICTION,
                   f"{base / hours:.2f}  ({time.perf_counter() - t0:.0f} s)", flush=True)
 
 
-def lead_row(vehicle_name: str, amplitude: float, speed: float,
+def lead_row(plant: str, vehicle_name: str, amplitude: float, speed: float,
              seen: "Seen | None" = None) -> None:
     """One fishhook: truth peak, lead times per friction model and the reactive baseline.
 
     ``seen``: what the pipeline saw before (``--warm-up``, ``--[no-]learning``; None: cold start,
     both friction models); leads and peak over the manoeuvre only.
     """
-    vehicle = PRESETS[vehicle_name]
+    vehicle, config = truck(plant, vehicle_name)
     seen = seen or Seen()
     frictions = FRICTION if seen == Seen() else (PredictionConfig().friction,)
-    result = simulate(seen.scenario(fishhook(amplitude=amplitude, speed=speed)), vehicle)
+    result = simulate(seen.scenario(fishhook(amplitude=amplitude, speed=speed)), vehicle,
+                      config=config)
     peak = float(np.max(np.abs(result.truth["ltr"][result.truth["t"] >= seen.warm_up])))
     cells = []
     for friction in frictions:
@@ -156,25 +176,26 @@ def lead_row(vehicle_name: str, amplitude: float, speed: float,
                          f"{'FALSE' if run['level'].max() else 'no'} warning)")
     t_base = first_time(run["t"], reactive(run) & (run["t"] <= leads["t_limit"]))
     base = leads["t_limit"] - t_base
-    print(f"  {vehicle_name} {math.degrees(amplitude):5.1f} deg {speed * 3.6:.0f} km/h: "
+    print(f"  {plant} {vehicle_name} {math.degrees(amplitude):5.1f} deg {speed * 3.6:.0f} km/h: "
           f"truth peak |LTR| {peak:.2f}, reaches 0.9 at {leads['t_limit'] - seen.warm_up:.2f} s "
           f"| " + " | ".join(cells) + f" | reactive {base:.2f} s", flush=True)
 
 
-def sweep(seen: "Seen | None" = None) -> None:
+def sweep(seen: "Seen | None" = None, plants: tuple[str, ...] = ("ours",)) -> None:
     """Lead times over fishhook amplitudes from the smallest that lifts a wheel upward."""
     speed = 65.0 / 3.6
-    for name in PRESETS:
+    for plant, name in trucks(plants):
+        vehicle, config = truck(plant, name)
         try:
-            smallest = smallest_lift_amplitude(PRESETS[name], speed)
+            smallest = smallest_lift_amplitude(vehicle, speed, config)
         except ValueError as exc:
-            print(f"  {name}: {exc}; sweep of non-lifting amplitudes instead")
+            print(f"  {plant} {name}: {exc}; sweep of non-lifting amplitudes instead")
             for deg in (10.0, 14.0, 18.0, 25.0, 35.0):
-                lead_row(name, math.radians(deg), speed, seen)
+                lead_row(plant, name, math.radians(deg), speed, seen)
             continue
-        print(f"  {name}: smallest lifting amplitude {math.degrees(smallest):.2f} deg")
+        print(f"  {plant} {name}: smallest lifting amplitude {math.degrees(smallest):.2f} deg")
         for factor in LIFT_FACTORS:
-            lead_row(name, smallest * factor, speed, seen)
+            lead_row(plant, name, smallest * factor, speed, seen)
 
 
 def rmse() -> None:
@@ -226,22 +247,22 @@ def mismatched(vehicle, factors: dict[str, float]):
     return dataclasses.replace(vehicle, **{k: getattr(vehicle, k) * f for k, f in factors.items()})
 
 
-def oracle_scenarios(preset: str, family: str) -> list:
-    """Return the sweep of one preset.
+def oracle_scenarios(plant: str, preset: str, family: str) -> list:
+    """Return the sweep of one truck.
 
     Lane changes, a double lane change, quasi-steady turns, a ramp steer and fishhooks around
     the nominal truck's smallest lifting amplitude (the mismatch family runs a subset).
     """
-    vehicle = PRESETS[preset]
+    vehicle, config = truck(plant, preset)
     try:
-        lift = smallest_lift_amplitude(vehicle, 65.0 * KMH)
+        lift = smallest_lift_amplitude(vehicle, 65.0 * KMH, config)
         hooks = (0.8, 1.0, 1.25) if family == "nominal" else (1.1,)
         amplitudes = [lift * f for f in hooks]
     except ValueError:
         amplitudes = [math.radians(d) for d in ((14.0, 25.0, 35.0) if family == "nominal"
                                                 else (30.0,))]
-    turn = ((70.8, 30.0 * KMH, 55.0 * KMH) if preset == "paper_loaded"
-            else (70.8, 40.0 * KMH, 75.0 * KMH))
+    turn = ((70.8, 40.0 * KMH, 75.0 * KMH) if preset == "paper_unloaded"
+            else (70.8, 30.0 * KMH, 55.0 * KMH))
     base = [("lane_change_80", ())]
     base += [("fishhook", (a, 65.0 * KMH, f"fishhook_{math.degrees(a):.1f}deg"))
              for a in amplitudes]
@@ -296,11 +317,12 @@ class Seen:
 
 def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
     """Simulate one run, run the shipped core and fork the plant (one worker's task)."""
-    preset, family, spec, factors, plant_changes, period, seen = job
+    plant, preset, family, spec, factors, plant_changes, period, seen = job
     scenario = seen.scenario(make_scenario(*spec))
-    configured = PRESETS[preset]
+    configured, config = truck(plant, preset)
     plant_vehicle = mismatched(configured, factors)
-    config = PlantConfig(**plant_changes)
+    if plant == "ours":
+        config = PlantConfig(**plant_changes)
     pcfg, wcfg = PredictionConfig(), WarningConfig()
     result = simulate(scenario, plant_vehicle, config=config)
     run = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg,
@@ -317,17 +339,22 @@ def oracle_job(job: tuple) -> tuple[str, str, str, dict]:
     return preset, family, scenario.name, row
 
 
-def oracle_table(family: str, period: float, workers: int, seen: Seen = Seen()) -> None:
-    """Print the oracle comparison per run and per family."""
+def oracle_table(family: str, period: float, workers: int, seen: Seen = Seen(),
+                 plants: tuple[str, ...] = ("ours",)) -> None:
+    """Print the oracle comparison per run and per family.
+
+    The mismatch family changes the project's plant (its vehicle fields and friction, tyres);
+    the CommonRoad truck is a mismatch of its own and runs the nominal family only.
+    """
     jobs = []
-    for preset in PRESETS:
+    for plant, preset in trucks(plants):
         if family in ("nominal", "all"):
-            jobs += [(preset, "nominal", sc, {}, {}, period, seen)
-                     for sc in oracle_scenarios(preset, "nominal")]
-        if family in ("mismatch", "all"):
+            jobs += [(plant, preset, "nominal", sc, {}, {}, period, seen)
+                     for sc in oracle_scenarios(plant, preset, "nominal")]
+        if family in ("mismatch", "all") and plant == "ours":
             for name, factors, changes in MISMATCH:
-                jobs += [(preset, name, sc, factors, changes, period, seen)
-                         for sc in oracle_scenarios(preset, "mismatch")]
+                jobs += [(plant, preset, name, sc, factors, changes, period, seen)
+                         for sc in oracle_scenarios(plant, preset, "mismatch")]
     t0 = time.perf_counter()
     with Pool(workers) as pool:
         done = pool.map(oracle_job, jobs, chunksize=1)
@@ -468,23 +495,112 @@ def critical_runs(workers: int) -> None:
             print(line, flush=True)
 
 
+def sweep_plan_job(job: tuple) -> tuple[str, str, str, list[SweepRun]]:
+    """Return the runs of one severity sweep on one truck (the limit search on its plant)."""
+    plant, name, sweep_name = job
+    vehicle, config = truck(plant, name)
+    return plant, name, sweep_name, severity_sweep(sweep_name, vehicle, config)
+
+
+def sweep_run_job(job: tuple) -> tuple:
+    """One sweep run: simulate, run the shipped core, the lead rule and the held-steer forks."""
+    plant, name, run, period, lead_period = job
+    vehicle, config = truck(plant, name)
+    pcfg, wcfg = PredictionConfig(), WarningConfig()
+    scenario = run.scenario()
+    result = simulate(scenario, vehicle, config=config)
+    core = run_core(result, vehicle, prediction_config=pcfg, warning_config=wcfg)
+    leads = leads_of(run, result, core, vehicle, config, lead_period, pcfg, wcfg)
+    oracle = HeldSteerOracle(scenario, vehicle, config, horizon=pcfg.horizon,
+                             limit=pcfg.ltr_limit)
+    times = fork_window(result, period)
+    if len(times) > MAX_FORKS:
+        times = times[np.linspace(0, len(times) - 1, MAX_FORKS).round().astype(int)]
+    row = compare(oracle.forks(result, times), core, wcfg.critical_time, wcfg.caution_time)
+    return plant, name, run, leads, row
+
+
+def _first(check) -> str:
+    def cell(t: float) -> str:
+        return f"{t:5.2f}" if math.isfinite(t) else "    -"
+
+    return (f"{cell(check.first)} {cell(check.earliest)} {cell(check.due)} "
+            f"{(check.reason or 'ok'):18s}")
+
+
+def sweeps_table(plants: tuple[str, ...], names: tuple[str, ...], period: float,
+                 lead_period: float, workers: int) -> None:
+    """Print the severity sweeps per plant and truck.
+
+    Each run's lead rule and held-steer figures, each sweep's summary (false / missed
+    criticals, TTR error), lead-rule passes and monotonicity, and the totals per truck.
+    """
+    t0 = time.perf_counter()
+    plan_jobs = [(plant, name, sw) for plant, name in trucks(plants) for sw in names]
+    with Pool(workers) as pool:
+        plans = pool.map(sweep_plan_job, plan_jobs, chunksize=1)
+        jobs = [(plant, name, run, period, lead_period)
+                for plant, name, _, runs in plans for run in runs]
+        print(f"  {len(plans)} sweeps planned in {time.perf_counter() - t0:.0f} s; "
+              f"{len(jobs)} runs ({workers} workers)", flush=True)
+        done = pool.map(sweep_run_job, jobs, chunksize=1)
+    print(f"  done in {time.perf_counter() - t0:.0f} s")
+    tolerance = PredictionConfig().period
+    print("  columns per level: first warning, first fork within the level's time (earliest),"
+          " first within it less 0.1 s (due) [s], lead rule")
+    totals: dict[tuple[str, str], list] = {}
+    for plant, name, sweep_name, _ in plans:
+        rows = [d for d in done if d[0] == plant and d[1] == name and d[2].sweep == sweep_name]
+        print(f"  -- {plant} {name} {sweep_name}")
+        for _, _, run, leads, row in rows:
+            s = summary([row])
+            print(f"  {run.label:28s} x{run.factor:4.2f} peak {leads.peak:4.2f} "
+                  f"fCrit {100 * s['false_critical']:5.1f}% mCrit "
+                  f"{100 * s['missed_critical']:5.1f}% | caution "
+                  + _first(leads.checks["caution"]) + " | critical "
+                  + _first(leads.checks["critical"]))
+        s = summary([row for *_, row in rows])
+        passes = sum(all(c.ok for c in lead.checks.values()) for *_, lead, _ in rows)
+        mono = sweep_monotonicity([lead for *_, lead, _ in rows], tolerance)
+        straddles = (min(lead.peak for *_, lead, _ in rows) < LIMIT
+                     <= max(lead.peak for *_, lead, _ in rows))
+        print(f"  sweep: {'straddles' if straddles else 'does NOT straddle'} {LIMIT}; "
+              f"forks {s['forks']}, false crit {100 * s['false_critical']:.1f}%, missed crit "
+              f"{100 * s['missed_critical']:.1f}%, false caut {100 * s['false_caution']:.1f}%, "
+              f"missed caut {100 * s['missed_caution']:.1f}%, TTR err median "
+              f"{s['error_median']:+.2f} s p90 {s['error_p90']:.2f} s; lead rule "
+              f"{passes}/{len(rows)} runs; monotone caution "
+              f"{'yes' if not mono['caution'] else 'NO: ' + '; '.join(mono['caution'])}, "
+              "critical "
+              f"{'yes' if not mono['critical'] else 'NO: ' + '; '.join(mono['critical'])}",
+              flush=True)
+        totals.setdefault((plant, name), []).extend(rows)
+    for (plant, name), rows in totals.items():
+        s = summary([row for *_, row in rows])
+        passes = sum(all(c.ok for c in lead.checks.values()) for *_, lead, _ in rows)
+        print(f"  == {plant} {name}: {len(rows)} runs, forks {s['forks']}, false crit "
+              f"{100 * s['false_critical']:.1f}%, missed crit {100 * s['missed_critical']:.1f}%, "
+              f"TTR err median {s['error_median']:+.2f} s p90 {s['error_p90']:.2f} s, lead rule "
+              f"{passes}/{len(rows)}")
+
+
 #: Time thresholds [s] at which ``--faithful`` states the leads of an oracle-faithful warning.
 FAITHFUL_TIMES = (1.0, 1.2, 1.5, 2.0)
 
 
 def faithful_job(job: tuple) -> str:
     """One loaded run: where a prediction equal to the held-steer oracle would warn."""
-    label, spec, period = job
-    vehicle = PRESETS["paper_loaded"]
+    label, spec, period, plant = job
+    vehicle, config = truck(plant, LOADED[plant])
     scenario = make_scenario(*spec)
-    result = simulate(scenario, vehicle)
+    result = simulate(scenario, vehicle, config=config)
     truth = result.truth
     t_limit = first_time(truth["t"], np.abs(truth["ltr"]) >= LIMIT)
     times = fork_window(result, period)
     if math.isfinite(t_limit):
         times = times[times < t_limit]
-    forks = HeldSteerOracle(scenario, vehicle).forks(result, times)
-    line = f"  {label:24s} peak |LTR| {np.max(np.abs(truth['ltr'])):.2f}"
+    forks = HeldSteerOracle(scenario, vehicle, config).forks(result, times)
+    line = f"  {plant} {label:24s} peak |LTR| {np.max(np.abs(truth['ltr'])):.2f}"
     if math.isfinite(t_limit):
         leads = ", ".join(f"{c:.1f} s: {t_limit - first_within(forks, c):.2f} s"
                           for c in FAITHFUL_TIMES)
@@ -497,7 +613,11 @@ def faithful_job(job: tuple) -> str:
                    f"at {soonest.t:.2f} s, held steer {math.degrees(soonest.steer):.1f} deg)")
 
 
-def faithful(period: float, workers: int) -> None:
+#: The loaded truck of each plant (``--faithful``).
+LOADED = {"ours": "paper_loaded", "commonroad": "commonroad_medium_truck"}
+
+
+def faithful(period: float, workers: int, plants: tuple[str, ...] = ("ours",)) -> None:
     """Print the warnings of a prediction that agrees with the oracle exactly (loaded truck).
 
     For each run that reaches the limit (the loaded fishhook sweep): the lead before the
@@ -505,12 +625,16 @@ def faithful(period: float, workers: int) -> None:
     the threshold, for several thresholds. For the others: the soonest oracle crossing (such a
     prediction raises every level whose time threshold is above it).
     """
-    lift = smallest_lift_amplitude(PRESETS["paper_loaded"], 65.0 * KMH)
-    jobs = [(f"fishhook {f:.2f} x lift", ("fishhook", (lift * f, 65.0 * KMH, "fh")), period)
-            for f in LIFT_FACTORS]
-    jobs += [(name, spec, period) for name, spec in (
-        ("lane_change_80", ("lane_change_80", ())), ("lane_change_120", ("lane_change_120", ())),
-        ("double_lane_change 80", ("double_lane_change", (80.0 * KMH,))))]
+    jobs = []
+    for plant in plants:
+        lift = smallest_lift_amplitude(*truck(plant, LOADED[plant])[:1], 65.0 * KMH,
+                                       truck(plant, LOADED[plant])[1])
+        jobs += [(f"fishhook {f:.2f} x lift", ("fishhook", (lift * f, 65.0 * KMH, "fh")),
+                  period, plant) for f in LIFT_FACTORS]
+        jobs += [(name, spec, period, plant) for name, spec in (
+            ("lane_change_80", ("lane_change_80", ())),
+            ("lane_change_120", ("lane_change_120", ())),
+            ("double_lane_change 80", ("double_lane_change", (80.0 * KMH,))))]
     with Pool(workers) as pool:
         for line in pool.map(faithful_job, jobs, chunksize=1):
             print(line, flush=True)
@@ -532,6 +656,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="where a prediction equal to the held-steer oracle would warn "
                              "(loaded fishhooks and lane changes)")
     parser.add_argument("--family", choices=("nominal", "mismatch", "all"), default="all")
+    parser.add_argument("--plant", choices=PLANT_NAMES + ("both",), default="ours",
+                        help="--oracle / --leads-only / --faithful / --sweeps: the truth plant "
+                             "(ours: the presets on the project's plant; commonroad: the "
+                             "CommonRoad medium truck configured with its linear equivalent)")
+    parser.add_argument("--sweeps", nargs="?", const="all", metavar="NAME,...",
+                        help="severity sweeps straddling |LTR| 0.9 (all, or some of "
+                             f"{','.join(SWEEP_NAMES)}): lead rule, monotonicity and held-steer "
+                             "figures per sweep")
+    parser.add_argument("--lead-fork-period", type=float, default=0.05,
+                        help="--sweeps: seconds between the lead rule's forks [s]")
     parser.add_argument("--fork-period", type=float, default=0.2,
                         help="seconds between forks of the plant [s]")
     parser.add_argument("--workers", type=int, default=2)
@@ -546,6 +680,13 @@ def main(argv: list[str] | None = None) -> int:
                              "load_estimation.enabled on / off (default: its default)")
     args = parser.parse_args(argv)
     seen = Seen(args.warm_up, args.learning)
+    plants = plants_of(args.plant)
+    if args.sweeps:
+        names = SWEEP_NAMES if args.sweeps == "all" else tuple(args.sweeps.split(","))
+        print(f"== severity sweeps on {', '.join(plants)} (forks every {args.fork_period} s, "
+              f"lead rule every {args.lead_fork_period} s)")
+        sweeps_table(plants, names, args.fork_period, args.lead_fork_period, args.workers)
+        return 0
     if args.soak_only:
         print(f"== {args.soak_minutes:.0f} min of random normal driving")
         soak(args.soak_minutes, frictions=(PredictionConfig().friction,),
@@ -553,7 +694,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.leads_only:
         print(f"== fishhook lead times before the plant's |LTR| reaches 0.9 ({seen.label()})")
-        sweep(seen)
+        sweep(seen, plants)
         return 0
     if args.critical_runs:
         print("== uninterrupted spells of the critical raise condition, loaded truck")
@@ -562,7 +703,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.faithful:
         print(f"== a warning that agrees with the held-steer oracle, loaded truck (forks every "
               f"{args.fork_period} s)")
-        faithful(args.fork_period, args.workers)
+        faithful(args.fork_period, args.workers, plants)
         return 0
     if args.attribution:
         print(f"== false criticals on the loaded 1.1 x smallest-lift fishhook, by cause "
@@ -571,7 +712,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.oracle:
         print(f"== held-steer oracle ({seen.label()})")
-        oracle_table(args.family, args.fork_period, args.workers, seen)
+        oracle_table(args.family, args.fork_period, args.workers, seen, plants)
         return 0
     print("== cost")
     timing()

@@ -22,7 +22,7 @@ from typing import Any, Optional
 import numpy as np
 
 from .offline import first_time, run_core
-from .plant import simulate
+from .plant import SimulationResult, simulate
 from .plant.oracle import (
     LEAD_MARGIN,
     HeldSteerOracle,
@@ -55,7 +55,7 @@ def run_leads(run: SweepRun, configured: VehicleParams, plant_vehicle: VehiclePa
               config: Any, fork_period: float = 0.05,
               prediction_config: Optional[PredictionConfig] = None,
               warning_config: Optional[WarningConfig] = None) -> RunLeads:
-    """Check the lead rule on one run (module docstring).
+    """Simulate one run, run the core and check the lead rule (module docstring).
 
     ``configured``: the truck the core is configured with; ``plant_vehicle`` and ``config``:
     the plant's (``config`` selects the plant).
@@ -65,6 +65,13 @@ def run_leads(run: SweepRun, configured: VehicleParams, plant_vehicle: VehiclePa
     scenario = run.scenario()
     result = simulate(scenario, plant_vehicle, config=config)
     core = run_core(result, configured, prediction_config=pcfg, warning_config=wcfg)
+    return leads_of(run, result, core, plant_vehicle, config, fork_period, pcfg, wcfg)
+
+
+def leads_of(run: SweepRun, result: SimulationResult, core: dict[str, np.ndarray],
+             plant_vehicle: VehicleParams, config: Any, fork_period: float,
+             pcfg: PredictionConfig, wcfg: WarningConfig) -> RunLeads:
+    """Check the lead rule on a simulated run and its core output (see :func:`run_leads`)."""
     truth = result.truth
     limit = pcfg.ltr_limit
     t_limit = first_time(truth["t"], np.abs(truth["ltr"]) >= limit)
@@ -81,8 +88,8 @@ def run_leads(run: SweepRun, configured: VehicleParams, plant_vehicle: VehiclePa
         thresholds[f"{name}_due"] = times[name] - LEAD_MARGIN
         until[f"{name}_earliest"] = horizon_end
         until[f"{name}_due"] = horizon_end
-    oracle = HeldSteerOracle(scenario, plant_vehicle, config, horizon=wcfg.caution_time,
-                             limit=limit)
+    oracle = HeldSteerOracle(run.scenario(), plant_vehicle, config,
+                             horizon=wcfg.caution_time, limit=limit)
     found = first_crossings(oracle, result, fork_window(result, fork_period), thresholds,
                             until)
     checks = {name: lead_check(name, firsts[name], found[f"{name}_earliest"],
