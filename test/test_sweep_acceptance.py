@@ -53,7 +53,7 @@ def test_the_short_sweeps_straddle_the_limit(plant, name):
 
 
 LEAD_XFAIL = {
-    ("ours", "fishhook"): "measured: fishhook_7.6deg (peak 0.88) caution where the held plant "
+    ("ours", "fishhook"): "measured: fishhook_7.6deg (peak 0.85) caution where the held plant "
                           "never crosses within 2 s; fishhook_9.5deg critical 0.98 s before "
                           "it crosses within 1.2 s (early, on the first steer)",
     ("ours", "j_turn"): "measured: j_turn_7.7deg (peak 0.86) caution and critical where the "
