@@ -24,7 +24,7 @@ def test_a_warning_before_the_held_plant_crosses_within_the_time_is_early():
     early = lead_check("critical", first=1.50, earliest=1.95, due=2.00, reaches=True)
     assert not early.ok and early.reason == "early by 0.45 s"
     never = lead_check("critical", first=1.5, earliest=NAN, due=NAN, reaches=False)
-    assert not never.ok and never.reason == "early (never due)"
+    assert not never.ok and never.reason == "early (not due by then)"
     # within one fork period of the first crossing fork it is not early
     assert lead_check("critical", 1.92, 1.95, 2.0, True, resolution=0.05).ok
     assert not lead_check("critical", 1.92, 1.95, 2.0, True, resolution=0.02).ok

@@ -232,7 +232,9 @@ class LeadCheck:
             after ``due + LEAD_LAG``.
         reaches: whether the run's |LTR| reaches the limit.
         ok: the rule holds.
-        reason: ``""`` if it holds, else ``"early by ..."``, ``"late by ..."`` or ``"missing"``.
+        reason: ``""`` if it holds, else ``"early by ..."`` (``"early (not due by then)"``: no
+            fork up to the warning crosses within the time), ``"late by ..."`` or
+            ``"missing"``.
     """
 
     level: str
@@ -254,7 +256,8 @@ def lead_check(level: str, first: float, earliest: float, due: float, reaches: b
     reason = ""
     if math.isfinite(first) and not (math.isfinite(earliest) and first >= earliest - resolution):
         ahead = earliest - first if math.isfinite(earliest) else math.inf
-        reason = f"early by {ahead:.2f} s" if math.isfinite(ahead) else "early (never due)"
+        reason = (f"early by {ahead:.2f} s" if math.isfinite(ahead)
+                  else "early (not due by then)")
     elif reaches and math.isfinite(due):
         if not math.isfinite(first):
             reason = "missing"
