@@ -119,3 +119,13 @@ def test_bank_and_unstable_speeds_are_refused():
         simulate(Scenario("banked", "test", banked), TRUCK, config=CONFIG)
     with pytest.raises(ValueError, match="commonroad.dt"):
         simulate(low_speed_turns(3.0, 20.0), TRUCK, config=CONFIG)
+
+
+def test_simulate_command_runs_the_commonroad_truck(tmp_path, capsys):
+    from roll_predictor.cli import main
+
+    assert main(["simulate", "fishhook", "--plant", "commonroad",
+                 "-o", str(tmp_path / "bag")]) == 0
+    out = capsys.readouterr().out
+    assert "on the commonroad plant" in out and "linear equivalent" in out
+    assert (tmp_path / "bag" / "metadata.yaml").exists()
