@@ -11,10 +11,10 @@ wheel-lift lateral acceleration), or on the ramp the speed at which its tightest
 for that lateral acceleration. :func:`limit_factor` finds, on the plant itself, the factor at
 which the run's peak |LTR| reaches the limit (0.9; geometric bisection); a sweep is that factor
 times :data:`AROUND` (two runs below the limit, three above, up to far beyond it). Where a plant
-does not reach the limit up to :data:`MAX_FACTOR` (a truck that slides before it rolls: the
-unloaded preset on the project's plant at friction 0.9 peaks at |LTR| 0.76-0.87), the sweep is
-:data:`UNREACHED` and does not straddle; the benchmark prints each run's peak. Units SI
-(rad, m/s).
+does not reach the limit up to :data:`MAX_FACTOR` or :data:`MAX_AMPLITUDE` (a truck that
+slides before it rolls: the unloaded preset on the project's plant at friction 0.9 peaks at
+|LTR| 0.62-0.86), the sweep is :data:`UNREACHED` and does not straddle; the benchmark prints
+each run's peak. Units SI (rad, m/s).
 """
 
 from __future__ import annotations
@@ -53,8 +53,10 @@ SEVERITY: dict[str, str] = {"off_ramp": "speed", "j_turn": "amplitude",
 AROUND: tuple[float, ...] = (0.8, 0.9, 1.1, 1.25, 1.5)
 #: Factors of a sweep whose plant does not reach the limit.
 UNREACHED: tuple[float, ...] = (0.8, 1.2, 1.6, 2.0, 2.5)
-#: Bracket [low, high] of :func:`limit_factor`'s search and its relative tolerance.
-MIN_FACTOR, MAX_FACTOR, FACTOR_TOLERANCE = 0.25, 3.0, 0.03
+#: Bracket [low, high] of :func:`limit_factor`'s search and its relative tolerance; the
+#: search also stops at a road-wheel amplitude of MAX_AMPLITUDE [rad].
+MIN_FACTOR, MAX_FACTOR, FACTOR_TOLERANCE = 0.25, 5.0, 0.03
+MAX_AMPLITUDE = math.radians(40.0)
 SWEEP_NAMES: tuple[str, ...] = tuple(SEVERITY)
 
 
@@ -116,10 +118,12 @@ def limit_factor(name: str, vehicle: VehicleParams, config: Any,
                  limit: float = 0.9) -> Optional[float]:
     """Factor at which sweep ``name``'s peak |LTR| reaches ``limit`` on the plant (cached).
 
-    Geometric bisection in [MIN_FACTOR, MAX_FACTOR] to FACTOR_TOLERANCE; None if the plant
-    does not reach the limit there.
+    Geometric bisection in [MIN_FACTOR, MAX_FACTOR] (amplitudes up to MAX_AMPLITUDE) to
+    FACTOR_TOLERANCE; None if the plant does not reach the limit there.
     """
     lo, hi = MIN_FACTOR, MAX_FACTOR
+    if name != "off_ramp":
+        hi = min(hi, MAX_AMPLITUDE / lift_amplitude(vehicle, SPEEDS[name]))
     if peak_ltr(name, vehicle, config, hi) < limit:
         return None
     while hi / lo > 1.0 + FACTOR_TOLERANCE:
