@@ -95,8 +95,7 @@ def lift_amplitude(vehicle: VehicleParams, speed: float) -> float:
 
 def severity(name: str, vehicle: VehicleParams, factor: float) -> float:
     """Severity [rad or m/s] of sweep ``name`` at ``factor`` times its base (module docstring)."""
-    if name not in SEVERITY:
-        raise ValueError(f"sweep {name!r} is unknown; choose one of {list(SWEEP_NAMES)}")
+    _check(name)
     if name == "off_ramp":
         return math.sqrt(factor * lift_lateral_acceleration(vehicle) * OFF_RAMP["radius_end"])
     return factor * lift_amplitude(vehicle, SPEEDS[name])
@@ -142,7 +141,13 @@ def sweep(name: str, vehicle: VehicleParams, config: Any = PlantConfig(),
     Least severe first; ``factors``: the runs' factors instead of ``AROUND`` x
     :func:`limit_factor` (no search).
     """
+    _check(name)
     if factors is None:
         base = limit_factor(name, vehicle, config)
         factors = UNREACHED if base is None else tuple(base * f for f in AROUND)
     return [SweepRun(name, i, f, severity(name, vehicle, f)) for i, f in enumerate(factors)]
+
+
+def _check(name: str) -> None:
+    if name not in SEVERITY:
+        raise ValueError(f"sweep {name!r} is unknown; choose one of {list(SWEEP_NAMES)}")
