@@ -52,3 +52,13 @@ def test_sweeps_are_ordered_by_severity_from_the_configured_truck():
         lift_amplitude(LOADED, 65.0 * KMH))
     with pytest.raises(ValueError, match="unknown"):
         sweep("slalom", LOADED)
+
+
+def test_the_core_the_node_and_the_plant_package_do_not_import_vehiclemodels():
+    import subprocess
+    import sys
+
+    code = ("import sys, roll_predictor.plant, roll_predictor.plant.kinds, "
+            "roll_predictor.pipeline, roll_predictor.ros.node, roll_predictor.cli; "
+            "assert 'vehiclemodels' not in sys.modules")
+    subprocess.run([sys.executable, "-c", code], check=True)
