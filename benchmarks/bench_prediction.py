@@ -6,6 +6,15 @@
     PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30] [--no-learning]
     PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --faithful [--fork-period 0.02]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --sweeps [NAME,...] [--plant both]
+
+``--plant ours|commonroad|both`` (``--oracle``, ``--leads-only``, ``--faithful``, ``--sweeps``):
+the project's plant with the presets, or the CommonRoad medium truck
+(:mod:`roll_predictor.plant.commonroad`) configured with its linear equivalent.
+``--sweeps``: the severity sweeps of :mod:`roll_predictor.plant.sweeps` (each straddling
+|LTR| 0.9 where the plant can): per run the lead rule of each warning level
+(:mod:`roll_predictor.sweep_evaluation`) and the held-steer figures, per sweep their summary
+and the monotonicity of the first warnings.
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
@@ -627,8 +636,8 @@ def faithful(period: float, workers: int, plants: tuple[str, ...] = ("ours",)) -
     """
     jobs = []
     for plant in plants:
-        lift = smallest_lift_amplitude(*truck(plant, LOADED[plant])[:1], 65.0 * KMH,
-                                       truck(plant, LOADED[plant])[1])
+        vehicle, config = truck(plant, LOADED[plant])
+        lift = smallest_lift_amplitude(vehicle, 65.0 * KMH, config)
         jobs += [(f"fishhook {f:.2f} x lift", ("fishhook", (lift * f, 65.0 * KMH, "fh")),
                   period, plant) for f in LIFT_FACTORS]
         jobs += [(name, spec, period, plant) for name, spec in (
