@@ -13,9 +13,10 @@ lateral acceleration; a bag ends where its truck rolls over), plus every run of 
 event the survey reports, at its onset ``t``: *justified by the plant's future* if the plant's
 |LTR| reaches ``prediction.ltr_limit`` within ``warning.critical_time`` after ``t``; *justified
 by the held plant* if the plant forked at ``t`` with the steering held crosses within
-``critical_time``. Prints the criticals that neither justifies, per 1000 km driven (target below
-0.1), and, on the runs whose |LTR| reaches the limit, the critical lead (limit time minus the
-first critical onset before it).
+``critical_time``. Prints the criticals that neither justifies per 1000 km of normal driving
+(target below 0.1) and those of the sweep runs (a count: they are a few hundred metres each),
+and, on the runs whose |LTR| reaches the limit, the critical lead (limit time minus the first
+critical onset before it).
 """
 
 from __future__ import annotations
@@ -91,7 +92,8 @@ def truck_fleet(plant: str, name: str, args: argparse.Namespace) -> dict:
           flush=True)
     flat = load_parameters([REPO / "config" / "roll_predictor.yaml", REPO / CONFIGS[name]])
     outcome = survey([root / "bags"], flat, root / "survey", workers=args.workers)
-    km = sum(float(r.truth["distance"][-1]) for r in results.values()) / 1000.0
+    km = sum(float(r.truth["distance"][-1]) for label, r in results.items()
+             if label.startswith("day")) / 1000.0
     unjustified, criticals, leads, not_led = [], 0, [], []
     for bag in outcome.results:
         label = Path(bag["bag"]).name
@@ -101,7 +103,7 @@ def truck_fleet(plant: str, name: str, args: argparse.Namespace) -> dict:
         for onset in onsets:
             future, held = justified(result, scenario, vehicle, config, onset, pcfg, wcfg)
             if not (future or held):
-                unjustified.append(f"{label}@{onset:.2f}s")
+                unjustified.append((label, onset))
         tr = result.truth
         hit = np.flatnonzero(np.abs(tr["ltr"]) >= pcfg.ltr_limit)
         if hit.size:
@@ -130,22 +132,25 @@ def main(argv: list[str] | None = None) -> int:
     for plant in plants:
         for name in plant_vehicles(plant):
             f = truck_fleet(plant, name, args)
+            driving = [u for u in f["unjustified"] if u[0].startswith("day")]
+            manoeuvres = [u for u in f["unjustified"] if not u[0].startswith("day")]
             total_km += f["km"]
-            total_bad += len(f["unjustified"])
+            total_bad += len(driving)
             leads = np.array([lead for _, lead in f["leads"]])
             dist = (f"median {np.median(leads):.2f} s, min {leads.min():.2f} s, max "
                     f"{leads.max():.2f} s over {leads.size} runs" if leads.size else "no runs")
-            print(f"  {plant} {name}: {f['km']:.0f} km, {f['criticals']} criticals, "
-                  f"{len(f['unjustified'])} unjustified ("
-                  f"{1000.0 * len(f['unjustified']) / f['km']:.2f} per 1000 km) "
-                  f"{' '.join(f['unjustified'][:8])}; critical lead on runs reaching the "
-                  f"limit: {dist}; reaching it without a critical before: "
-                  f"{', '.join(f['not_led']) or 'none'} ({f['wall']:.0f} s)", flush=True)
+            print(f"  {plant} {name}: normal driving {f['km']:.0f} km, {len(driving)} "
+                  f"unjustified criticals ({1000.0 * len(driving) / f['km']:.2f} per 1000 km); "
+                  f"{f['criticals']} criticals in all, unjustified on the sweep runs: "
+                  f"{len(manoeuvres)} ("
+                  + " ".join(f"{label}@{t:.2f}s" for label, t in manoeuvres) + "); critical "
+                  f"lead on runs reaching the limit: {dist}; reaching it without a critical "
+                  f"before: {', '.join(f['not_led']) or 'none'} ({f['wall']:.0f} s)", flush=True)
             for label, lead in f["leads"]:
                 print(f"    {label}: lead {lead:.2f} s")
     rate = 1000.0 * total_bad / total_km if total_km else math.nan
-    print(f"== fleet: {total_km:.0f} km, {total_bad} unjustified criticals, {rate:.2f} per "
-          f"1000 km (target below 0.1); load average {os.getloadavg()[0]:.1f}")
+    print(f"== fleet, normal driving: {total_km:.0f} km, {total_bad} unjustified criticals, "
+          f"{rate:.2f} per 1000 km (target below 0.1); load average {os.getloadavg()[0]:.1f}")
     return 0
 
 
