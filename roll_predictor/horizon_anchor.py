@@ -1,7 +1,7 @@
 """What the horizon must keep from the truck's recent past: model residual and axle grip.
 
 Two slowly varying quantities, learned on message time from the filter's estimates at each new
-horizon (:meth:`HorizonAnchor.update`) and held along it (:mod:`roll_predictor.prediction`,
+horizon (:meth:`HorizonAnchor.update`) and carried along it (:mod:`roll_predictor.prediction`,
 ``friction = 'anchored'``):
 
 Model residual ``w`` (4,) [rad/s, rad/s², rad/s², rad/s]
@@ -12,7 +12,14 @@ Model residual ``w`` (4,) [rad/s, rad/s², rad/s², rad/s]
     is corrected by every filter update by the same amount on average (the real roll and yaw
     balance, road bank, the disturbances relaxing between updates); held along the horizon,
     ``w`` makes the current state of a steady turn a fixed point of the prediction and keeps
-    the truck's persistent mismatch in it.
+    the truck's persistent mismatch in it. That mismatch is a function of the turn (a roll
+    moment arm, roll or tyre characteristic that is not the truck's misses a rate that grows
+    with the turn and changes sign with it), not a constant disturbance: the residual belongs
+    to the turn it was learned in. When the truck turns the other way (its lateral specific
+    force ``a_y + g phi`` of the horizon's model changes sign beyond
+    :data:`RESIDUAL_FORCE_FLOOR`), the residual of the previous turn is forgotten and learned
+    anew; along the horizon it is carried only as far as the horizon turns the same way
+    (:mod:`roll_predictor.prediction`).
 Axle characteristics
     each axle's grip, residual scale and force offset (:mod:`roll_predictor.axle_tyres`)
     learned from the filter's tyre forces at every update, as ``log(grip)``, ``scale`` and
@@ -31,9 +38,22 @@ import math
 import numpy as np
 
 from .axle_tyres import Axle, AxleSplit
+from .model import PHI, ay_row
+from .vehicle import GRAVITY
 
 #: Number of model states the residual covers.
 N_MODEL = 4
+#: ``E0`` [m/s²]: lateral specific force ``a_y + g phi`` below which the truck counts as
+#: driving straight for the model residual (a road bank or a gentle curve: the residual is
+#: then held whatever the horizon does); above it, the residual belongs to the turn's side.
+RESIDUAL_FORCE_FLOOR = 0.5
+
+
+def specific_force(a: np.ndarray, b: np.ndarray, x: np.ndarray, speed: float, delta: float
+                   ) -> float:
+    """Lateral specific force ``a_y + g phi`` [m/s²] of the model ``a`` (n x n), ``b`` at ``x``."""
+    row, feed = ay_row(a, b, speed)
+    return float(row @ x + feed * delta + GRAVITY * x[PHI])
 
 
 class HorizonAnchor:
@@ -51,6 +71,7 @@ class HorizonAnchor:
     def reset(self) -> None:
         """Forget the past (the filter re-initialised)."""
         self.residual = np.zeros(N_MODEL)
+        self._side = 0.0  # sign of the turn the residual was learned in (0: straight)
         self._last: tuple[float, np.ndarray, np.ndarray] | None = None  # t, x, f(x)
         self._params: np.ndarray | None = None  # log grip, scale, offset (front, rear)
 
@@ -73,12 +94,23 @@ class HorizonAnchor:
                 self.residual, self._params = np.zeros(N_MODEL), params
             self._params = params if self._params is None else self._params
             return
+        self._follow_turn(specific_force(a, b, x, speed, delta))
         dt = t - last[0]
         gain = min(dt / self.time_constant, 1.0)
         rate = (x[:N_MODEL] - last[1]) / dt - 0.5 * (f + last[2])
         self.residual += gain * (rate - self.residual)
         self._params = params if self._params is None else (
             self._params + gain * (params - self._params))
+
+    def _follow_turn(self, force: float) -> None:
+        """Forget the residual when the turn (``force`` = ``a_y + g phi`` [m/s²]) changes side."""
+        if abs(force) <= RESIDUAL_FORCE_FLOOR:
+            return
+        side = math.copysign(1.0, force)
+        if side != self._side:
+            if self._side:
+                self.residual = np.zeros(N_MODEL)
+            self._side = side
 
     def characteristics(self) -> tuple[Axle, Axle] | None:
         """Front and rear axle characteristics learned so far (None before any update)."""

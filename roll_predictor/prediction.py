@@ -47,11 +47,17 @@ pessimistic (MODEL.md).
     forces' departure from the linear tyres enters as the disturbances ``d_F, d_M`` at every
     step (exponential Euler), so the LTR along the horizon is the same output as now. The
     model residual (``residual``: what moves the filter's estimate that the model does not
-    explain, :mod:`roll_predictor.horizon_anchor`) is held along the horizon as a constant
-    forcing of the model states, so the current state
-    of a steady turn is a fixed point of this horizon: the prediction stays where the truck
-    is. The spread along the horizon is the linear one (``disturbance`` ignored: the
-    disturbances are the axle model's).
+    explain, :mod:`roll_predictor.horizon_anchor`) is a forcing of the model states that
+    belongs to the turn the truck is in: along the horizon it acts with the share
+    ``clip((e_k e_0 + E0²) / (e_0² + E0²), 0, 1)`` of the horizon's own lateral specific force
+    ``e_k = a_y + g phi`` against the current one ``e_0`` (``E0`` =
+    :data:`roll_predictor.horizon_anchor.RESIDUAL_FORCE_FLOOR`). In a steady turn the share is
+    1 and the current state is a fixed point of this horizon (the prediction stays where the
+    truck is); where the horizon unwinds the turn the share fades with it, and where the held
+    steer turns the truck the other way (a counter-steer) the residual of the present turn
+    does not act against the new one. Near straight driving (``|e_0|`` well below ``E0``:
+    a road bank) it is held. The spread along the horizon is the linear one
+    (``disturbance`` ignored: the disturbances are the axle model's).
 ``friction = 'brush'``
     the steering along the horizon is replaced by its *equivalent* angle: the one whose linear
     steady state is the steady turn of the same truck on brush tyres of friction ``mu``
@@ -86,6 +92,7 @@ from scipy.special import ndtr
 from .axle_tyres import Axle, AxleSplit
 from .discrete import DiscreteModel, DiscreteModelCache, van_loan
 from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
+from .horizon_anchor import RESIDUAL_FORCE_FLOOR
 from .load_transfer import LinearOutput, ltr_output, roll_output
 from .model import PHI, ay_row
 from .ranges import check_settings, setting
@@ -252,7 +259,10 @@ class HorizonModel:
             axle force columns (``d_F = dF_f + dF_r``, ``d_M = l_f dF_f - l_r dF_r``): the
             nonlinear horizon's loop runs at twice the step and interpolates between.
         forcing: (4, 4) ``int_0^(2 step) e^(A s) ds`` of the model states: a double step's
-            response to a constant forcing of their derivatives (the held model residual).
+            response to a constant forcing of their derivatives (the model residual).
+        specific_force: the lateral specific force ``a_y + g phi`` [m/s²] as a row over
+            ``beta, r, phi_dot, phi``, the front and rear axle force and the steer (what the
+            model residual's share along the loop is computed from).
     """
 
     step: DiscreteModel
@@ -262,6 +272,7 @@ class HorizonModel:
     force_along: "OutputAlong"
     rows: tuple
     forcing: np.ndarray
+    specific_force: tuple
 
 
 @dataclass(frozen=True)
@@ -361,13 +372,15 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     to_axles[4:, 4:] = axle_columns
     loop = np.concatenate([(f2[:4, :N_DYNAMIC] @ to_axles).ravel(), (f @ step.G + step.G)[:4],
                            ltr.row[:N_DYNAMIC] @ to_axles])
+    specific = np.append(force.row[:N_DYNAMIC] @ to_axles, force.feed)
     block = np.zeros((2 * n, 2 * n))
     block[:n, :n], block[:n, n:] = step.A, np.eye(n)
     forcing_step = expm(block * 2.0 * step.dt)[:4, n:n + 4]
     return HorizonModel(step, ltr, cornering,
                         OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
                         OutputAlong.project((force,), powers, responses, noise, unit),
-                        tuple(float(v) for v in loop), forcing_step)
+                        tuple(float(v) for v in loop), forcing_step,
+                        tuple(float(v) for v in specific))
 
 
 class Predictor:
@@ -459,7 +472,8 @@ class Predictor:
 
         ``x_k+2 = F^2 x_k + (F + I) G u`` with ``d_F, d_M`` of ``x_k`` set from the axle
         characteristics (see the module docstring) and held over the double step, ``u`` the
-        mean input of the two steps; the states in between are interpolated linearly (the
+        mean input of the two steps, plus the model residual with its share at ``x_k`` (module
+        docstring) over the double step; the states in between are interpolated linearly (the
         LTR's state part with them, its steer feed-through at every step).
         """
         ltr_feed = model.ltr.feed
@@ -482,9 +496,13 @@ class Predictor:
         coarse = steer[np.minimum(np.arange(last + 1) * 2, n_steps)]
         pairs = np.append(inputs, inputs[-1])
         held = np.outer(0.5 * (pairs[0:2 * last:2] + pairs[1:2 * last:2]), (g0, g1, g2, g3))
-        if residual is not None:
-            held += model.forcing @ np.asarray(residual, dtype=float)[:4]
         held = held.tolist()  # Python floats: numpy scalars would make the loop ~3x slower
+        u0 = u1 = u2 = u3 = 0.0  # the residual's double-step response
+        if residual is not None:
+            u0, u1, u2, u3 = (model.forcing @ np.asarray(residual, dtype=float)[:4]).tolist()
+        e0, e1, e2, e3, ef_, er_, ed = model.specific_force
+        floor = RESIDUAL_FORCE_FLOOR * RESIDUAL_FORCE_FLOOR
+        now = None  # a_y + g phi at the horizon's start
         states, rolls = [], []  # the LTR's state part, the roll angle
         for k, d in enumerate(coarse.tolist()):
             share = ltr if ltr >= 0.0 else -ltr
@@ -518,11 +536,18 @@ class Predictor:
             if k == last:
                 break
             c0, c1, c2, c3 = held[k]
+            # the residual's share: 1 while the horizon turns as the truck does now, fading
+            # as its turn fades and none once it turns the other way (module docstring)
+            e = e0 * b + e1 * r + e2 * pd + e3 * ph + ef_ * df + er_ * dr + ed * d
+            if now is None:
+                now = e
+            w = (e * now + floor) / (now * now + floor)
+            w = 0.0 if w <= 0.0 else (1.0 if w >= 1.0 else w)
             b, r, pd, ph = (
-                f00 * b + f01 * r + f02 * pd + f03 * ph + f0f * df + f0r * dr + c0,
-                f10 * b + f11 * r + f12 * pd + f13 * ph + f1f * df + f1r * dr + c1,
-                f20 * b + f21 * r + f22 * pd + f23 * ph + f2f * df + f2r * dr + c2,
-                f30 * b + f31 * r + f32 * pd + f33 * ph + f3f * df + f3r * dr + c3)
+                f00 * b + f01 * r + f02 * pd + f03 * ph + f0f * df + f0r * dr + c0 + u0 * w,
+                f10 * b + f11 * r + f12 * pd + f13 * ph + f1f * df + f1r * dr + c1 + u1 * w,
+                f20 * b + f21 * r + f22 * pd + f23 * ph + f2f * df + f2r * dr + c2 + u2 * w,
+                f30 * b + f31 * r + f32 * pd + f33 * ph + f3f * df + f3r * dr + c3 + u3 * w)
         return (_interpolated(states, n_steps) + ltr_feed * steer,
                 _interpolated(rolls, n_steps))
 
@@ -555,8 +580,8 @@ class Predictor:
         ``a_y + g phi`` of every step, so the LTR and roll spread, and with them the
         exceedance probability, grow with the uncertainty of the load. 0: none.
         ``now`` is :meth:`ltr_now` of the same arguments when the caller has it already;
-        ``residual``: (4,) the model residual held along an ``'anchored'`` horizon
-        (:mod:`roll_predictor.horizon_anchor`; None: zero); ``axles``: front and rear axle
+        ``residual``: (4,) the model residual of an ``'anchored'`` horizon, as the truck has it
+        now (:mod:`roll_predictor.horizon_anchor`; None: zero); ``axles``: front and rear axle
         characteristics of an ``'anchored'`` horizon (None: learned from ``x``, ``P`` alone).
         """
         model = self.horizon_model(speed)
