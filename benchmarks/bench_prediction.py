@@ -6,6 +6,7 @@
     PYTHONPATH=. python benchmarks/bench_prediction.py --leads-only [--warm-up 30] [--no-learning]
     PYTHONPATH=. python benchmarks/bench_prediction.py --soak-only PRESET [--soak-minutes 30]
     PYTHONPATH=. python benchmarks/bench_prediction.py --faithful [--fork-period 0.02]
+    PYTHONPATH=. python benchmarks/bench_prediction.py --counter-steer START END
 
 Figures: median cost of one horizon prediction with covariance; false warnings per hour on
 randomised normal driving (both presets); warning lead times over a sweep of fishhook
@@ -640,6 +641,67 @@ def faithful(period: float, workers: int, plants: tuple[str, ...] = ("ours",)) -
             print(line, flush=True)
 
 
+#: ``--counter-steer``: the plant of the counter-steer diagnosis (vehicle factors, plant
+#: config) and the fishhook's amplitude as a multiple of that plant's smallest lifting one.
+COUNTER_PLANT = ({"roll_moment_arm": 1.1}, {"relaxation_length": 0.6, "load_degression": 0.1})
+COUNTER_FACTOR = 1.1
+
+
+def counter_steer(start: float, end: float) -> None:
+    """Print the learned quantities' share in the counter-steer's predicted crossing.
+
+    The loaded truck configured nominal on a plant with tyre relaxation, milder load
+    degression and a longer roll moment arm (:data:`COUNTER_PLANT`), the fishhook of
+    :data:`COUNTER_FACTOR` times its smallest lifting amplitude; every 0.1 s from ``start`` to
+    ``end`` [s]: the held plant's time to |LTR| 0.9, the shipped horizon's, and the same
+    horizon (the predictor the pipeline used then) without the model residual, without the
+    axle offsets, without both and with unit axle scales, and from the plant's true state.
+    """
+    configured = PRESETS["paper_loaded"]
+    factors, changes = COUNTER_PLANT
+    plant_vehicle, config = mismatched(configured, factors), PlantConfig(**changes)
+    amplitude = COUNTER_FACTOR * smallest_lift_amplitude(plant_vehicle, 65.0 * KMH, config)
+    scenario = fishhook(amplitude=amplitude, speed=65.0 * KMH, name="fishhook")
+    result = simulate(scenario, plant_vehicle, config=config)
+    truth = result.truth
+    pipeline = RollPipeline(configured, EstimatorConfig(), PredictionConfig(), WarningConfig(),
+                            InputConfig(), LoadEstimationConfig())
+    oracle = HeldSteerOracle(scenario, plant_vehicle, config)
+    instants = iter(np.arange(start, end + 1e-9, 0.1))
+    due = next(instants, math.inf)
+    print("  t [s]  est LTR | held plant | shipped | no residual | no offsets | neither, "
+          "scale 1 | true state")
+    for t, name, value in events(result):
+        step = feed(pipeline, t, name, value)
+        if (step is None or step.prediction is None or t < due
+                or pipeline.estimator.model is None):  # just rebuilt by the load learner
+            continue
+        due = next(instants, math.inf)
+        predictor, anchor = pipeline.predictor, pipeline.anchor
+        x, p = pipeline.estimator.dynamic_state
+        speed = pipeline.estimator.model.speed
+        axles = anchor.characteristics()
+        plain = tuple(dataclasses.replace(a, offset=0.0) for a in axles)
+        bare = tuple(dataclasses.replace(a, scale=1.0) for a in plain)
+        j = int(np.searchsorted(truth["t"], t))
+        true_state = np.array([truth["vy"][j] / truth["speed"][j], truth["yaw_rate"][j],
+                               truth["roll_rate"][j], truth["roll"][j]])
+        cells = [_crossing(predictor.predict(x, p, speed, step.steer, residual=w, axles=a))
+                 for w, a in ((None, axles), (anchor.residual, plain), (None, bare))]
+        cells.append(_crossing(predictor.predict(true_state, np.eye(4) * 1e-8,
+                                                 truth["speed"][j], truth["steer"][j])))
+        held = oracle.fork(truth, j).time_to_rollover
+        print(f"  {t:5.2f}  {step.prediction.ltr_now:+.2f} | "
+              f"{'none' if held is None else f'{held:.2f}'} | {_crossing(step.prediction)} | "
+              + " | ".join(cells), flush=True)
+
+
+def _crossing(prediction) -> str:
+    """Format a prediction's time to rollover [s], or 'none' with its peak |LTR|."""
+    ttr = prediction.time_to_rollover
+    return f"{ttr:.2f}" if ttr is not None else f"none ({abs(prediction.ltr_peak):.2f})"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--soak-minutes", type=float, default=30.0)
@@ -675,6 +737,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warm-up", type=float, default=0.0,
                         help="--oracle / --attribution / --leads-only: seconds of normal "
                              "driving before each manoeuvre (0: the filter starts with it) [s]")
+    parser.add_argument("--counter-steer", nargs=2, type=float, metavar=("START", "END"),
+                        help="the learned quantities' share in the predicted crossing of a "
+                             "fishhook's counter-steer, from START to END [s] of the run")
     parser.add_argument("--learning", action=argparse.BooleanOptionalAction, default=None,
                         help="--oracle / --attribution / --leads-only: "
                              "load_estimation.enabled on / off (default: its default)")
@@ -686,6 +751,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"== severity sweeps on {', '.join(plants)} (forks every {args.fork_period} s, "
               f"lead rule every {args.lead_fork_period} s)")
         sweeps_table(plants, names, args.fork_period, args.lead_fork_period, args.workers)
+        return 0
+    if args.counter_steer:
+        print("== a counter-steer's predicted crossing without each learned quantity "
+              f"(plant {COUNTER_PLANT}, loaded fishhook {COUNTER_FACTOR} x lift)")
+        counter_steer(*args.counter_steer)
         return 0
     if args.soak_only:
         print(f"== {args.soak_minutes:.0f} min of random normal driving")
