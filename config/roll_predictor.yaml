@@ -98,6 +98,8 @@
       gate_threshold: 30.0
       # after this many rejections in a row a channel is accepted again (the pipeline then drops it as inconsistent or restarts the filter, see docs/faults.md), so a persistent change is followed instead of ignored; [1, 100000]
       max_consecutive_rejections: 25
+      # after a (re)start of the filter the road bank and sensor biases are held (considered, not updated) for this long while the motion states converge; [0, 60] s
+      restart_settle_time: 3.0
     prediction:
       # prediction horizon; [0.05, 60] s
       horizon: 3.0

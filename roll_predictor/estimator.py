@@ -41,11 +41,24 @@ bank is held (nothing tells it from roll without the roll model). The 3-DOF filt
 their mixture with the dynamic share :func:`model_blend` (a smoothstep of speed), so the
 switch leaves no step; a filter that starts takes over the state and covariance of the one
 running (:mod:`roll_predictor.pipeline`). Only below ``standstill_speed`` is nothing propagated
-and the estimate inactive; a filter re-enters from the straight-ahead, level-road state once
-the speed is back above its lowest speed plus ``speed_hysteresis``, keeping the learned biases.
+and the estimate inactive; a filter re-enters (a restart, below) once the speed is back
+above its lowest speed plus ``speed_hysteresis``.
 At rest the gyros read their biases (:meth:`RollEstimator.standstill_update`): the kinematic
 roll integrates the roll gyro, so a roll-gyro bias learned before driving off keeps it from
 drifting where the roll model does not pin it.
+
+A (re)start (:meth:`RollEstimator.reset` with ``keep_biases``: after a gap, a time jump, an
+input outage, standstill; not the divergence guard's in-place :meth:`RollEstimator.restart`,
+which leaves the slow states free to correct themselves) keeps what is learnt over minutes
+(road bank and sensor biases, with their covariance) and starts the motion states from the
+first IMU sample: the yaw rate from the yaw gyro less its bias, side slip and roll at the
+model's steady-state ratios to it (the straight-ahead state is degrees off in a turn, and an
+innovation that far outside the initial covariance would be shared out to the biases). For ``filter.restart_settle_time`` after a
+restart (not the first start: nothing is learnt yet then) the bank and bias states are
+*considered* (Schmidt-Kalman: their covariance enters every gain and the covariance stays
+exact, but their gain rows are zero): while turning, bias, bank and the tyre-force
+disturbances are told apart only by slow evidence, so the transient of the motion states
+would otherwise settle in the biases and stay there.
 """
 
 from __future__ import annotations
@@ -60,7 +73,7 @@ from filterpy.kalman import predict as kf_predict
 from . import measurement
 from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
-from .model import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix
+from .model import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
 from .ranges import check_settings, setting
 from .vehicle import GRAVITY, VehicleParams
 
@@ -70,8 +83,11 @@ DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 1
 N_DYNAMIC = 6
 #: Step resolution [s] of the cached discrete models.
 DT_RESOLUTION = 1e-4
-#: First index of the sensor biases (kept across resets).
+#: First index of the sensor biases.
 _BIASES = BIAS_AY
+#: First index of the slow states (road bank, sensor biases): kept across resets, held while a
+#: restart settles.
+_SLOW = BANK
 #: How the tyre-force disturbances evolve: Gauss-Markov decay (the filter), or held constant.
 DISTURBANCE_MODES: tuple[str, ...] = ("decay", "hold")
 #: Channel -> index of its sensor bias state.
@@ -193,6 +209,10 @@ class EstimatorConfig:
     initial_bias_std: tuple[float, float, float] = setting(
         "initial standard deviations of b_ay [m/s^2], b_gz, b_gx [rad/s]", "", 0.0,
         low_exclusive=True, ros=False, default=(0.5, 0.01, 0.01))
+    restart_settle_time: float = setting(
+        "after a (re)start of the filter the road bank and sensor biases are held (considered, "
+        "not updated) for this long while the motion states converge", "s", 0.0, 60.0,
+        default=3.0)
     initial_bank_std: tuple[float, float] = setting(
         "initial standard deviations of the bank [rad] and its rate [rad/s] (the filter starts on "
         "a nearly level, steady road)", "", 0.0, low_exclusive=True, ros=False,
@@ -390,6 +410,9 @@ class RollEstimator:
         self._rows: tuple | None = None
         self._forcing: tuple | None = None
         self._layouts: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._settle = 0.0  # s left of the settling after a (re)start (slow states held)
+        self._fresh = False  # motion states at straight ahead: start them from the next sample
+        self._learned = False  # whether road bank and biases have been updated (not at start)
         self.reset()
 
     # ----------------------------------------------------------------------- model
@@ -443,16 +466,28 @@ class RollEstimator:
             cfg.initial_bank_std, cfg.initial_bias_std[: self.n - _BIASES]])
 
     def reset(self, keep_biases: bool = False) -> None:
-        """Straight-ahead, level-road state with the initial covariance; optionally keep biases."""
-        biases, bias_cov = self.x[_BIASES:].copy(), self.P[_BIASES:, _BIASES:].copy()
+        """Return to the initial state and covariance, optionally keeping road bank and biases.
+
+        The motion states start from the next IMU sample (:meth:`update`), and, once the filter
+        has learnt them, the kept road bank and biases are held for ``restart_settle_time``.
+        """
+        slow, slow_cov = self.x[_SLOW:].copy(), self.P[_SLOW:, _SLOW:].copy()
         self.x = np.zeros(self.n)
         self.P = np.diag(self._initial_variances())
+        self._settle = 0.0
         if keep_biases:
-            self.x[_BIASES:], self.P[_BIASES:, _BIASES:] = biases, bias_cov
+            self.x[_SLOW:], self.P[_SLOW:, _SLOW:] = slow, slow_cov
+            if self._learned:  # a restart: hold what was learnt
+                self._settling()
+        self._fresh = True
         self.active = False
         self.model = None
         for name in self._rejections:
             self._rejections[name] = 0
+
+    def _settling(self) -> None:
+        """Start a settling period: the slow states held for ``restart_settle_time``."""
+        self._settle = self.config.restart_settle_time
 
     def restart(self, forget: Sequence[int] = ()) -> None:
         """Restart the dynamic states in place, keeping road bank and sensor biases.
@@ -492,6 +527,7 @@ class RollEstimator:
         self.reset()
         self.x[:] = state.x
         self.P[N_DYNAMIC:, N_DYNAMIC:] = state.P[N_DYNAMIC:, N_DYNAMIC:]
+        self._settle, self._fresh = 0.0, False
         self.active = True
 
     def deactivate(self) -> None:
@@ -520,6 +556,7 @@ class RollEstimator:
             self.model = None
             return False
         self.delta = float(delta)
+        self._settle -= dt
         self.x, self.P = kf_predict(self.x, self.P, self.model.F, self.model.Q, self.delta,
                                     self.model.G)
         return True
@@ -580,6 +617,8 @@ class RollEstimator:
         filter (:class:`roll_predictor.adaptation.Rebuild`) replaces the live one.
         """
         self.x, self.P = other.x.copy(), other.P.copy()
+        self._settle, self._fresh = other._settle, other._fresh
+        self._learned = other._learned
 
     def standstill_update(self, dt: float, z: Mapping[str, float],
                           std: Mapping[str, float] | None = None) -> int:
@@ -619,6 +658,8 @@ class RollEstimator:
         if not self.active or self.model is None or not names:
             return UpdateReport((), tuple(names), math.nan, 0)
         std = std or {}
+        if self._fresh:
+            self._start_from(z)
         layout = self._channel_layout(tuple(names))
         expected, h = self._expected(names, layout)
         y = np.array([z[name] for name in names], dtype=float) - expected
@@ -638,7 +679,32 @@ class RollEstimator:
             h, y, var = h[kept], y[kept], var[kept]
             pht, s = pht[:, kept], s[np.ix_(kept, kept)]
         nis = self._joseph_update(h, y, var, pht, s)
+        self._learned = True
         return UpdateReport(accepted, rejected, nis, len(accepted), readmitted)
+
+    def _start_from(self, z: Mapping[str, float]) -> None:
+        """Start the motion states of a fresh filter from the yaw gyro of sample ``z``.
+
+        Yaw rate: the gyro less its bias; side slip and roll at the model's steady-state
+        ratios to it (the kinematic model: side slip ``l_r r / V``, roll left to the
+        measurements), their variances widened by the squared step from straight ahead.
+        Without a yaw-rate channel the straight-ahead state stays.
+        """
+        self._fresh = False
+        if "yaw_rate" not in z:
+            return
+        r = z["yaw_rate"] - self.x[BIAS_GZ]
+        speed = self.model.speed
+        if self.kinematic:
+            beta, phi = self.vehicle.cg_to_rear_axle / speed, 0.0
+        else:
+            gains = steady_state(self.vehicle, speed)
+            beta = gains.sideslip_gain / gains.yaw_rate_gain
+            phi = gains.roll_gain / gains.yaw_rate_gain
+        self.x[[BETA, R, PHI]] = beta * r, r, phi * r
+        # The truck need not be in a steady turn: the initial variance is widened by the step.
+        self.P[BETA, BETA] += (beta * r) ** 2
+        self.P[PHI, PHI] += (phi * r) ** 2
 
     def _joseph_update(self, h: np.ndarray, y: np.ndarray, var: np.ndarray, pht: np.ndarray,
                        s: np.ndarray) -> float:
@@ -649,6 +715,8 @@ class RollEstimator:
         """
         si = np.linalg.inv(s)
         k = pht @ si
+        if self._settle > 0.0:
+            k[_SLOW:] = 0.0  # considered, not estimated (Joseph form: P stays exact)
         self.x = self.x + k @ y
         i_kh = self._eye - k @ h
         p = i_kh @ self.P @ i_kh.T + (k * var) @ k.T

@@ -17,6 +17,10 @@ the clean run, step by step (same IMU stamps), both against the truth of the pla
 * **outputs lost**: steps from the start of the fault on without an estimate where the clean
   run has one;
 * **false warning steps**: steps with a higher warning level than the clean run.
+
+Restarts (:data:`RESETS`, :func:`restart`) are held to a tighter figure, since nothing is wrong
+with the data after them: the roll of the restarted run against the clean run's (not the
+truth), within :data:`RESTART_TOLERANCE` from :data:`RESTART_TIME` after the restart on.
 """
 
 from __future__ import annotations
@@ -27,10 +31,17 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
+from .warning import warnings_only
+
 #: Tolerances of a recovered output (against the clean run).
 ROLL_TOLERANCE = math.radians(0.5)  # rad
 LTR_TOLERANCE = 0.05
 LEVEL_TIME_TOLERANCE = 0.05  # s, 2.5 prediction periods at the default 20 ms
+
+#: A restarted filter's roll is back within this of the clean run's (rad) ...
+RESTART_TOLERANCE = math.radians(0.05)
+#: ... at the latest this long [s] after the end of the restart's cause.
+RESTART_TIME = 5.0
 
 #: IMU field -> (vector: 0 angular velocity, 1 linear acceleration; component).
 IMU_FIELDS = {"gyro_x": (0, 0), "gyro_y": (0, 1), "gyro_z": (0, 2),
@@ -84,6 +95,97 @@ def inject(events: Iterable[tuple[float, str, Any]], fault: Fault, start: float
         yield t, name, value
 
 
+Events = list[tuple[float, str, Any]]
+
+
+@dataclass(frozen=True)
+class Reset:
+    """One class of filter restart: ``apply(events, start)`` makes it happen at ``start`` [s].
+
+    The restarted run's stamps are ``shift`` [s] behind the clean run's from the restart on
+    (a time jump); its cause ends ``duration`` [s] after ``start``.
+    """
+
+    name: str
+    duration: float
+    apply: Any
+    shift: float = 0.0
+
+
+def _without(name: str, duration: float):
+    def apply(events: Events, start: float) -> Events:
+        return [e for e in events if not (e[1] == name and start <= e[0] < start + duration)]
+    return apply
+
+
+def _shifted(offset: float, duration: float, names: tuple[str, ...]):
+    def apply(events: Events, start: float) -> Events:
+        end = start + duration
+        return [(t + offset if n in names and start <= t < end else t, n, v)
+                for t, n, v in events]
+    return apply
+
+
+def _cold(events: Events, start: float) -> Events:
+    return [e for e in events if e[0] >= start]
+
+
+#: Restart classes: the IMU silent for 1 s (a "gap" reset, ``max_gap`` 0.5 s), the speed
+#: silent for 1 s (inactive, then a re-entry), 0.3 s of IMU stamps an hour ahead (a gap, then a
+#: jump back), every stamp 10 s back from the start on (a looping bag: "time jump backwards"),
+#: and a cold start (the node started at ``start``).
+RESETS: tuple[Reset, ...] = (
+    Reset("IMU gap 1 s", 1.0, _without("imu", 1.0)),
+    Reset("speed outage 1 s", 1.0, _without("speed", 1.0)),
+    Reset("IMU stamps 1 h ahead, 0.3 s", 0.3, _shifted(3600.0, 0.3, ("imu",))),
+    Reset("time jump 10 s back", 0.0, _shifted(-10.0, math.inf, ("imu", "steering", "speed")),
+          shift=-10.0),
+    Reset("cold start", 0.0, _cold),
+)
+
+
+@dataclass(frozen=True)
+class Restart:
+    """A restarted run against the clean run (see the module docstring).
+
+    ``recovery_time`` [s]: from the end of the cause to the last step whose roll is more than
+    :data:`RESTART_TOLERANCE` from the clean run's, or without an estimate where the clean run
+    has one (inf: still at the end); ``residual`` [rad]: the largest roll difference from
+    :data:`RESTART_TIME` after the end on; ``yaw_rate_residual`` [rad/s] likewise.
+    """
+
+    recovery_time: float
+    residual: float
+    yaw_rate_residual: float
+    watched: float  # s of steps compared after the end of the cause
+
+
+def restart(clean: Sequence[Any], restarted: Sequence[Any], reset: Reset, start: float
+            ) -> Restart:
+    """Compare the steps (``t``, ``active``, ``state``) of a restarted run with the clean run's."""
+    end = start + reset.duration
+    by_t, shift, last = {}, 0.0, -math.inf
+    for step in restarted:  # stamps shifted from the jump on
+        shift = reset.shift if step.t < last - 1.0 else shift
+        last = step.t
+        by_t[round(step.t - shift, 6)] = step
+    last_bad, roll, yaw, final = end, 0.0, 0.0, end
+    for ref in clean:
+        if ref.t < end or not ref.active:
+            continue
+        final = ref.t
+        step = by_t.get(round(ref.t, 6))
+        ok = step is not None and step.active
+        d_roll = abs(step.state[3] - ref.state[3]) if ok else math.inf
+        if ref.t - end >= RESTART_TIME:
+            roll = max(roll, d_roll)
+            yaw = max(yaw, abs(step.state[1] - ref.state[1]) if ok else math.inf)
+        if not d_roll <= RESTART_TOLERANCE:
+            last_bad = ref.t
+    time = math.inf if last_bad >= final > end else last_bad - end
+    return Restart(time, roll, yaw, final - end)
+
+
 def _corrupt(name: str, value: Any, fault: Fault, bad: float) -> Any:
     if name != "imu":
         return bad
@@ -123,7 +225,7 @@ def recovery(clean: Sequence[Any], faulted: Sequence[Any], start: float, end: fl
             continue
         n += 1
         step = by_t.get(ref.t)
-        level = step.warning_level if step is not None else 0
+        level = int(warnings_only([step.warning_level])[0]) if step is not None else 0
         false_warnings += level > ref.warning_level
         if not ref.active:
             continue

@@ -181,7 +181,7 @@ def prediction_values(result: StepResult) -> list[float]:
         ttr = nan if pred.time_to_rollover is None else pred.time_to_rollover
         prob = pred.exceedance_probability
     return [float(result.t), float(ltr), float(peak), float(t_peak), float(ttr), float(prob),
-            float(result.warning_level), 1.0 if result.active else 0.0]
+            float(result.published_level), 1.0 if result.active else 0.0]
 
 
 def parse_prediction(msg: Any) -> dict[str, float]:

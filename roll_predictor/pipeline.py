@@ -45,7 +45,7 @@ from .ranges import check_settings, setting
 from .roll_adaptation import Learner
 from .steering_coast import SteeringCoast
 from .vehicle import VehicleParams
-from .warning import WarningConfig, WarningLogic
+from .warning import UNAVAILABLE, WarningConfig, WarningLogic
 
 INPUTS: tuple[str, ...] = ("imu", "steering", "speed")
 #: Time constant [s] of the low-passed speed that sets the 3-DOF filter's share: the share
@@ -69,8 +69,12 @@ def rotation_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
 #: Observed IMU period: EMA weight of one step, and the step [x period] beyond which a gap
 #: counts missing samples.
 _PERIOD_WEIGHT, _GAP = 0.02, 1.5
-#: This many gaps in a row are a lower sample rate, not lost samples.
+#: This many gaps in a row, all of one length, are a lower sample rate, not lost samples.
 _RATE_CHANGE = 5
+#: With ``filter.rate`` 0, an IMU faster than this many samples per second (by a third) is
+#: averaged down to it: one filter step per sample of a 1 kHz IMU takes a whole core in
+#: Python and falls behind (samples lost in the executor's queue) on a loaded machine.
+AUTO_RATE = 200.0
 #: EMA weight of the stamp jitter, and the jitter (share of the period) above which gaps are
 #: not counted.
 _JITTER_WEIGHT, _MAX_JITTER = 0.1, 0.1
@@ -133,7 +137,8 @@ class Estimate:
     the share of the 3-DOF model in the step's model (1 above ``filter.min_speed``, 0 in the
     kinematic low-speed model; both NaN while inactive). ``record`` is the step's filter input
     ``(dt, speed, steer, channels, channel stds)`` that :meth:`RollPipeline.finish` gives to
-    the learner.
+    the learner. ``inactive_reason`` says why an inactive step has no estimate (empty when
+    active).
     """
 
     t: float
@@ -151,6 +156,7 @@ class Estimate:
     model_blend: float = math.nan
     record: Step = field(default=(math.nan, math.nan, math.nan, {}, None), repr=False,
                          compare=False)
+    inactive_reason: str = ""
 
 
 @dataclass(frozen=True)
@@ -172,6 +178,18 @@ class StepResult(Estimate):
     roll_moment_arm_std: float = math.nan
     load_fraction: float = math.nan
     load_fraction_std: float = math.nan
+
+    @property
+    def published_level(self) -> int:
+        """The level the outputs carry: ``warning_level``, or ``UNAVAILABLE`` while blind.
+
+        Blind is inactive for any reason but standstill (a truck at rest is known not to
+        roll over: level none); below ``prediction.min_speed`` the estimate is active and the
+        level is the warning logic's (none).
+        """
+        if self.active or self.inactive_reason == STANDSTILL:
+            return self.warning_level
+        return UNAVAILABLE
 
 
 @dataclass
@@ -201,8 +219,11 @@ class InputHealth:
     period: float = math.nan
     missing: int = 0
     ahead: float = math.nan
-    _gaps: tuple[int, int] = (0, 0)  # gaps in a row, samples they miss (not yet counted)
-    _jitter: float = 0.0  # mean |step - period| / period of the regular steps
+    # gaps in a row, the samples they miss (not yet counted), how many of the latest in a row
+    # had one length, the latest gap [s]
+    _gaps: tuple[int, int, int, float] = (0, 0, 0, math.nan)
+    _jitter: float = _MAX_JITTER  # mean |step - period| / period of the regular steps (at the
+    # limit until regular steps have shown it)
 
     def drop(self, key: str, t: float, detail: str = "") -> None:
         """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
@@ -213,26 +234,36 @@ class InputHealth:
         """Account for a step ``dt`` [s] > 0 between two samples: period and missing samples.
 
         Gaps count as missing samples once a regular step follows; :data:`_RATE_CHANGE` gaps
-        in a row are a lower rate instead (the period is re-seeded, nothing counted). Stamps
+        in a row of one length (within the jitter allowance) are a lower rate instead (the
+        period is re-seeded, nothing counted): gaps of a stream that loses samples at random
+        (an executor that falls behind) vary in length and are counted, and a step shorter than
+        the period by as much re-seeds it again (a faster rate). Stamps
         whose regular steps jitter by more than :data:`_MAX_JITTER` of the period (stamped on
-        receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then.
+        receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then,
+        nor before regular steps have shown the jitter to be lower, nor for a gap that is not
+        a whole number of periods within the jitter (a late sample, not a lost one).
         A step longer than ``max_gap`` [s] is an outage of the stream (the filter
         re-initialises, a "gap" reset), not samples lost from it: it counts none.
         """
         period = self.period
-        if not math.isfinite(period):
-            self.period = dt
+        if not math.isfinite(period) or _GAP * dt < period:  # first step, or a faster rate
+            self.period, self._gaps = dt, (0, 0, 0, math.nan)
         elif dt <= _GAP * period:
             self.period = period + _PERIOD_WEIGHT * (dt - period)
             self._jitter += _JITTER_WEIGHT * (abs(dt - period) / period - self._jitter)
             if self._jitter <= _MAX_JITTER:
                 self.missing += self._gaps[1]
-            self._gaps = (0, 0)
-        elif self._gaps[0] + 1 >= _RATE_CHANGE:
-            self.period, self._gaps = dt, (0, 0)
+            self._gaps = (0, 0, 0, math.nan)
         else:
-            lost = round(dt / period) - 1 if dt <= max_gap else 0
-            self._gaps = (self._gaps[0] + 1, self._gaps[1] + lost)
+            count, lost, steady, previous = self._gaps
+            steady = steady + 1 if abs(dt - previous) <= _MAX_JITTER * previous else 1
+            if steady >= _RATE_CHANGE:
+                self.period, self._gaps = dt, (0, 0, 0, math.nan)
+                return
+            periods = dt / period
+            whole = abs(periods - round(periods)) <= _MAX_JITTER + 2.0 * self._jitter
+            lost += round(periods) - 1 if dt <= max_gap and whole else 0
+            self._gaps = (count + 1, lost, steady, dt)
 
 
 @dataclass
@@ -428,6 +459,10 @@ class RollPipeline:
         if implausible:
             self.health["speed"].drop("out-of-range", t, implausible)
             return False
+        if speed < -self.estimator.config.standstill_speed:  # the model is forward only
+            self.health["speed"].drop("backward", t, f"backward speed {speed:.3g} m/s "
+                                      "(reversing, or the sign of the speed input is wrong)")
+            return False
         self.health["speed"].last_stamp = t
         self._speed = _Held(t, speed)
         return True
@@ -484,10 +519,11 @@ class RollPipeline:
         self._last_imu = t
         z = self._channels(t, angular_velocity, linear_acceleration)
         step_dt = t - self._last_step if math.isfinite(self._last_step) else math.nan
-        if self.inputs.filter_rate > 0.0 and math.isfinite(step_dt):
+        rate = self.step_rate
+        if rate > 0.0 and math.isfinite(step_dt):
             self._average.add(z, std)
             half_sample = 0.5 * health.period if math.isfinite(health.period) else 0.0
-            if step_dt < 1.0 / self.inputs.filter_rate - half_sample:
+            if step_dt < 1.0 / rate - half_sample:
                 return None
             z, std = self._average.mean(self.estimator.config.noise.measurement_std)
             self._average = _Average()
@@ -636,14 +672,17 @@ class RollPipeline:
         """
         timeout = self.inputs.input_timeout
         dyn, kin = self.estimator, self.kinematic
+        behind = -self.health["imu"].ahead
+        if behind > timeout:  # the IMU is stale on the clock its stamps should follow
+            self._blind(f"IMU stamps {behind:.3g} s behind the node clock (estimate too late)")
+            return False
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
-                self.inactive_reason = self._stale_reason(name, t)
-                self.model_blend = math.nan
-                if not (name == "steering" and self._ride_out(t, dt)):
-                    dyn.deactivate()
-                    kin.deactivate()
-                    self._coast = None
+                reason = self._stale_reason(name, t)
+                if name == "steering" and self._ride_out(t, dt):
+                    self.inactive_reason, self.model_blend = reason, math.nan
+                else:
+                    self._blind(reason)
                 return False
         speed, delta = self._speed.value, self._steer.value
         coast = self._coast
@@ -676,6 +715,14 @@ class RollPipeline:
             self.adaptation.widen(dyn, dt)
         self.inactive_reason = ""
         return True
+
+    def _blind(self, reason: str) -> None:
+        """Stop estimating for ``reason`` (stale or rejected input): both filters inactive."""
+        self.inactive_reason = reason
+        self.model_blend = math.nan
+        self.estimator.deactivate()
+        self.kinematic.deactivate()
+        self._coast = None
 
     def _ride_out(self, t: float, dt: float) -> bool:
         """Predict the 3-DOF filter while the steering is stale (a steering outage).
@@ -726,6 +773,18 @@ class RollPipeline:
         return self._blend_speed
 
     @property
+    def step_rate(self) -> float:
+        """Filter steps per second (0: one per IMU sample): ``filter.rate``, else automatic.
+
+        With ``filter.rate`` 0 an IMU observed faster than ``4/3`` :data:`AUTO_RATE` is
+        averaged to :data:`AUTO_RATE` (the node's diagnostics say so).
+        """
+        if self.inputs.filter_rate > 0.0:
+            return self.inputs.filter_rate
+        period = self.health["imu"].period
+        return AUTO_RATE if period * AUTO_RATE < 0.75 else 0.0
+
+    @property
     def model_mode(self) -> str:
         """``kinematic``, ``blended`` or ``dynamic`` (the published estimate), ``inactive``."""
         w = self.model_blend
@@ -758,7 +817,8 @@ class RollPipeline:
         _, speed, steer, _, _ = record
         if not active:
             return Estimate(t, False, np.full(4, math.nan), np.full((4, 4), math.nan), math.nan,
-                            math.nan, math.nan, (), (), speed, steer, record=record)
+                            math.nan, math.nan, (), (), speed, steer, record=record,
+                            inactive_reason=self.inactive_reason or "inactive")
         x, p, ay, ay_var, bias = self._published()
         return Estimate(t, True, x, p, ay, ay_var, report.nis, report.accepted,
                         report.rejected, speed, steer, bias, self.model_blend, record)

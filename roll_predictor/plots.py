@@ -215,11 +215,11 @@ EVALUATION_PANELS = (("steer delta [deg]", "steer", "steer", math.degrees(1.0)),
                      ("LTR [-]", "ltr", "ltr", 1.0))
 
 #: Shading of the warning levels (level, colour, label).
-_WARNING_SHADES = ((1, "gold", "caution"), (2, "red", "critical"))
+_WARNING_SHADES = ((1, "gold", "caution"), (2, "red", "critical"), (3, "grey", "unavailable"))
 
 
 def _shade_warnings(axes: Sequence, t: np.ndarray, level: np.ndarray) -> None:
-    """Shade the time spans at each warning level (caution yellow, critical red)."""
+    """Shade the time spans at each level (caution yellow, critical red, unavailable grey)."""
     for value, colour, label in _WARNING_SHADES:
         for k, (i, j) in enumerate(runs(level == value)):
             for ax in axes:

@@ -27,7 +27,11 @@ import numpy as np
 from .ranges import check_settings, setting
 
 NONE, CAUTION, CRITICAL = 0, 1, 2
-LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical")
+#: Published level while the node cannot tell (inputs missing, stale or rejected, the filter
+#: restarting): never to be read as "none". Above critical, so that a consumer that acts on
+#: ``level >= CAUTION`` fails safe. The warning logic itself never returns it.
+UNAVAILABLE = 3
+LEVEL_NAMES: tuple[str, ...] = ("none", "caution", "critical", "unavailable")
 
 
 class Risk(Protocol):
@@ -155,6 +159,16 @@ class WarningLogic:
                           if now - since < self.config.hold_time
                           or since == now), default=NONE)
         return self.level
+
+
+def warnings_only(levels: np.ndarray) -> np.ndarray:
+    """Return published ``levels`` with :data:`UNAVAILABLE` as :data:`NONE` (to count warnings).
+
+    Warning episodes, lead times and false warnings are counted on the known levels; the time
+    a recording spends unavailable is counted apart (``time_unavailable`` of the survey).
+    """
+    levels = np.asarray(levels).astype(int)
+    return np.where(levels == UNAVAILABLE, NONE, levels)
 
 
 def runs(mask: np.ndarray) -> list[tuple[int, int]]:

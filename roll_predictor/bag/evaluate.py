@@ -26,7 +26,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..offline import lead_times
-from ..warning import runs
+from ..warning import runs, warnings_only
 from . import csvout, io
 from .fast import ProgressCallback, run_fast
 from .plan import ReplayPlan, make_plan
@@ -102,7 +102,7 @@ def truth_on(rows: Mapping[str, np.ndarray], truth: Mapping[str, np.ndarray]
 def metrics(rows: Mapping[str, np.ndarray], truth: Mapping[str, np.ndarray],
             horizon: float) -> dict[str, float]:
     """Accuracy, lead times and false warnings of one replay (see the module docstring)."""
-    t, level = rows["t"], rows["warning_level"].astype(int)
+    t, level = rows["t"], warnings_only(rows["warning_level"])
     at = truth_on(rows, truth)
     out: dict[str, float] = {"steps": int(t.size),
                              "duration": float(t[-1] - t[0]) if t.size else 0.0,

@@ -226,9 +226,10 @@ class BagReadError(ValueError):
     """A bag that exists but cannot be read: corrupt, truncated or not a rosbag."""
 
 
-#: What rosbags (and sqlite3, struct under it) raise on a bag it cannot parse.
+#: What rosbags (and sqlite3, struct under it) raise on a bag it cannot parse (garbage in an
+#: mcap record's length field makes an ``OverflowError`` or ``MemoryError`` of its buffer).
 READ_ERRORS = (AnyReaderError, Rosbag1ReaderError, Rosbag2ReaderError, SerdeError,
-               sqlite3.DatabaseError, struct.error, EOFError)
+               sqlite3.DatabaseError, struct.error, EOFError, OverflowError, MemoryError)
 
 
 @contextmanager
@@ -237,6 +238,10 @@ def _reader(path: str | Path) -> Iterator[AnyReader]:
     path = Path(path)
     if not path.exists():
         raise ValueError(f"bag {path} does not exist")
+    if path.is_dir() and not (path / "metadata.yaml").exists():
+        what = "is empty" if not any(path.iterdir()) else "has no metadata.yaml"
+        raise BagReadError(f"bag directory {path} {what}: not a rosbag2 bag (ros2 bag record "
+                           f"writes metadata.yaml and the storage files there)")
     try:
         with AnyReader([path], default_typestore=typestore()) as reader:
             yield reader
@@ -277,6 +282,10 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None,
     :data:`.cdr.DECODERS`) take the place of both for the types they name, in rosbag2 bags
     whose definition of the type is ROS 2 Jazzy's: ``decode(raw)`` is the message, or None for
     a buffer it does not handle, which is then yielded as without ``decoders``.
+
+    A bag that yields fewer messages of ``topics`` than its own index (metadata) counts raises
+    :class:`BagReadError` at the end: data lost inside a corrupt file is never a short but
+    complete-looking recording.
     """
     with _reader(path) as reader:
         wanted = None if topics is None else set(topics)
@@ -286,12 +295,18 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None,
         decoders = decoders or {}
         decode = {c.id: decoders[c.msgtype] for c in conns
                   if c.msgtype in decoders and _standard_type(reader, c.msgtype)}
+        expected, read = sum(c.msgcount for c in conns), 0
         for conn, timestamp, raw in reader.messages(connections=conns):
             fn = decode.get(conn.id)
             msg = None if fn is None else fn(raw)
             if msg is None:
                 msg = reader.deserialize(raw, conn.msgtype) if deserialize else raw
+            read += 1
             yield conn.topic, conn.msgtype, timestamp, msg
+        if read < expected:
+            topics = ", ".join(sorted({c.topic for c in conns}))
+            raise BagReadError(f"bag {path} read short: {read} of the {expected} messages its "
+                               f"index counts on {topics} (corrupt or truncated storage)")
 
 
 def labelled_fields(msg: Any) -> list[str]:

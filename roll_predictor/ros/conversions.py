@@ -113,5 +113,5 @@ def roll_moment_arm_message(result: StepResult) -> Float64MultiArray:
 
 
 def warning_message(level: int) -> UInt8:
-    """``std_msgs/UInt8`` warning level (0 none, 1 caution, 2 critical)."""
+    """``std_msgs/UInt8`` warning level (0 none, 1 caution, 2 critical, 3 unavailable)."""
     return UInt8(data=int(level))

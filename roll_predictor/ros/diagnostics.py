@@ -39,6 +39,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
 from ..pipeline import INPUTS, StepResult
 from ..roll_adaptation import roll_gradient
+from ..warning import LEVEL_NAMES, UNAVAILABLE
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)
@@ -66,11 +67,15 @@ class FilterStats:
     dof_sum: int = 0
     rejected: int = 0
     last_active: bool = False
+    unavailable_steps: int = 0
+    last_level: int = 0
 
     def add(self, result: StepResult) -> None:
         """Account for one filter step."""
         self.steps += 1
         self.last_active = bool(result.active)
+        self.last_level = result.published_level
+        self.unavailable_steps += self.last_level == UNAVAILABLE
         if result.active:
             self.active_steps += 1
             self.rejected += len(result.rejected)
@@ -208,13 +213,22 @@ class DiagnosticsReporter:
                   "model": mode, "dynamic model share": blend,
                   "steps in period": stats.steps, "active steps in period": stats.active_steps,
                   "NIS per dof": nis, "gate rejections in period": stats.rejected,
-                  "resets": resets, "callback errors": total_errors}
+                  "resets": resets, "callback errors": total_errors,
+                  "warning level": LEVEL_NAMES[stats.last_level] if stats.steps else "-",
+                  "warning unavailable steps in period": stats.unavailable_steps}
         values.update({f"resets: {r}": n for r, n in sorted(pipeline.resets.items())})
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
         if pipeline.last_reset:
             values["last reset"] = pipeline.last_reset
         level, message = self._filter_level(stats, reason, nis, new_resets, new_errors,
                                             pipeline.last_reset)
+        rate = pipeline.step_rate
+        values["filter rate [Hz]"] = rate if rate > 0.0 else "every IMU sample"
+        if rate > 0.0 and pipeline.inputs.filter_rate == 0.0:
+            message += (f"; decimating: the {1.0 / pipeline.health['imu'].period:.4g} Hz IMU "
+                        f"averaged to {rate:g} Hz filter steps (filter.rate 0: automatic)")
+        if stats.steps and stats.last_level == UNAVAILABLE:
+            message += f"; ~/warning_level {UNAVAILABLE} (unavailable)"
         if stats.last_active and mode in ("kinematic", "blended"):
             message += f"; {mode} low-speed model ({100.0 * blend:.0f} % 3-DOF)"
         return status(f"{self.node_name}: filter", level, message, values, self.hardware_id)

@@ -91,6 +91,8 @@ class RollPredictorNode(Node):
         self.errors: Counter = Counter()
         self.stats = FilterStats()
         self._last_log: dict[str, float] = {}
+        self._logged = (0, 0)  # filter resets and IMU drops already logged
+        self._step_rate = 0.0  # filter steps per second last logged (0: every IMU sample)
         self._params = ParameterHandler(self, self._on_parameters)
         values = self._params.values
         self.pipeline = self._params.configs.pipeline()
@@ -203,13 +205,36 @@ class RollPredictorNode(Node):
         omega, acc = conversions.imu_vectors(msg)
         std = conversions.imu_std(msg, self.pipeline.rotation)
         estimate = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
+        self._log_pipeline_events()
         if estimate is None:
-            if self.pipeline.sample_dropped:
-                self._warn("imu:stamp", "IMU sample dropped (duplicate, out-of-order or invalid "
-                           "stamp); see /diagnostics")
-            return  # else averaged into the next filter step (filter.rate)
+            return  # dropped (logged above), or averaged into the next step (filter.rate)
         self.publish_estimate(estimate, stamp)  # first, so its latency excludes the prediction
         self.publish_step(self.pipeline.finish(estimate), stamp)
+
+    def _log_pipeline_events(self) -> None:
+        """Log (throttled) filter resets and dropped IMU samples or channels, with the reason.
+
+        Also logs when the automatic averaging of a fast IMU (``filter.rate`` 0) starts.
+        """
+        rate = self.pipeline.step_rate
+        if rate != self._step_rate:
+            self._step_rate = rate
+            if rate > 0.0 and self.pipeline.inputs.filter_rate == 0.0:
+                self.get_logger().warning(
+                    f"IMU at {1.0 / self.pipeline.health['imu'].period:.4g} Hz: averaged to "
+                    f"{rate:g} Hz filter steps (filter.rate 0: automatic; see /diagnostics)")
+        resets = sum(self.pipeline.resets.values())
+        imu = self.pipeline.health["imu"]
+        drops = sum(imu.dropped.values())
+        if (resets, drops) == self._logged:
+            return
+        if resets > self._logged[0]:
+            self._warn("filter:reset", f"filter reset: {self.pipeline.last_reset} ({resets} "
+                       "so far; see /diagnostics)")
+        if drops > self._logged[1]:
+            self._warn("imu:drop", f"IMU sample or channel dropped: {imu.last_drop} ({drops} "
+                       "so far; see /diagnostics)")
+        self._logged = (resets, drops)
 
     def _on_steering_float(self, msg: Float64) -> None:
         self._steering(self.now_seconds(), float(msg.data))
@@ -256,7 +281,7 @@ class RollPredictorNode(Node):
         """
         self.stats.add(result)
         self.prediction_pub.publish(conversions.prediction_message(result))
-        self.warning_pub.publish(conversions.warning_message(result.warning_level))
+        self.warning_pub.publish(conversions.warning_message(result.published_level))
         if self.roll_moment_arm_pub is not None:
             self.roll_moment_arm_pub.publish(conversions.roll_moment_arm_message(result))
 
@@ -290,11 +315,11 @@ class RollPredictorNode(Node):
             self.pipeline.configure(**changes)
         self.frame_id = str(values["frame_id"])
         self.joint_name = str(values["steering.joint_name"])
-        period = float(values["diagnostics_period"])
-        if not math.isclose(self._diag_timer.timer_period_ns * 1e-9, period):
-            self._diag_timer.cancel()
-            self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(period, self.publish_diagnostics)
+        period_ns = round(float(values["diagnostics_period"]) * 1e9)
+        if self._diag_timer.timer_period_ns != period_ns:
+            # Changed in place: the report due keeps its time and the next follow at the new
+            # period (a timer created anew would start its period again on every set).
+            self._diag_timer.timer_period_ns = period_ns
         self.get_logger().info(f"parameters applied ({', '.join(sorted(groups))})")
 
 

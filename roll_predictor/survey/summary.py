@@ -8,9 +8,10 @@ after which the filter re-initialises) counts for no time and no distance.
 * Distance [m]: held input speed times ``dt``, summed (also while the filter is inactive).
 * Profiles: time [s] in each speed bin (:data:`SPEED_EDGES`, input speed) and in each |a_y|
   bin (:data:`AY_EDGES`, estimated a_y of active steps).
-* Warning levels: time [s] at each level 0, 1, 2; warning events are the maximal runs of
-  level >= 1 (``level`` 1, caution or higher) and of level >= 2 (``level`` 2, critical), so a
-  caution that escalates is one level-1 and one level-2 event.
+* Warning levels: time [s] at each level 0, 1, 2 and unavailable (3: no estimate, for any
+  reason but standstill; ``time_unavailable``); warning events are the maximal runs of the
+  known levels >= 1 (``level`` 1, caution or higher) and of level >= 2 (``level`` 2,
+  critical), so a caution that escalates is one level-1 and one level-2 event.
 * Manoeuvres: maximal runs of estimated |a_y| >= ``manoeuvre_ay``, merged across gaps shorter
   than ``manoeuvre_gap`` and at least ``min_manoeuvre`` long; each has its peak estimated
   |LTR| (the risk it is ranked by), the predicted peak, |a_y| peak, speed, highest level and
@@ -31,7 +32,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ..ranges import check_settings, setting
-from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs
+from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs, warnings_only
 
 #: Columns of the step table (see the module docstring); ``steer`` is the road-wheel angle the
 #: filter used [rad], ``input_speed`` the held speed input [m/s], ``dof`` the number of
@@ -125,7 +126,7 @@ def _nanmin(values: np.ndarray) -> float:
 def warning_events(table: Mapping[str, np.ndarray], dt: np.ndarray, t0: float
                    ) -> list[dict[str, float]]:
     """Warning events of both levels, in start order (see the module docstring)."""
-    t, level = table["t"], table["warning_level"]
+    t, level = table["t"], warnings_only(table["warning_level"])
     out = []
     for min_level in (CAUTION, CRITICAL):
         for i, j in runs(level >= min_level):
@@ -169,7 +170,7 @@ def manoeuvres(table: Mapping[str, np.ndarray], dt: np.ndarray, t0: float,
                     "ltr_peak_predicted": _nanmax_abs(table["ltr_peak_predicted"][span]),
                     "ay_peak": _nanmax_abs(table["ay"][span]),
                     "speed": float(table["input_speed"][peak]),
-                    "max_level": int(np.max(table["warning_level"][span])),
+                    "max_level": int(np.max(warnings_only(table["warning_level"][span]))),
                     "min_time_to_rollover": _nanmin(table["time_to_rollover"][span])})
     return out
 
