@@ -53,9 +53,9 @@ which leaves the slow states free to correct themselves) keeps what is learnt ov
 (road bank and sensor biases, with their covariance) and starts the motion states from the
 first IMU sample: the yaw rate from the yaw gyro less its bias, side slip and roll at the
 model's steady-state ratios to it (the straight-ahead state is degrees off in a turn, and an
-innovation that far outside the initial covariance would be shared out to the biases). For ``filter.restart_settle_time`` after a
-restart (not the first start: nothing is learnt yet then) the bank and bias states are
-*considered* (Schmidt-Kalman: their covariance enters every gain and the covariance stays
+innovation that far outside the initial covariance would be shared out to the biases). For
+``filter.restart_settle_time`` after a restart (not the first start: nothing is learnt yet
+then) the bank and bias states are *considered* (Schmidt-Kalman: their covariance enters every gain and the covariance stays
 exact, but their gain rows are zero): while turning, bias, bank and the tyre-force
 disturbances are told apart only by slow evidence, so the transient of the motion states
 would otherwise settle in the biases and stay there.
