@@ -55,10 +55,10 @@ first IMU sample: the yaw rate from the yaw gyro less its bias, side slip and ro
 model's steady-state ratios to it (the straight-ahead state is degrees off in a turn, and an
 innovation that far outside the initial covariance would be shared out to the biases). For
 ``filter.restart_settle_time`` after a restart (not the first start: nothing is learnt yet
-then) the bank and bias states are *considered* (Schmidt-Kalman: their covariance enters every gain and the covariance stays
-exact, but their gain rows are zero): while turning, bias, bank and the tyre-force
-disturbances are told apart only by slow evidence, so the transient of the motion states
-would otherwise settle in the biases and stay there.
+then) the bank and bias states are *considered* (Schmidt-Kalman: their covariance enters
+every gain and the covariance stays exact, but their gain rows are zero): while turning, bias,
+bank and the tyre-force disturbances are told apart only by slow evidence, so the transient of
+the motion states would otherwise settle in the biases and stay there.
 """
 
 from __future__ import annotations
