@@ -107,6 +107,9 @@ def test_levels_events_distance_from_a_known_table():
     assert caution["ltr_peak_predicted"] == pytest.approx(0.75)
     (manoeuvre,) = result["manoeuvre_list"]
     assert manoeuvre["start"] == pytest.approx(4.0) and manoeuvre["max_level"] == 2
+    assert 4.0 <= manoeuvre["peak"] == manoeuvre["t_peak"] - t[0] <= 9.0  # into the bag
+    assert result["bag_start"] == "1970-01-01T00:00:00.000+00:00"
+    assert result["time_unavailable"] == 0.0
     assert manoeuvre["duration"] == pytest.approx(5.0, abs=0.011)
     assert result["ay_hist"][5] == pytest.approx(5.0, abs=0.011)  # the 3-4 m/s^2 bin
     assert sum(result["speed_hist"]) == pytest.approx(result["driving_time"])
@@ -115,6 +118,17 @@ def test_levels_events_distance_from_a_known_table():
     assert set(result["windows"]) == {"m0"}
     window = result["windows"]["m0"]
     assert window["t"][0] >= manoeuvre["t_peak"] - 10.0 and window["t"].size > 0
+
+
+def test_unavailable_steps_are_timed_apart_and_never_a_warning():
+    t = np.arange(0.0, 20.0, 0.01)
+    level = np.zeros(t.size, int)
+    level[(t >= 5.0) & (t < 8.0)] = 3  # blind for 3 s
+    level[(t >= 10.0) & (t < 11.0)] = 1
+    result = summarize(_table(t, level, np.full(t.size, 0.1)), _HEALTH, 20.0)
+    assert result["time_unavailable"] == pytest.approx(3.0, abs=0.011)
+    assert result["time_none"] == pytest.approx(16.0, abs=0.011)
+    assert (result["warnings_caution"], result["warnings_critical"]) == (1, 0)
 
 
 def test_gaps_count_no_time_and_nearby_manoeuvres_merge():

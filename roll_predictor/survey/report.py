@@ -29,7 +29,7 @@ from .summary import AY_EDGES, EVENT_COLUMNS, INPUTS, MANOEUVRE_COLUMNS, SPEED_E
 
 #: Columns of the ``bags`` table.
 BAG_COLUMNS: tuple[str, ...] = (
-    "name", "status", "reason", "bag", "bag_duration", "driving_time", "distance", "mean_speed",
+    "name", "status", "reason", "bag", "bag_start", "bag_duration", "driving_time", "distance", "mean_speed",
     "max_speed", "ay_p95", "ay_max", "ltr_max", "ltr_max_start", "ltr_peak_predicted_max",
     *(f"time_{name}" for name in LEVEL_NAMES), "warnings_caution", "warnings_critical",
     "manoeuvres", "steps", "active_fraction", *(f"received_{name}" for name in INPUTS),
@@ -37,6 +37,9 @@ BAG_COLUMNS: tuple[str, ...] = (
     "cpu_time", "host")
 RATE_COLUMNS = ("level", "name", "events", "per_1000km", "per_hour")
 RISKIEST_COLUMNS = ("rank", "bag", *MANOEUVRE_COLUMNS, "plot")
+#: Stamps [s] the tables keep for tools; the HTML shows the time into the bag instead
+#: (``start``, ``peak``) and the bag's start as a date (``bag_start``).
+_STAMP_COLUMNS = ("t_start", "t_peak")
 
 _HISTOGRAM_LABELS = {
     "speed_hist": ("speed [km/h]", [v * 3.6 for v in SPEED_EDGES]),
@@ -96,6 +99,7 @@ def html_table(rows: Sequence[Mapping[str, Any]], columns: Sequence[str],
                limit: int | None = None) -> str:
     """Return an HTML table of ``rows`` (at most ``limit``, with a note of the rest)."""
     shown = rows if limit is None else rows[:limit]
+    columns = [c for c in columns if c not in _STAMP_COLUMNS]
     head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(_fmt(r.get(c)))}</td>" for c in columns)
                    + "</tr>" for r in shown)

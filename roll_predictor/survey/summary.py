@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from typing import Any, Mapping
 
 import numpy as np
@@ -60,8 +61,8 @@ ADDITIVE: tuple[str, ...] = (
 #: Columns of a warning event and of a manoeuvre (besides ``bag``).
 EVENT_COLUMNS: tuple[str, ...] = ("start", "t_start", "duration", "level", "speed", "steer",
                                   "ltr_peak", "ltr_peak_predicted", "time_to_rollover")
-MANOEUVRE_COLUMNS: tuple[str, ...] = ("index", "start", "t_start", "duration", "t_peak",
-                                      "ltr_peak", "ltr_peak_predicted", "ay_peak", "speed",
+MANOEUVRE_COLUMNS: tuple[str, ...] = ("index", "start", "t_start", "duration", "peak",
+                                      "t_peak", "ltr_peak", "ltr_peak_predicted", "ay_peak", "speed",
                                       "max_level", "min_time_to_rollover")
 
 #: Columns kept in an event window (replay CSV names where they exist, for the plot).
@@ -165,7 +166,8 @@ def manoeuvres(table: Mapping[str, np.ndarray], dt: np.ndarray, t0: float,
         span = slice(i, j + 1)
         peak = i + int(np.nanargmax(np.abs(ltr[span]))) if np.any(np.isfinite(ltr[span])) else i
         out.append({"index": k, "start": float(t[i] - t0), "t_start": float(t[i]),
-                    "duration": float(t[j] - t[i] + dt[j]), "t_peak": float(t[peak]),
+                    "duration": float(t[j] - t[i] + dt[j]), "peak": float(t[peak] - t0),
+                    "t_peak": float(t[peak]),
                     "ltr_peak": _nanmax_abs(ltr[span]),
                     "ltr_peak_predicted": _nanmax_abs(table["ltr_peak_predicted"][span]),
                     "ay_peak": _nanmax_abs(table["ay"][span]),
@@ -226,6 +228,8 @@ def summarize(table: Mapping[str, np.ndarray], health: Mapping[str, Any],
     ltr_abs = np.abs(np.where(active, table["ltr"], np.nan))
     out: dict[str, Any] = {
         "bag_duration": float(bag_duration), "steps": int(t.size),
+        "bag_start": datetime.fromtimestamp(float(t[0]), timezone.utc).isoformat(
+            timespec="milliseconds"),
         "active_steps": int(active.sum()), "active_fraction": float(active.mean()),
         "driving_time": driving_time, "distance": distance,
         "mean_speed": distance / driving_time if driving_time > 0 else math.nan,
