@@ -14,6 +14,13 @@ LTR error excess above 0.05 or a different warning level count as not normal). `
 publishes the normal_driving window 7-12.5 s (fault at 9 s) and the whole fishhook (fault at
 3 s) to a ``RollPredictorNode`` in this process through real publishers and subscriptions (the
 harness of ``test/test_node.py``) and measures on its ``~/prediction`` and ``~/state`` messages.
+
+Both modes then restart the filter in the middle of a steady turn (40 km/h on the 70.8 m
+circle, 3.2 deg of roll, restart at 15 s, run until 45 s) and on a straight, once per class of
+:data:`roll_predictor.faults.RESETS` (an IMU gap, a speed outage, stamps an hour ahead, a
+time jump back, a cold start), and print :func:`roll_predictor.faults.restart`: how long until
+the roll is within 0.05 deg of the clean run's, and the largest roll and yaw-rate difference
+from 5 s after the restart on.
 """
 
 from __future__ import annotations
@@ -31,11 +38,19 @@ from roll_predictor import faults  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import RollPipeline  # noqa: E402
 from roll_predictor.plant import simulate  # noqa: E402
+from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
 from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 VEHICLE = PRESETS["paper_loaded"]
 DRIVES = {"normal_driving": (20.0, 35.0), "fishhook": (3.0, math.inf)}  # fault start, run end
 NODE_WINDOW = (9.0, 12.5)  # normal_driving through the node: fault start, window end
+RESTART_AT, RESTART_END = 15.0, 45.0  # s: restart, end of the drive
+RESTART_DRIVES = {"steady turn": quasi_steady_turn(70.8, 40 * KMH, 40 * KMH, ramp_time=1.0,
+                                                   settle=40.0, hold=1.0, name="steady_turn_45s"),
+                  "straight": "straight"}
+RESTART_HEADER = ("| drive | restart | back within 0.05 deg after [s] | max roll difference "
+                  "from 5 s on [deg] | max yaw-rate difference [rad/s] |\n"
+                  "| --- | --- | --- | --- | --- |")
 
 
 def _run(samples):
@@ -75,11 +90,37 @@ def core() -> None:
             print(_row(fault, result, _actions(pipeline)))
 
 
-def node() -> None:
-    """Run the fault classes through the real node, in this process."""
+def _ros() -> None:
     sys.path.insert(0, str(REPO / "test"))
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 80))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+def _through_node(samples):
+    """Publish ``samples`` (plant time; stamps from T0) to a fresh node; its steps (plant time)."""
+    _ros()
+    import rclpy
+    from rclpy.context import Context
+    from test_faults_node import _node_steps, _publish
+    from test_node import T0, Harness
+
+    ctx = Context()
+    rclpy.init(args=[], context=ctx)
+    h = Harness(ctx, steering="joint_state", speed="twist_stamped")
+    try:
+        _publish(h, [(T0 + t, n, v) for t, n, v in samples])
+        steps = _node_steps(h)
+    finally:
+        h.close()
+        ctx.try_shutdown()
+    for s in steps:
+        s.t -= T0
+    return steps
+
+
+def node() -> None:
+    """Run the fault classes through the real node, in this process."""
+    _ros()
     import rclpy
     from rclpy.context import Context
     from test_faults_node import _node_steps, _plant_drive, _publish
@@ -110,12 +151,33 @@ def node() -> None:
                 ctx.try_shutdown()
 
 
+def restarts(through_node=None) -> None:
+    """Every restart class in a steady turn and on a straight, against the clean run.
+
+    ``through_node(samples)`` returns the node's steps for the samples (None: the core).
+    """
+    print(f"\nrestarts at {RESTART_AT:g} s ({'node' if through_node else 'core'})\n")
+    print(RESTART_HEADER)
+    for drive, scenario in RESTART_DRIVES.items():
+        sim = simulate(scenario, VEHICLE, seed=0)
+        samples = [e for e in events(sim) if e[0] < RESTART_END]
+        clean, _ = _run(samples)
+        for reset in faults.RESETS:
+            changed = reset.apply(samples, RESTART_AT)
+            steps = through_node(changed) if through_node else _run(changed)[0]
+            r = faults.restart(clean, steps, reset, RESTART_AT)
+            time = "never" if math.isinf(r.recovery_time) else f"{r.recovery_time:.2f}"
+            print(f"| {drive} | {reset.name} | {time} | {math.degrees(r.residual):.3f} | "
+                  f"{r.yaw_rate_residual:.5f} |", flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse arguments, print the tables."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--node", action="store_true", help="through the real node (rclpy)")
     args = parser.parse_args(argv)
     node() if args.node else core()
+    restarts(_through_node if args.node else None)
     return 0
 
 

@@ -208,7 +208,8 @@ class InputHealth:
     ``last_drop_stamp`` [s]. For the IMU also: ``period`` [s], the observed sample period,
     ``missing``, samples missing from the stamps (gaps of more than 1.5 periods, up to
     ``max_gap``: a longer one is an outage, a "gap" reset), and
-    ``ahead`` [s], how far the newest stamp was ahead of the receive time (when given).
+    ``ahead`` [s], how far the newest stamp was ahead of the receive time (negative: behind)
+    and ``arrival`` [s], that receive time (when given: NaN otherwise).
     """
 
     received: int = 0
@@ -219,6 +220,7 @@ class InputHealth:
     period: float = math.nan
     missing: int = 0
     ahead: float = math.nan
+    arrival: float = math.nan
     # gaps in a row, the samples they miss (not yet counted), how many of the latest in a row
     # had one length, the latest gap [s]
     _gaps: tuple[int, int, int, float] = (0, 0, 0, math.nan)
@@ -515,7 +517,7 @@ class RollPipeline:
                 self.reset("gap")
         self.sample_dropped = False
         health.last_stamp = t
-        health.ahead = t - received
+        health.ahead, health.arrival = t - received, received
         self._last_imu = t
         z = self._channels(t, angular_velocity, linear_acceleration)
         step_dt = t - self._last_step if math.isfinite(self._last_step) else math.nan
@@ -672,10 +674,6 @@ class RollPipeline:
         """
         timeout = self.inputs.input_timeout
         dyn, kin = self.estimator, self.kinematic
-        behind = -self.health["imu"].ahead
-        if behind > timeout:  # the IMU is stale on the clock its stamps should follow
-            self._blind(f"IMU stamps {behind:.3g} s behind the node clock (estimate too late)")
-            return False
         for name in ("steering", "speed"):
             if self.input_age(name, t) > timeout:
                 reason = self._stale_reason(name, t)

@@ -395,7 +395,7 @@ def test_backward_speed_is_dropped_and_named_not_standstill():
 
 
 def test_the_published_level_is_unavailable_whenever_the_estimate_is_blind():
-    """Steering missing, IMU stamps late on the node clock: level 3; at rest: level 0."""
+    """Steering missing or waiting for inputs: level 3; at rest: level 0."""
     p = RollPipeline(LOADED)
     first = p.on_imu(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     assert first.published_level == UNAVAILABLE and "waiting" in first.inactive_reason
@@ -405,13 +405,8 @@ def test_the_published_level_is_unavailable_whenever_the_estimate_is_blind():
         step = p.on_imu(2.01 + 0.01 * i, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     assert "steering missing or stale" in step.inactive_reason
     assert step.published_level == UNAVAILABLE
-    steps = _straight(p, 3.01, 100, received=math.nan)
+    steps = _straight(p, 3.01, 100)
     assert steps[-1].active and steps[-1].published_level == 0
-    late = _straight(p, 4.01, 50)
-    late = [p.on_imu(5.0 + 0.01 * i, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81), received=7.0 + 0.01 * i)
-            for i in range(5)]
-    assert not late[-1].active and late[-1].published_level == UNAVAILABLE
-    assert "IMU stamps 2 s behind the node clock" in late[-1].inactive_reason
     rest = RollPipeline(LOADED)
     for i in range(100):
         rest.on_steering(0.01 * i, 0.0)

@@ -52,13 +52,14 @@ def _publish(h, samples):
 
 
 def _node_steps(h):
-    """Step-like records (t, active, state, ltr, warning_level) from the node's messages."""
-    phi = {cv.stamp_seconds(m.header.stamp): cv.state_from_message(m)["phi"]
-           for m in h.out["state"]}
+    """Step-like records (t, active, state: r and phi, ltr, warning_level) from the messages."""
+    states = {cv.stamp_seconds(m.header.stamp): cv.state_from_message(m)
+              for m in h.out["state"]}
     steps = []
     for msg in h.out["prediction"]:
         p = cv.parse_prediction(msg)
-        state = np.array([0.0, 0.0, 0.0, phi.get(p["stamp"], math.nan)])
+        s = states.get(p["stamp"], {})
+        state = np.array([0.0, s.get("r", math.nan), 0.0, s.get("phi", math.nan)])
         steps.append(SimpleNamespace(t=p["stamp"], active=p["active"] == 1.0, state=state,
                                      ltr=p["ltr"], warning_level=int(p["warning_level"])))
     return steps

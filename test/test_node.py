@@ -234,7 +234,7 @@ def assert_same(h, results):
         assert msg.child_frame_id == "base_link" and msg.header.frame_id == "odom"
     for msg, r in zip(h.out["accel"], active):
         assert msg.accel.accel.linear.y == r.ay
-    assert [m.data for m in h.out["warning"]] == [r.warning_level for r in results]
+    assert [m.data for m in h.out["warning"]] == [r.published_level for r in results]
 
 
 # ------------------------------------------------------------------------ tests

@@ -108,7 +108,8 @@ def test_cli_replay_csv_header_and_output_bag(bag, node_rows, tmp_path, capsys):
     assert text.splitlines()[0].startswith(HEADER + ",")
     assert text == _csv(tmp_path, "ref.csv", node_rows).decode()
     rows = csvout.read_rows(out_csv)
-    assert set(np.unique(rows["warning_level"])) <= {0.0, 1.0, 2.0}
+    assert set(np.unique(rows["warning_level"])) <= {0.0, 1.0, 2.0, 3.0}
+    assert np.all((rows["warning_level"] == 3.0) == (rows["active"] == 0.0))  # 3: blind
     assert np.all(np.isnan(rows["time_to_rollover"]) | (rows["time_to_rollover"] >= 0))
     info = io.bag_info(out_bag)
     n, n_active = len(node_rows), int(np.sum(rows["active"] == 1.0))

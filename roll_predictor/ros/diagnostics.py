@@ -12,9 +12,11 @@ OK        input: arriving and fresh; filter: active and consistent, or inactive 
           the vehicle is slow
 WARN      input: samples dropped in the period (the latest reason named, e.g. the implausible
           value), IMU samples missing from the stamps (> ``MISSING_WARN`` of the period's),
-          stamps ahead of the node clock by more than ``input_timeout``; filter: inactive for a
-          missing, stale or rejected input, resets (the latest named, e.g. a divergence), gate
-          rejections (> 10 % of steps) or NIS per dof > ``NIS_WARN``
+          stamps ahead of or (IMU) behind the node clock by more than ``input_timeout`` (the
+          IMU's freshness is then judged by its arrival); filter: inactive for a missing,
+          stale or rejected input, active on IMU stamps that far behind the node clock,
+          resets (the latest named, e.g. a divergence), gate rejections (> 10 % of steps) or
+          NIS per dof > ``NIS_WARN``
 ERROR     callback errors (exceptions caught) in the period
 STALE     input: never received or older than ``input_timeout``; filter: no IMU step in the
           period
@@ -165,8 +167,13 @@ class DiagnosticsReporter:
         self._prev.missing[name] = health.missing
         rate = new_received / period if period > 0 else math.nan
         age = now - health.last_stamp if math.isfinite(health.last_stamp) else math.inf
+        behind = -health.ahead if math.isfinite(health.ahead) else 0.0
+        if behind > timeout:  # stamps on another clock, or late: freshness by arrival
+            age = now - health.arrival
         values = {"rate [Hz]": rate, "age [s]": age, "received": received,
                   "dropped": total_dropped, "dropped in period": new_dropped}
+        if math.isfinite(health.ahead):
+            values["stamp behind node clock [s]"] = behind
         values.update({f"dropped: {reason}": n for reason, n in sorted(dropped.items())})
         if health.last_drop:
             values["last dropped"] = health.last_drop
@@ -188,6 +195,9 @@ class DiagnosticsReporter:
         elif age < -timeout:
             level, message = WARN, (f"stamps {-age:.3g} s ahead of the node clock (clocks not "
                                     f"synchronised?)")
+        elif behind > timeout:
+            level, message = WARN, (f"stamps {behind:.3g} s behind the node clock (clocks not "
+                                    f"synchronised, or the samples arrive that late)")
         elif new_dropped > 0:
             level, message = WARN, drops
         elif new_missing > MISSING_WARN * (new_received + new_missing):
@@ -220,8 +230,12 @@ class DiagnosticsReporter:
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
         if pipeline.last_reset:
             values["last reset"] = pipeline.last_reset
+        behind = -pipeline.health["imu"].ahead
         level, message = self._filter_level(stats, reason, nis, new_resets, new_errors,
                                             pipeline.last_reset)
+        if level == OK and stats.last_active and behind > pipeline.inputs.input_timeout:
+            level, message = WARN, (f"active on IMU stamps {behind:.3g} s behind the node "
+                                    f"clock: the estimate is that late, or the clocks differ")
         rate = pipeline.step_rate
         values["filter rate [Hz]"] = rate if rate > 0.0 else "every IMU sample"
         if rate > 0.0 and pipeline.inputs.filter_rate == 0.0:
