@@ -16,6 +16,10 @@ filter that diverges anyway (:mod:`roll_predictor.divergence`) is reset and the 
 With ``filter_rate`` > 0 the IMU samples are averaged between filter steps (boxcar mean of each
 channel over the interval, an anti-aliasing filter) and the filter steps at that rate, on the
 stamp of the last sample of the interval: a 1 kHz IMU then costs one filter step per interval.
+With ``filter_rate`` 0 an IMU faster than :data:`AUTO_RATE` (by a third) is averaged to it.
+A speed below ``-filter.standstill_speed`` is dropped as ``backward`` (the model is forward
+only). A step without an estimate for any reason but standstill publishes the warning level
+:data:`roll_predictor.warning.UNAVAILABLE` (:attr:`StepResult.published_level`).
 Below ``filter.min_speed`` the filter blends in its kinematic low-speed model; it is inactive
 only at standstill, where the gyro samples update the gyro biases
 (:meth:`RollEstimator.standstill_update`).

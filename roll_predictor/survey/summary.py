@@ -62,8 +62,8 @@ ADDITIVE: tuple[str, ...] = (
 EVENT_COLUMNS: tuple[str, ...] = ("start", "t_start", "duration", "level", "speed", "steer",
                                   "ltr_peak", "ltr_peak_predicted", "time_to_rollover")
 MANOEUVRE_COLUMNS: tuple[str, ...] = ("index", "start", "t_start", "duration", "peak",
-                                      "t_peak", "ltr_peak", "ltr_peak_predicted", "ay_peak", "speed",
-                                      "max_level", "min_time_to_rollover")
+                                      "t_peak", "ltr_peak", "ltr_peak_predicted", "ay_peak",
+                                      "speed", "max_level", "min_time_to_rollover")
 
 #: Columns kept in an event window (replay CSV names where they exist, for the plot).
 WINDOW_COLUMNS: tuple[str, ...] = ("t", "steer", "yaw_rate", "roll", "ay", "ltr",
