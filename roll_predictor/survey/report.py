@@ -30,7 +30,8 @@ from .summary import AY_EDGES, EVENT_COLUMNS, INPUTS, MANOEUVRE_COLUMNS, SPEED_E
 #: Columns of the ``bags`` table.
 BAG_COLUMNS: tuple[str, ...] = (
     "name", "status", "reason", "bag", "bag_start", "bag_duration", "driving_time", "distance",
-    "mean_speed", "max_speed", "ay_p95", "ay_max", "ltr_max", "ltr_max_start", "ltr_peak_predicted_max",
+    "mean_speed", "max_speed", "ay_p95", "ay_max", "ltr_max", "ltr_max_start",
+    "ltr_peak_predicted_max",
     *(f"time_{name}" for name in LEVEL_NAMES), "warnings_caution", "warnings_critical",
     "manoeuvres", "steps", "active_fraction", *(f"received_{name}" for name in INPUTS),
     *(f"dropped_{name}" for name in INPUTS), "resets", "nis_mean", "nis_p95", "wall_time",
