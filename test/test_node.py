@@ -370,7 +370,8 @@ def test_bad_parameters_at_start_fail_with_a_clear_message(ros_context):
 STRAIGHT = ((0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
 
 
-def _drive(h, t0, n, dt=0.01, steering=True, speed=20.0, clock=True, every=1):
+def _drive(h, t0, n, dt=0.01, steering=True, speed=20.0, clock=True, every=1,
+           expect_output=True):
     """Straight driving: IMU at 1/dt, steering and speed every ``every`` IMU samples."""
     t = t0
     for i in range(n):
@@ -382,7 +383,7 @@ def _drive(h, t0, n, dt=0.01, steering=True, speed=20.0, clock=True, every=1):
                 h.steering(t, 0.0)
             if speed is not None:
                 h.speed(t, speed)
-        h.imu(t, *STRAIGHT)
+        h.imu(t, *STRAIGHT, expect_output=expect_output)
     return t
 
 
@@ -458,11 +459,12 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     assert _level(d["filter"]) == "OK" and "speed below minimum" in d["filter"].message
     t = _drive(h, t + 0.01, 20)
     assert cv.parse_prediction(h.out["prediction"][-1])["active"] == 1.0
-    # A burst at 10x the rate (1 kHz): every sample processed, none dropped.
+    # A burst at 10x the rate (1 kHz): every sample taken, none dropped, averaged to 200 Hz.
     dropped = sum(p.health["imu"].dropped.values())
     n_out = len(h.out["prediction"])
-    t = _drive(h, t + 0.001, 200, dt=0.001, every=10)
-    assert len(h.out["prediction"]) == n_out + 200
+    t = _drive(h, t + 0.001, 200, dt=0.001, every=10, expect_output=False)
+    h.spin_until(lambda: len(h.out["prediction"]) >= n_out + 39, what="averaged steps")
+    assert len(h.out["prediction"]) <= n_out + 41
     assert sum(p.health["imu"].dropped.values()) == dropped
     # A forward gap beyond max_gap re-initialises rather than propagating blindly.
     t = _drive(h, t + 1.0, 5)

@@ -34,7 +34,8 @@ def test_every_dataclass_field_has_a_parameter():
     expected = ([f"vehicle.{n}" for n in FIELD_NAMES]
                 + [f"filter.{f.name}" for f in fields(FilterNoise)]
                 + [f"filter.{n}" for n in ("min_speed", "standstill_speed", "speed_hysteresis",
-                                           "gate_threshold", "max_consecutive_rejections")]
+                                           "gate_threshold", "max_consecutive_rejections",
+                                           "restart_settle_time")]
                 + [f"prediction.{f.name}" for f in fields(PredictionConfig)]
                 + [f"warning.{f.name}" for f in fields(WarningConfig)]
                 + [f"load_estimation.{f.name}" for f in fields(LoadEstimationConfig)]
