@@ -332,6 +332,11 @@ def _restart_drive(drive):
     return [e for e in events(simulate(scenario, LOADED, seed=0)) if e[0] < 30.0]
 
 
+@lru_cache(maxsize=None)
+def _restart_clean(drive):
+    return _run(_restart_drive(drive))[0]
+
+
 RESTART_CASES = [(drive, r) for drive in ("turn", "straight") for r in faults.RESETS
                  if drive == "turn" or r.name != "cold start"]
 
@@ -346,7 +351,7 @@ def test_a_restart_returns_to_the_clean_run_within_0_05_deg_in_5_s(drive, reset)
     """
     samples = _restart_drive(drive)
     start = 12.0
-    clean = _run(samples)[0]
+    clean = _restart_clean(drive)
     restarted, pipeline = _run(reset.apply(samples, start))
     result = faults.restart(clean, restarted, reset, start)
     assert result.watched > 12.0
