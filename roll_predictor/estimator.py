@@ -514,8 +514,13 @@ class RollEstimator:
         return FilterState(self.x.copy(), self.P.copy(), self.active)
 
     def restore(self, state: FilterState) -> None:
-        """Return to ``state`` of this filter or one of the same layout (model unchanged)."""
+        """Return to ``state`` of this filter or one of the same layout (model unchanged).
+
+        The state is a running filter's: it is not started afresh from the next sample.
+        """
         self.x, self.P, self.active = state.x.copy(), state.P.copy(), state.active
+        self._fresh = False
+        self._learned = self._learned or state.active
 
     def resume(self, state: FilterState) -> None:
         """Continue, active, from ``state`` of a filter built for another vehicle.
@@ -688,12 +693,15 @@ class RollEstimator:
         Yaw rate: the gyro less its bias; side slip and roll at the model's steady-state
         ratios to it (the kinematic model: side slip ``l_r r / V``, roll left to the
         measurements), their variances widened by the squared step from straight ahead.
-        Without a yaw-rate channel the straight-ahead state stays.
+        Only when that yaw rate is outside the initial standard deviation (a turn): nearer
+        straight ahead, and without a yaw-rate channel, the straight-ahead state stays.
         """
         self._fresh = False
         if "yaw_rate" not in z:
             return
         r = z["yaw_rate"] - self.x[BIAS_GZ]
+        if abs(r) <= math.sqrt(self.P[R, R]):
+            return  # straight ahead is within the initial covariance: the update copes
         speed = self.model.speed
         if self.kinematic:
             beta, phi = self.vehicle.cg_to_rear_axle / speed, 0.0
