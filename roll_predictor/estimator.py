@@ -50,8 +50,8 @@ drifting where the roll model does not pin it.
 A (re)start (:meth:`RollEstimator.reset` with ``keep_biases``: after a gap, a time jump, an
 input outage, standstill; not the divergence guard's in-place :meth:`RollEstimator.restart`,
 which leaves the slow states free to correct themselves) keeps what is learnt over minutes
-(road bank and sensor biases, with their covariance) and starts the motion states from the
-first IMU sample: the yaw rate from the yaw gyro less its bias, side slip and roll at the
+(road bank and sensor biases, with their covariance) and, in a turn, starts the motion states
+from the first IMU sample: the yaw rate from the yaw gyro less its bias, side slip and roll at the
 model's steady-state ratios to it (the straight-ahead state is degrees off in a turn, and an
 innovation that far outside the initial covariance would be shared out to the biases). For
 ``filter.restart_settle_time`` after a restart (not the first start: nothing is learnt yet
