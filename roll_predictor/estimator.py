@@ -693,15 +693,16 @@ class RollEstimator:
         Yaw rate: the gyro less its bias; side slip and roll at the model's steady-state
         ratios to it (the kinematic model: side slip ``l_r r / V``, roll left to the
         measurements), their variances widened by the squared step from straight ahead.
-        Only when that yaw rate is outside the initial standard deviation (a turn): nearer
-        straight ahead, and without a yaw-rate channel, the straight-ahead state stays.
+        Only when that yaw rate is beyond three standard deviations of gyro noise and bias (a
+        turn): nearer straight ahead, and without a yaw-rate channel, the state stays there.
         """
         self._fresh = False
         if "yaw_rate" not in z:
             return
         r = z["yaw_rate"] - self.x[BIAS_GZ]
-        if abs(r) <= math.sqrt(self.P[R, R]):
-            return  # straight ahead is within the initial covariance: the update copes
+        noise = self.config.noise.yaw_rate_std
+        if abs(r) <= 3.0 * math.sqrt(noise * noise + self.P[BIAS_GZ, BIAS_GZ]):
+            return  # not told from straight ahead by the gyro: the update copes
         speed = self.model.speed
         if self.kinematic:
             beta, phi = self.vehicle.cg_to_rear_axle / speed, 0.0
