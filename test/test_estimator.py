@@ -163,10 +163,12 @@ def test_low_speed_limits_and_clean_reentry() -> None:
     assert not kinematic.predict(DT, 0.1, 0.01)  # standstill
     assert not kinematic.predict(DT, 0.25, 0.01)  # inside the hysteresis band
     assert not est.predict(DT, 1.55, 0.01)  # inside the hysteresis band
+    slow = est.x[BANK:].copy()  # road bank and biases: kept across the re-entry
     assert est.predict(DT, 4.0, 0.01)
     assert est.active
     assert est.x[BIAS_AY] == bias  # learned bias kept
-    assert np.allclose(est.x[:4], est.model.G[:4] * 0.01)  # one step from straight ahead
+    # one step from straight ahead on the kept road bank
+    assert np.allclose(est.x[:4], est.model.F[:4, BANK:] @ slow + est.model.G[:4] * 0.01)
 
 
 def test_covariance_stays_symmetric_positive_definite() -> None:
