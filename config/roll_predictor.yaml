@@ -102,6 +102,8 @@
       max_consecutive_rejections: 25
       # initial standard deviations of the sensor biases b_ay [m/s^2], b_gz, b_gx [rad/s] (the IMU's turn-on bias: its datasheet or calibration); (0, 10]
       initial_bias_std: [0.5, 0.01, 0.01]
+      # after a (re)start of the filter the road bank and sensor biases are held (considered, not updated) for this long while the motion states converge; [0, 60] s
+      restart_settle_time: 3.0
       # initial standard deviations of the road bank [rad] and its rate [rad/s] where the filter starts (default: a nearly level, steady road; about the ground's bank where it is not level: an accelerometer offset at the start is shared between bank and b_ay by these priors; used when the filter starts); (0, 1]
       initial_bank_std: [0.002, 0.0005]
     prediction:

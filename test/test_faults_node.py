@@ -52,12 +52,15 @@ def _publish(h, samples):
 
 
 def _node_steps(h):
-    """Step-like records (t, active, state, ltr, warning_level) from the node's messages."""
+    """Step-like records (t, active, state: r and body roll phi, ltr, warning_level)."""
     phi = {(roll := cv.parse_roll(m))["stamp"]: roll["roll"] for m in h.out["roll"]}
+    states = {cv.stamp_seconds(m.header.stamp): cv.state_from_message(m)
+              for m in h.out["state"]}
     steps = []
     for msg in h.out["prediction"]:
         p = cv.parse_prediction(msg)
-        state = np.array([0.0, 0.0, 0.0, phi.get(p["stamp"], math.nan)])
+        r = states.get(p["stamp"], {}).get("r", math.nan)
+        state = np.array([0.0, r, 0.0, phi.get(p["stamp"], math.nan)])
         steps.append(SimpleNamespace(t=p["stamp"], active=p["active"] == 1.0, state=state,
                                      ltr=p["ltr"], warning_level=int(p["warning_level"])))
     return steps

@@ -35,7 +35,8 @@ def test_every_dataclass_field_has_a_parameter():
                 + [f"filter.{f.name}" for f in fields(FilterNoise)]
                 + [f"filter.{n}" for n in ("min_speed", "standstill_speed", "speed_hysteresis",
                                            "gate_threshold", "max_consecutive_rejections",
-                                           "initial_bias_std", "initial_bank_std")]
+                                           "initial_bias_std", "initial_bank_std",
+                                           "restart_settle_time")]
                 + [f"prediction.{f.name}" for f in fields(PredictionConfig)]
                 + [f"warning.{f.name}" for f in fields(WarningConfig)]
                 + [f"load_estimation.{f.name}" for f in fields(LoadEstimationConfig)]

@@ -8,9 +8,10 @@ after which the filter re-initialises) counts for no time and no distance.
 * Distance [m]: held input speed times ``dt``, summed (also while the filter is inactive).
 * Profiles: time [s] in each speed bin (:data:`SPEED_EDGES`, input speed) and in each |a_y|
   bin (:data:`AY_EDGES`, estimated a_y of active steps).
-* Warning levels: time [s] at each level 0, 1, 2; warning events are the maximal runs of
-  level >= 1 (``level`` 1, caution or higher) and of level >= 2 (``level`` 2, critical), so a
-  caution that escalates is one level-1 and one level-2 event.
+* Warning levels: time [s] at each level 0, 1, 2 and unavailable (3: no estimate, for any
+  reason but standstill; ``time_unavailable``); warning events are the maximal runs of the
+  known levels >= 1 (``level`` 1, caution or higher) and of level >= 2 (``level`` 2,
+  critical), so a caution that escalates is one level-1 and one level-2 event.
 * Manoeuvres: maximal runs of estimated |a_y| >= ``manoeuvre_ay``, merged across gaps shorter
   than ``manoeuvre_gap`` and at least ``min_manoeuvre`` long; each has its peak estimated
   |LTR| (the risk it is ranked by), the predicted peak, |a_y| peak, speed, highest level and
@@ -26,12 +27,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from datetime import datetime, timezone
 from typing import Any, Mapping
 
 import numpy as np
 
 from ..ranges import check_settings, setting
-from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs
+from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs, warnings_only
 
 #: Columns of the step table (see the module docstring); ``steer`` is the road-wheel angle the
 #: filter used [rad], ``input_speed`` the held speed input [m/s], ``dof`` the number of
@@ -59,9 +61,9 @@ ADDITIVE: tuple[str, ...] = (
 #: Columns of a warning event and of a manoeuvre (besides ``bag``).
 EVENT_COLUMNS: tuple[str, ...] = ("start", "t_start", "duration", "level", "speed", "steer",
                                   "ltr_peak", "ltr_peak_predicted", "time_to_rollover")
-MANOEUVRE_COLUMNS: tuple[str, ...] = ("index", "start", "t_start", "duration", "t_peak",
-                                      "ltr_peak", "ltr_peak_predicted", "ay_peak", "speed",
-                                      "max_level", "min_time_to_rollover")
+MANOEUVRE_COLUMNS: tuple[str, ...] = ("index", "start", "t_start", "duration", "peak",
+                                      "t_peak", "ltr_peak", "ltr_peak_predicted", "ay_peak",
+                                      "speed", "max_level", "min_time_to_rollover")
 
 #: Columns kept in an event window (replay CSV names where they exist, for the plot).
 WINDOW_COLUMNS: tuple[str, ...] = ("t", "steer", "yaw_rate", "roll", "ay", "ltr",
@@ -125,7 +127,7 @@ def _nanmin(values: np.ndarray) -> float:
 def warning_events(table: Mapping[str, np.ndarray], dt: np.ndarray, t0: float
                    ) -> list[dict[str, float]]:
     """Warning events of both levels, in start order (see the module docstring)."""
-    t, level = table["t"], table["warning_level"]
+    t, level = table["t"], warnings_only(table["warning_level"])
     out = []
     for min_level in (CAUTION, CRITICAL):
         for i, j in runs(level >= min_level):
@@ -164,12 +166,13 @@ def manoeuvres(table: Mapping[str, np.ndarray], dt: np.ndarray, t0: float,
         span = slice(i, j + 1)
         peak = i + int(np.nanargmax(np.abs(ltr[span]))) if np.any(np.isfinite(ltr[span])) else i
         out.append({"index": k, "start": float(t[i] - t0), "t_start": float(t[i]),
-                    "duration": float(t[j] - t[i] + dt[j]), "t_peak": float(t[peak]),
+                    "duration": float(t[j] - t[i] + dt[j]), "peak": float(t[peak] - t0),
+                    "t_peak": float(t[peak]),
                     "ltr_peak": _nanmax_abs(ltr[span]),
                     "ltr_peak_predicted": _nanmax_abs(table["ltr_peak_predicted"][span]),
                     "ay_peak": _nanmax_abs(table["ay"][span]),
                     "speed": float(table["input_speed"][peak]),
-                    "max_level": int(np.max(table["warning_level"][span])),
+                    "max_level": int(np.max(warnings_only(table["warning_level"][span]))),
                     "min_time_to_rollover": _nanmin(table["time_to_rollover"][span])})
     return out
 
@@ -225,6 +228,8 @@ def summarize(table: Mapping[str, np.ndarray], health: Mapping[str, Any],
     ltr_abs = np.abs(np.where(active, table["ltr"], np.nan))
     out: dict[str, Any] = {
         "bag_duration": float(bag_duration), "steps": int(t.size),
+        "bag_start": datetime.fromtimestamp(float(t[0]), timezone.utc).isoformat(
+            timespec="milliseconds"),
         "active_steps": int(active.sum()), "active_fraction": float(active.mean()),
         "driving_time": driving_time, "distance": distance,
         "mean_speed": distance / driving_time if driving_time > 0 else math.nan,
