@@ -25,6 +25,16 @@ summary of every criterion.
     PYTHONPATH=. python benchmarks/bench_load_estimation.py --family [--seeds 1] \
         [--groups parameter,cab,low_speed] [--presets paper_loaded,paper_unloaded]
 
+``--drives BAG:PRESET[,BAG:PRESET...]`` replays recorded drives (e.g. ``roll-predictor simulate
+normal_driving --duration 1800 --preset paper_loaded -o BAG``) through the fast path with the
+shipped defaults and ``config/PRESET.yaml``, learning on and off alternately: per drive the
+vehicle changes fed back, the filter rebuilds and the filter steps they replayed (against the live
+steps), when the first change came, the range of the fed-back h_s, and the CPU time of the core
+with learning on and off (bag decoding included, start-up and imports not) as real time per
+core and as the ratio on / off.
+
+    PYTHONPATH=. python benchmarks/bench_load_estimation.py --drives BAG:paper_loaded
+
 ``--recording`` prints the structure of issue 14's recording: a cab-mounted IMU, three 90 deg
 left turns at 5 m/s on R 13 m from rest, the roll gradient configured 2.2 × too stiff (the
 issue: 0.85 configured against about 2 deg/(m/s²) seen), and the same with the right roll
@@ -40,11 +50,14 @@ import argparse
 import dataclasses
 import math
 import time
+from pathlib import Path
 from typing import Iterator
 
 import numpy as np
 
 from roll_predictor.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
+from roll_predictor.bag.fast import replay_steps
+from roll_predictor.bag.plan import load_parameters, make_plan
 from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig, make_estimator
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
@@ -62,6 +75,7 @@ from roll_predictor.roll_adaptation import roll_gradient
 from roll_predictor.vehicle import PRESETS
 
 DIRECTIONS = (("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"))
+CONFIG = Path(__file__).resolve().parent.parent / "config"
 
 
 def convergence_time(t: np.ndarray, arm: np.ndarray, truth: float, tol: float = 0.1) -> float:
@@ -254,6 +268,52 @@ def _failures(label: str, group: str, on: dict, off: dict) -> list[str]:
     return out
 
 
+def drive_run(bag: str, preset: str, learning: bool) -> dict:
+    """Replay ``bag`` through the fast path (defaults and ``config/<preset>.yaml``).
+
+    Returns the CPU time [s], the steps, the vehicle changes with their times [s from the
+    start] and h_s [m], the rebuilds and the filter steps they replayed.
+    """
+    start = time.process_time()
+    flat = load_parameters([CONFIG / f"{preset}.yaml"])
+    flat["load_estimation.enabled"] = learning
+    plan = make_plan(bag, flat)
+    pipeline, steps = replay_steps(plan)
+    adaptation = pipeline.adaptation
+    vehicle, rebuild, t0 = pipeline.vehicle, None, math.nan
+    out = {"steps": 0, "changes": [], "rebuilds": 0, "replayed": 0}
+    for step, _ in steps:
+        t0 = step.t if math.isnan(t0) else t0
+        out["steps"] += 1
+        out["replayed"] += adaptation.replayed
+        if pipeline.vehicle is not vehicle:
+            vehicle = pipeline.vehicle
+            out["changes"].append((step.t - t0, vehicle.roll_moment_arm))
+        if adaptation.rebuild is not None and adaptation.rebuild is not rebuild:
+            out["rebuilds"] += 1
+        rebuild = adaptation.rebuild
+    out["cpu"], out["duration"] = time.process_time() - start, plan.info.duration
+    return out
+
+
+def print_drives(drives: list[tuple[str, str]]) -> None:
+    """Print vehicle changes, rebuilds and CPU of each drive, learning on and off."""
+    print("recorded drives, fast path, shipped defaults with config/<preset>.yaml; CPU time of "
+          "the core (bag decoding included)")
+    print(f"{'preset':15s} {'bag [s]':>7s} {'steps':>6s} {'changes':>7s} {'rebuilds':>8s} "
+          f"{'replayed':>8s} {'first [s]':>9s} {'h_s fed [m]':>11s} {'on x rt':>7s} "
+          f"{'off x rt':>8s} {'on/off':>6s}")
+    for bag, preset in drives:
+        on, off = drive_run(bag, preset, True), drive_run(bag, preset, False)
+        arms = [arm for _, arm in on["changes"]]
+        first = on["changes"][0][0] if on["changes"] else math.nan
+        fed = f"{min(arms):.3f}-{max(arms):.3f}" if arms else "configured"
+        print(f"{preset:15s} {on['duration']:7.0f} {on['steps']:6d} {len(arms):7d} "
+              f"{on['rebuilds']:8d} {on['replayed']:8d} {first:9.1f} {fed:>11s} "
+              f"{on['duration'] / on['cpu']:7.1f} {off['duration'] / off['cpu']:8.1f} "
+              f"{on['cpu'] / off['cpu']:6.2f}", flush=True)
+
+
 #: Roll stiffness factors of ``--recording``: the configured truck too stiff, and right.
 RECORDING_STIFFNESS = (2.2, 1.0)
 
@@ -303,11 +363,17 @@ def main() -> None:
                         help="--family: skip the runs with load estimation off (column nan)")
     parser.add_argument("--learned", action="store_true",
                         help="--family: also the learned roll gradient, h_s, K_phi (slower)")
+    parser.add_argument("--drives", default="",
+                        help="BAG:PRESET[,BAG:PRESET...]: vehicle changes, rebuilds and CPU of "
+                             "recorded drives, learning on and off, instead")
     parser.add_argument("--recording", action="store_true",
                         help="print the structure of issue 14's recording instead")
     args = parser.parse_args()
     if args.recording:
         print_recording(args.seed)
+        return
+    if args.drives:
+        print_drives([tuple(item.rsplit(":", 1)) for item in args.drives.split(",")])
         return
     if args.family:
         print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),

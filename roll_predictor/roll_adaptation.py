@@ -74,6 +74,63 @@ def roll_gradient(vehicle: VehicleParams) -> float:
     return gradient(vehicle.sprung_mass * vehicle.roll_moment_arm, vehicle.roll_stiffness)
 
 
+def moved(fed: np.ndarray, fed_std: float, p: np.ndarray, cov: np.ndarray, std: float,
+          hysteresis: float) -> bool:
+    """Whether the posterior ``N(p, cov)`` has moved away from the fed-back ``fed``.
+
+    Moved: more than ``hysteresis`` standard deviations from it (Mahalanobis distance of the
+    log-multipliers under ``cov``), or the log roll gradient's standard deviation ``std`` at
+    most half of ``fed_std``, its value when ``fed`` was fed (the data have since told the
+    gradient twice as well; infinite: nothing fed yet).
+    """
+    if not std > 0.5 * fed_std:
+        return True
+    move = p - fed
+    return float(move @ np.linalg.solve(cov, move)) > hysteresis * hysteresis
+
+
+class NormalEquations:
+    """Sufficient statistics of the regression ``phi_bp = [G, c, i, n_g, n_a] . row``.
+
+    ``xx`` (5 x 5), ``xy`` (5), ``yy`` [rad²] and the sample ``count``, each decayed by
+    ``keep`` per added sample (1: no forgetting).
+    """
+
+    def __init__(self) -> None:
+        self.xx = np.zeros((5, 5))
+        self.xy = np.zeros(5)
+        self.yy = 0.0
+        self.count = 0.0
+
+    def add(self, row: np.ndarray, phi: float, keep: float) -> None:
+        """Add one sample ``(row, phi_bp)`` after decaying the old ones by ``keep``."""
+        self.xx = keep * self.xx + np.outer(row, row)
+        self.xy = keep * self.xy + phi * row
+        self.yy = keep * self.yy + phi * phi
+        self.count = keep * self.count + 1.0
+
+    def marginal(self, nuisance_info: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the normal equations ``A q = b`` of ``[G, c, i]``, start-up nuisances out.
+
+        ``nuisance_info``: prior information of ``[n_g, n_a]`` times the noise variance.
+        """
+        xx, xy = self.xx, self.xy
+        nn = xx[3:, 3:] + np.diag(nuisance_info)
+        solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
+        return xx[:3, :3] - xx[:3, 3:] @ solve[:, :3], xy[:3] - xx[:3, 3:] @ solve[:, 3]
+
+    def restart(self, nuisance_info: np.ndarray) -> None:
+        """Signal break: fold the old start-up nuisances in, new ones start from zero."""
+        self.xx[:3, :3], self.xy[:3] = self.marginal(nuisance_info)
+        self.xx[3:, :] = self.xx[:, 3:] = 0.0
+        self.xy[3:] = 0.0
+
+    def residual_std(self, q: np.ndarray) -> float:
+        """RMS [rad] of the residuals at ``q = [G, c, i]`` (nuisances left out)."""
+        resid = self.yy - 2.0 * float(self.xy[:3] @ q) + float(q @ self.xx[:3, :3] @ q)
+        return math.sqrt(max(resid, 0.0) / max(self.count, 1.0))
+
+
 class RollAdaptation:
     """Posterior of the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
 
@@ -112,11 +169,12 @@ class RollAdaptation:
                                 -bound, -bound])
         self._upper = np.array([min(bound, math.log(config.max_roll_moment_arm / arm)),
                                 bound, bound])
-        # sufficient statistics of the regression phi_bp = [G, c, i, n_g, n_a] . row
-        self._xx = np.zeros((5, 5))
-        self._xy = np.zeros(5)
-        self._yy = 0.0
-        self._count = 0.0
+        #: The regression with forgetting (the estimate), and without, for the test
+        #: (:meth:`_test_configured`; not kept once the configured gradient is rejected)
+        self._data = NormalEquations()
+        self._evidence = NormalEquations()
+        #: Prior standard deviation of the log roll gradient (the test's mixture)
+        self._prior_log_gradient_std = self._log_std(self.p, self.P)
         self.signals = GatedSignals(config)
         #: Eligible, not yet excited samples of the last ``excitation_window`` (:meth:`update`)
         self._onset: deque[tuple[np.ndarray, float]] = deque(
@@ -125,6 +183,9 @@ class RollAdaptation:
         self.residual_std = math.nan
         #: Whether the data have rejected the configured roll gradient (:meth:`_test_configured`)
         self.rejected = False
+        #: ``p`` fed back (:meth:`significant_p`) and the log-gradient std then (:meth:`_feed`)
+        self._fed_p = np.zeros(3)
+        self._fed_std = math.inf
         self._summarise()
 
     # ----------------------------------------------------------------------- parameters
@@ -161,27 +222,65 @@ class RollAdaptation:
 
     @property
     def significant_p(self) -> np.ndarray:
-        """Return ``p`` once the data rejected the configured gradient, else 0 (:attr:`rejected`).
+        """Return the ``p`` fed back: 0 (the configured vehicle) until :attr:`rejected`.
 
-        0 is the configured vehicle.
+        From then on the posterior mode at the rejection, replaced only when the posterior has
+        moved away from it by more than its uncertainty (:meth:`_feed`).
         """
-        return self.p if self.rejected else np.zeros(3)
+        return self._fed_p
 
     def _test_configured(self) -> None:
-        """Reject the configured roll gradient for good once the data show it is wrong.
+        """Reject the configured roll gradient for good once the drive's data show it is wrong.
 
-        Rejected: the learned gradient is more than ``significance`` of its standard
-        deviations from it.
-        On a correctly configured truck the learned gradient scatters within its uncertainty (a
-        few per cent on the unloaded truck, whose roll is small), and feeding that scatter back
-        costs the filter accuracy it had; a wrong configured gradient is many standard
-        deviations away once learned. Once rejected the learned vehicle stays, also where its
-        distance to the configured gradient is near the threshold (a 20 % error on the
-        unloaded truck): going back and forth would rebuild the filter every time.
+        A sequential test: the Bayes factor of "the gradient as learned" (its prior, the
+        learner's) against "the gradient as configured", ``sigma / sigma0 exp(z² / 2)`` with
+        ``z`` the learned log gradient in its standard deviations ``sigma`` and ``sigma0`` the
+        prior's (Savage-Dickey), on every sample of the drive without forgetting (the
+        ``_evidence``: one Gauss-Newton step from the learner's mode). Under the configured
+        gradient it is a nonnegative martingale of mean 1, so it ever reaches ``1 / alpha``
+        with probability at most ``alpha`` over the whole drive, however long (Ville's
+        inequality), with ``alpha`` the two-sided tail of ``significance`` standard deviations.
+        The boundary is ``z² >= 2 ln(1 / alpha) + 2 ln(sigma0 / sigma)``: a few standard
+        deviations more than one test at that level, growing slowly as the data accumulate.
+        The test of a single sample (``|z| > significance``, checked every excited sample)
+        rejected a correctly configured truck within minutes: its learned gradient wanders
+        within 1-2 of its standard deviations (within 1.5 %), and a drive checks it thousands
+        of times. A wrong gradient is many standard deviations away once learned.
         """
-        if not self.rejected:
-            self.rejected = (abs(self._log_gradient(self.p))
-                             > self.config.significance * self.log_gradient_std)
+        if self.rejected or not self.updates:
+            return
+        significance = self.config.significance
+        if significance == 0.0:
+            self.rejected = True
+            return
+        a, b = self._evidence.marginal(self._nuisance_info * self._noise_var())
+        step, info = self._newton(self.p, a, b, self._scale())
+        p = self._project(self.p - step)
+        std = self._log_std(p, np.linalg.inv(info))
+        if std <= 0.0:
+            return
+        z = self._log_gradient(p) / std
+        alpha = math.erfc(significance / math.sqrt(2.0))
+        self.rejected = (z * z >= 2.0 * math.log(1.0 / alpha)
+                         + 2.0 * math.log(self._prior_log_gradient_std / std))
+
+    def _feed(self) -> None:
+        """Choose the ``p`` fed back (:attr:`significant_p`) once :attr:`rejected`.
+
+        The posterior mode at the rejection; later modes only once the posterior has moved
+        away from the fed one by more than ``hysteresis`` standard deviations (Mahalanobis
+        distance under the posterior covariance), or once the roll gradient's standard
+        deviation has halved since the fed one (what the data add while they still teach
+        much, a wrongly configured truck's first minutes). On a correctly configured truck
+        the learned h_s and K_phi wander along a line of nearly constant gradient (h_s by
+        ±10 % over 30 minutes, the gradient within 1.5 %) and the gradient within 1-2 of its
+        standard deviations: fed back every ``update_period`` when it changed by 1 %, each
+        change a filter rebuild, this rebuilt the filter about every 6 s for noise.
+        """
+        std = self._log_gradient_std
+        if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
+                                   self.config.hysteresis):
+            self._fed_p, self._fed_std = self.p.copy(), std
 
     def _log_gradient(self, p: np.ndarray) -> float:
         """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
@@ -196,9 +295,10 @@ class RollAdaptation:
         """
         self.signals.restart()
         self._onset.clear()
-        self._xx[:3, :3], self._xy[:3] = self._marginal()
-        self._xx[3:, :] = self._xx[:, 3:] = 0.0
-        self._xy[3:] = 0.0
+        nuisance = self._nuisance_info * self._noise_var()
+        self._data.restart(nuisance)
+        if not self.rejected:
+            self._evidence.restart(nuisance)
 
     def update(self, dt: float, roll_rate: float, lateral_accel: float, yaw_rate: float,
                speed: float, ltr: float = 0.0) -> bool:
@@ -221,19 +321,24 @@ class RollAdaptation:
             self._accumulate(*self._onset.popleft())
         self._accumulate(*sample)
         self._solve()
-        self._summarise()
         self.updates += 1
+        self._summarise()
         return True
 
     def _summarise(self) -> None:
         """Test the configured gradient at the new ``p``, ``P``; the outputs read every step."""
-        h, k, _, _ = self._values(self.p)
+        self._log_gradient_std = self._log_std(self.p, self.P)
+        self._test_configured()
+        self._feed()
+        self._significant = self._values(self.significant_p)
+
+    def _log_std(self, p: np.ndarray, cov: np.ndarray) -> float:
+        """Return the log roll gradient's standard deviation at ``p``, covariance ``cov``."""
+        h, k, _, _ = self._values(p)
         moment = self.base.sprung_mass * h
         stiff = k - moment * GRAVITY
         jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
-        self._log_gradient_std = math.sqrt(max(float(jac @ self.P @ jac), 0.0))
-        self._test_configured()
-        self._significant = self._values(self.significant_p)
+        return math.sqrt(max(float(jac @ cov @ jac), 0.0))
 
     def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:
         """One regression sample ``(row, phi_bp)`` (``bp`` rows/columns as ``BandPass.step``)."""
@@ -243,19 +348,11 @@ class RollAdaptation:
         return row, phi
 
     def _accumulate(self, row: np.ndarray, phi: float) -> None:
-        """Add one regression sample, forgetting."""
-        keep = math.exp(-self.config.sample_period / self.config.forgetting_time)
-        self._xx = keep * self._xx + np.outer(row, row)
-        self._xy = keep * self._xy + phi * row
-        self._yy = keep * self._yy + phi * phi
-        self._count = keep * self._count + 1.0
-
-    def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
-        """Return the normal equations of ``[G, c, i]``, start-up nuisances marginalised out."""
-        xx, xy = self._xx, self._xy
-        nn = xx[3:, 3:] + np.diag(self._nuisance_info * self._noise_var())
-        solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
-        return xx[:3, :3] - xx[:3, 3:] @ solve[:, :3], xy[:3] - xx[:3, 3:] @ solve[:, 3]
+        """Add one regression sample: forgetting to the estimate's, not to the test's."""
+        self._data.add(row, phi, math.exp(-self.config.sample_period
+                                          / self.config.forgetting_time))
+        if not self.rejected:
+            self._evidence.add(row, phi, 1.0)
 
     def _noise_var(self) -> float:
         """Variance [rad²] of one regression sample's error (floor ``roll_noise_std``)."""
@@ -274,17 +371,13 @@ class RollAdaptation:
         have a second, distant mode (h_s at its bound, K_phi doubled), and full Gauss-Newton
         steps from the warm start jumped between the two.
         """
-        a, b = self._marginal()
-        independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
+        a, b = self._data.marginal(self._nuisance_info * self._noise_var())
         p = self.p.copy()
         for _ in range(self._ITERATIONS):
-            q, jac = self.ratios(p)
-            resid = self._yy - 2.0 * float(self._xy[:3] @ q) + float(q @ self._xx[:3, :3] @ q)
-            self.residual_std = math.sqrt(max(resid, 0.0) / max(self._count, 1.0))
-            scale = independent / self._noise_var()
-            info = self._prior_matrix + scale * jac.T @ a @ jac
-            grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
-            step, cost = np.linalg.solve(info, grad), self._cost(p, a, b, scale)
+            self.residual_std = self._data.residual_std(self._ratios(p)[0])
+            scale = self._scale()
+            step, info = self._newton(p, a, b, scale)
+            cost = self._cost(p, a, b, scale)
             for _ in range(self._HALVINGS):
                 trial = self._project(p - step)
                 if self._cost(trial, a, b, scale) <= cost:
@@ -293,6 +386,22 @@ class RollAdaptation:
                 step = 0.5 * step
         self.p = p
         self.P = np.linalg.inv(info)
+
+    def _scale(self) -> float:
+        """Information per sample per unit of ``A``: independent samples over noise variance.
+
+        Band-limited data: ``2 band_high sample_period`` independent samples per sample.
+        """
+        independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
+        return independent / self._noise_var()
+
+    def _newton(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Gauss-Newton step (to subtract) at ``p`` and the posterior information there."""
+        q, jac = self.ratios(p)
+        info = self._prior_matrix + scale * jac.T @ a @ jac
+        grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
+        return np.linalg.solve(info, grad), info
 
     def _cost(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float) -> float:
         """Negative log posterior of ``p`` (up to a constant), see :meth:`_solve`."""

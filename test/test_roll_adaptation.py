@@ -15,8 +15,8 @@ from roll_predictor.measurement import ImuMounting
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
 from roll_predictor.plant.mismatch import CAB_CASES, off_nominal
-from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, low_speed_turns
-from roll_predictor.roll_adaptation import RollAdaptation, make_learner, roll_gradient
+from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, low_speed_turns, random_normal_driving
+from roll_predictor.roll_adaptation import RollAdaptation, make_learner, moved, roll_gradient
 from roll_predictor.vehicle import PRESETS
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
@@ -173,3 +173,78 @@ def test_the_first_turn_of_a_drive_with_a_wrong_gradient_is_estimated_within_a_d
         turn = (run["t"] >= TURN_ONSET) & (run["t"] < TURN_ONSET + 10.0) & run["active"]
         rmse[name] = rmse_deg(run["phi"][turn], body(run)[turn])
     assert rmse["on"] < 1.0 and rmse["on"] < 0.4 * rmse["off"], rmse
+
+
+@pytest.mark.parametrize("preset", ["paper_loaded", "paper_unloaded"])
+def test_a_correctly_configured_truck_keeps_its_vehicle_over_ten_minutes(preset):
+    # the learned h_s and K_phi wander along a line of constant gradient (h_s by +-10 %) and the
+    # gradient within 1-2 of its standard deviations: a 2 sigma test of every excited sample
+    # rejected these drives at 210-350 s, and the vehicle was then fed back every second
+    vehicle = PRESETS[preset]
+    learner, history = _learn(_sim(random_normal_driving(600.0, seed=0), vehicle), vehicle)
+    assert learner.updates > 3000  # plenty of excited samples
+    assert np.count_nonzero(np.diff(history[1:])) <= 1
+    assert abs(history[-1] / roll_gradient(vehicle) - 1.0) < 0.03
+
+
+#: Posterior standard deviations of the log-multipliers of h_s, K_phi, C_phi in the tests of
+#: :func:`moved`, and of the log roll gradient.
+COV = np.diag([0.02, 0.03, 0.05]) ** 2
+STD = 0.01
+
+
+def test_the_fed_vehicle_stays_within_hysteresis_standard_deviations():
+    fed = np.array([0.1, -0.2, 0.0])
+    sigma = np.sqrt(np.diag(COV))
+    for axis in range(3):
+        offset = np.eye(3)[axis] * sigma
+        assert not moved(fed, STD, fed + 3.9 * offset, COV, STD, 4.0)
+        assert moved(fed, STD, fed - 4.1 * offset, COV, STD, 4.0)
+    assert moved(fed, STD, fed + 1e-9, COV, STD, 0.0)  # 0: every change
+    assert moved(fed, math.inf, fed, COV, STD, 4.0)  # nothing fed yet
+    assert moved(fed, STD, fed, COV / 4.0, 0.5 * STD, 4.0)  # the gradient known twice as well
+    assert not moved(fed, STD, fed, COV / 3.0, 0.58 * STD, 4.0)
+
+
+def _fed_sequence(means, covs, stds, hysteresis=LoadEstimationConfig().hysteresis):
+    """Apply :func:`moved` along a posterior sequence; return the fed means and changes."""
+    fed, fed_std, out, changes = np.zeros(3), math.inf, [], 0
+    for p, cov, std in zip(means, covs, stds):
+        if moved(fed, fed_std, p, cov, std, hysteresis):
+            fed, fed_std, changes = p, std, changes + 1
+        out.append(fed)
+    return np.array(out), changes
+
+
+def test_a_stationary_posterior_is_fed_back_rarely():
+    # forgetting: the posterior mean is an exponentially weighted mean of noisy samples, its
+    # covariance stationary; it wanders by about its own standard deviation
+    rng = np.random.default_rng(0)
+    window, n = 1200, 18000  # 120 s of forgetting, 30 minutes of 0.1 s samples
+    keep = math.exp(-1.0 / window)
+    sample_cov = COV * (1.0 - keep ** 2) / (1.0 - keep) ** 2  # stationary mean: COV
+    draws = rng.multivariate_normal(np.zeros(3), sample_cov, size=n)
+    means, mean = [], np.zeros(3)
+    for draw in draws:
+        mean = keep * mean + (1.0 - keep) * draw
+        means.append(mean.copy())
+    _, every = _fed_sequence(means, [COV] * n, [STD] * n, hysteresis=0.0)
+    fed, changes = _fed_sequence(means, [COV] * n, [STD] * n)
+    assert every == n and changes <= 1 + 2  # the first feed and at most 2 changes
+    move = fed - np.array(means)
+    assert np.all(np.einsum("ij,jk,ik->i", move, np.linalg.inv(COV), move) <= 16.0 + 1e-9)
+
+
+def test_a_learning_posterior_is_followed_to_within_two_of_its_standard_deviations():
+    # no forgetting: the mean of the first n samples of a wrongly configured truck
+    rng = np.random.default_rng(1)
+    truth, n = np.array([0.05, -0.5, 0.2]), 6000
+    draws = truth + rng.multivariate_normal(np.zeros(3), COV * 100.0, size=n)
+    counts = np.arange(1, n + 1)[:, None]
+    means = np.cumsum(draws, axis=0) / counts
+    covs = [COV * 100.0 / k for k in range(1, n + 1)]
+    stds = [STD * 10.0 / math.sqrt(k) for k in range(1, n + 1)]
+    fed, changes = _fed_sequence(means, covs, stds)
+    assert changes <= 2 * math.log2(math.sqrt(n)) + 2  # about one per halving of the std
+    error = (fed[-1] - truth) / np.sqrt(np.diag(covs[-1]))
+    assert np.all(np.abs(error) < 4.0), error
