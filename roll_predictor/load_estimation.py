@@ -174,11 +174,10 @@ class LoadEstimationConfig:
         "relative prior standard deviation of the roll damping (model configured)", "", 0.01,
         2.0, read_only=True, default=0.7)
     significance: float = setting(
-        "model configured: keep the configured vehicle until a sequential test of the whole "
-        "drive rejects its roll gradient at this level in standard deviations (false rejection "
-        "over a drive at most that of one two-sided test at this level: 4.6 % at 2), the "
-        "learned one from then on (0: always the learned vehicle); see "
-        "docs/load_estimation.md", "", 0.0, 10.0, default=2.0)
+        "model configured: keep the configured vehicle until the learned roll gradient is more "
+        "than this many of its standard deviations from the configured one, the learned one "
+        "from then on (0: always the learned vehicle); see docs/load_estimation.md",
+        "", 0.0, 10.0, default=2.0)
     hysteresis: float = setting(
         "model configured: once the configured gradient is rejected, the fed-back vehicle "
         "changes only when the learned h_s, K_phi, C_phi have moved more than this many "

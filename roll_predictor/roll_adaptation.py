@@ -89,48 +89,6 @@ def moved(fed: np.ndarray, fed_std: float, p: np.ndarray, cov: np.ndarray, std: 
     return float(move @ np.linalg.solve(cov, move)) > hysteresis * hysteresis
 
 
-class NormalEquations:
-    """Sufficient statistics of the regression ``phi_bp = [G, c, i, n_g, n_a] . row``.
-
-    ``xx`` (5 x 5), ``xy`` (5), ``yy`` [rad²] and the sample ``count``, each decayed by
-    ``keep`` per added sample (1: no forgetting).
-    """
-
-    def __init__(self) -> None:
-        self.xx = np.zeros((5, 5))
-        self.xy = np.zeros(5)
-        self.yy = 0.0
-        self.count = 0.0
-
-    def add(self, row: np.ndarray, phi: float, keep: float) -> None:
-        """Add one sample ``(row, phi_bp)`` after decaying the old ones by ``keep``."""
-        self.xx = keep * self.xx + np.outer(row, row)
-        self.xy = keep * self.xy + phi * row
-        self.yy = keep * self.yy + phi * phi
-        self.count = keep * self.count + 1.0
-
-    def marginal(self, nuisance_info: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Return the normal equations ``A q = b`` of ``[G, c, i]``, start-up nuisances out.
-
-        ``nuisance_info``: prior information of ``[n_g, n_a]`` times the noise variance.
-        """
-        xx, xy = self.xx, self.xy
-        nn = xx[3:, 3:] + np.diag(nuisance_info)
-        solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
-        return xx[:3, :3] - xx[:3, 3:] @ solve[:, :3], xy[:3] - xx[:3, 3:] @ solve[:, 3]
-
-    def restart(self, nuisance_info: np.ndarray) -> None:
-        """Signal break: fold the old start-up nuisances in, new ones start from zero."""
-        self.xx[:3, :3], self.xy[:3] = self.marginal(nuisance_info)
-        self.xx[3:, :] = self.xx[:, 3:] = 0.0
-        self.xy[3:] = 0.0
-
-    def residual_std(self, q: np.ndarray) -> float:
-        """RMS [rad] of the residuals at ``q = [G, c, i]`` (nuisances left out)."""
-        resid = self.yy - 2.0 * float(self.xy[:3] @ q) + float(q @ self.xx[:3, :3] @ q)
-        return math.sqrt(max(resid, 0.0) / max(self.count, 1.0))
-
-
 class RollAdaptation:
     """Posterior of the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
 
@@ -169,12 +127,11 @@ class RollAdaptation:
                                 -bound, -bound])
         self._upper = np.array([min(bound, math.log(config.max_roll_moment_arm / arm)),
                                 bound, bound])
-        #: The regression with forgetting (the estimate), and without, for the test
-        #: (:meth:`_test_configured`; not kept once the configured gradient is rejected)
-        self._data = NormalEquations()
-        self._evidence = NormalEquations()
-        #: Prior standard deviation of the log roll gradient (the test's mixture)
-        self._prior_log_gradient_std = self._log_std(self.p, self.P)
+        # sufficient statistics of the regression phi_bp = [G, c, i, n_g, n_a] . row
+        self._xx = np.zeros((5, 5))
+        self._xy = np.zeros(5)
+        self._yy = 0.0
+        self._count = 0.0
         self.signals = GatedSignals(config)
         #: Eligible, not yet excited samples of the last ``excitation_window`` (:meth:`update`)
         self._onset: deque[tuple[np.ndarray, float]] = deque(
@@ -230,39 +187,28 @@ class RollAdaptation:
         return self._fed_p
 
     def _test_configured(self) -> None:
-        """Reject the configured roll gradient for good once the drive's data show it is wrong.
+        """Reject the configured roll gradient for good once the data show it is wrong.
 
-        A sequential test: the Bayes factor of "the gradient as learned" (its prior, the
-        learner's) against "the gradient as configured", ``sigma / sigma0 exp(z² / 2)`` with
-        ``z`` the learned log gradient in its standard deviations ``sigma`` and ``sigma0`` the
-        prior's (Savage-Dickey), on every sample of the drive without forgetting (the
-        ``_evidence``: one Gauss-Newton step from the learner's mode). Under the configured
-        gradient it is a nonnegative martingale of mean 1, so it ever reaches ``1 / alpha``
-        with probability at most ``alpha`` over the whole drive, however long (Ville's
-        inequality), with ``alpha`` the two-sided tail of ``significance`` standard deviations.
-        The boundary is ``z² >= 2 ln(1 / alpha) + 2 ln(sigma0 / sigma)``: a few standard
-        deviations more than one test at that level, growing slowly as the data accumulate.
-        The test of a single sample (``|z| > significance``, checked every excited sample)
-        rejected a correctly configured truck within minutes: its learned gradient wanders
-        within 1-2 of its standard deviations (within 1.5 %), and a drive checks it thousands
-        of times. A wrong gradient is many standard deviations away once learned.
+        Rejected: the learned gradient is more than ``significance`` of its standard
+        deviations from it.
+        On a correctly configured truck the learned gradient scatters within its uncertainty (a
+        few per cent on the unloaded truck, whose roll is small), and feeding that scatter back
+        costs the filter accuracy it had; a wrong configured gradient is many standard
+        deviations away once learned. Once rejected the learned vehicle stays, also where its
+        distance to the configured gradient is near the threshold (a 20 % error on the
+        unloaded truck): going back and forth would rebuild the filter every time.
+
+        The test is of one sample, repeated on every excited one: not a test of the drive. On a
+        correctly configured truck the learned gradient wanders within 1-2 of its standard
+        deviations (0.3-1 %, within 1.5 % of the configured gradient), so a long drive rejects
+        it within minutes. A sequential test of the whole drive (a Bayes factor bounded by
+        Ville's inequality) rejected it rarely but the mismatched trucks 15 s later, too late
+        for their first turns (docs/load_estimation.md); the test stays, and :meth:`_feed`
+        makes a false rejection cheap.
         """
-        if self.rejected or not self.updates:
-            return
-        significance = self.config.significance
-        if significance == 0.0:
-            self.rejected = True
-            return
-        a, b = self._evidence.marginal(self._nuisance_info * self._noise_var())
-        step, info = self._newton(self.p, a, b, self._scale())
-        p = self._project(self.p - step)
-        std = self._log_std(p, np.linalg.inv(info))
-        if std <= 0.0:
-            return
-        z = self._log_gradient(p) / std
-        alpha = math.erfc(significance / math.sqrt(2.0))
-        self.rejected = (z * z >= 2.0 * math.log(1.0 / alpha)
-                         + 2.0 * math.log(self._prior_log_gradient_std / std))
+        if not self.rejected:
+            self.rejected = (abs(self._log_gradient(self.p))
+                             > self.config.significance * self.log_gradient_std)
 
     def _feed(self) -> None:
         """Choose the ``p`` fed back (:attr:`significant_p`) once :attr:`rejected`.
@@ -275,7 +221,7 @@ class RollAdaptation:
         the learned h_s and K_phi wander along a line of nearly constant gradient (h_s by
         ±10 % over 30 minutes, the gradient within 1.5 %) and the gradient within 1-2 of its
         standard deviations: fed back every ``update_period`` when it changed by 1 %, each
-        change a filter rebuild, this rebuilt the filter about every 6 s for noise.
+        change a filter rebuild, this rebuilt the filter every few seconds for noise.
         """
         std = self._log_gradient_std
         if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
@@ -295,10 +241,9 @@ class RollAdaptation:
         """
         self.signals.restart()
         self._onset.clear()
-        nuisance = self._nuisance_info * self._noise_var()
-        self._data.restart(nuisance)
-        if not self.rejected:
-            self._evidence.restart(nuisance)
+        self._xx[:3, :3], self._xy[:3] = self._marginal()
+        self._xx[3:, :] = self._xx[:, 3:] = 0.0
+        self._xy[3:] = 0.0
 
     def update(self, dt: float, roll_rate: float, lateral_accel: float, yaw_rate: float,
                speed: float, ltr: float = 0.0) -> bool:
@@ -321,24 +266,20 @@ class RollAdaptation:
             self._accumulate(*self._onset.popleft())
         self._accumulate(*sample)
         self._solve()
-        self.updates += 1
         self._summarise()
+        self.updates += 1
         return True
 
     def _summarise(self) -> None:
         """Test the configured gradient at the new ``p``, ``P``; the outputs read every step."""
-        self._log_gradient_std = self._log_std(self.p, self.P)
-        self._test_configured()
-        self._feed()
-        self._significant = self._values(self.significant_p)
-
-    def _log_std(self, p: np.ndarray, cov: np.ndarray) -> float:
-        """Return the log roll gradient's standard deviation at ``p``, covariance ``cov``."""
-        h, k, _, _ = self._values(p)
+        h, k, _, _ = self._values(self.p)
         moment = self.base.sprung_mass * h
         stiff = k - moment * GRAVITY
         jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
-        return math.sqrt(max(float(jac @ cov @ jac), 0.0))
+        self._log_gradient_std = math.sqrt(max(float(jac @ self.P @ jac), 0.0))
+        self._test_configured()
+        self._feed()
+        self._significant = self._values(self.significant_p)
 
     def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:
         """One regression sample ``(row, phi_bp)`` (``bp`` rows/columns as ``BandPass.step``)."""
@@ -348,11 +289,19 @@ class RollAdaptation:
         return row, phi
 
     def _accumulate(self, row: np.ndarray, phi: float) -> None:
-        """Add one regression sample: forgetting to the estimate's, not to the test's."""
-        self._data.add(row, phi, math.exp(-self.config.sample_period
-                                          / self.config.forgetting_time))
-        if not self.rejected:
-            self._evidence.add(row, phi, 1.0)
+        """Add one regression sample, forgetting."""
+        keep = math.exp(-self.config.sample_period / self.config.forgetting_time)
+        self._xx = keep * self._xx + np.outer(row, row)
+        self._xy = keep * self._xy + phi * row
+        self._yy = keep * self._yy + phi * phi
+        self._count = keep * self._count + 1.0
+
+    def _marginal(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return the normal equations of ``[G, c, i]``, start-up nuisances marginalised out."""
+        xx, xy = self._xx, self._xy
+        nn = xx[3:, 3:] + np.diag(self._nuisance_info * self._noise_var())
+        solve = np.linalg.solve(nn, np.column_stack([xx[3:, :3], xy[3:]]))
+        return xx[:3, :3] - xx[:3, 3:] @ solve[:, :3], xy[:3] - xx[:3, 3:] @ solve[:, 3]
 
     def _noise_var(self) -> float:
         """Variance [rad²] of one regression sample's error (floor ``roll_noise_std``)."""
@@ -371,13 +320,17 @@ class RollAdaptation:
         have a second, distant mode (h_s at its bound, K_phi doubled), and full Gauss-Newton
         steps from the warm start jumped between the two.
         """
-        a, b = self._data.marginal(self._nuisance_info * self._noise_var())
+        a, b = self._marginal()
+        independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
         p = self.p.copy()
         for _ in range(self._ITERATIONS):
-            self.residual_std = self._data.residual_std(self._ratios(p)[0])
-            scale = self._scale()
-            step, info = self._newton(p, a, b, scale)
-            cost = self._cost(p, a, b, scale)
+            q, jac = self.ratios(p)
+            resid = self._yy - 2.0 * float(self._xy[:3] @ q) + float(q @ self._xx[:3, :3] @ q)
+            self.residual_std = math.sqrt(max(resid, 0.0) / max(self._count, 1.0))
+            scale = independent / self._noise_var()
+            info = self._prior_matrix + scale * jac.T @ a @ jac
+            grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
+            step, cost = np.linalg.solve(info, grad), self._cost(p, a, b, scale)
             for _ in range(self._HALVINGS):
                 trial = self._project(p - step)
                 if self._cost(trial, a, b, scale) <= cost:
@@ -386,22 +339,6 @@ class RollAdaptation:
                 step = 0.5 * step
         self.p = p
         self.P = np.linalg.inv(info)
-
-    def _scale(self) -> float:
-        """Information per sample per unit of ``A``: independent samples over noise variance.
-
-        Band-limited data: ``2 band_high sample_period`` independent samples per sample.
-        """
-        independent = min(1.0, 2.0 * self.config.band_high * self.config.sample_period)
-        return independent / self._noise_var()
-
-    def _newton(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float
-                ) -> tuple[np.ndarray, np.ndarray]:
-        """Gauss-Newton step (to subtract) at ``p`` and the posterior information there."""
-        q, jac = self.ratios(p)
-        info = self._prior_matrix + scale * jac.T @ a @ jac
-        grad = self._prior_info * p + scale * jac.T @ (a @ q - b)
-        return np.linalg.solve(info, grad), info
 
     def _cost(self, p: np.ndarray, a: np.ndarray, b: np.ndarray, scale: float) -> float:
         """Negative log posterior of ``p`` (up to a constant), see :meth:`_solve`."""
