@@ -74,6 +74,21 @@ def roll_gradient(vehicle: VehicleParams) -> float:
     return gradient(vehicle.sprung_mass * vehicle.roll_moment_arm, vehicle.roll_stiffness)
 
 
+def moved(fed: np.ndarray, fed_std: float, p: np.ndarray, cov: np.ndarray, std: float,
+          hysteresis: float) -> bool:
+    """Whether the posterior ``N(p, cov)`` has moved away from the fed-back ``fed``.
+
+    Moved: more than ``hysteresis`` standard deviations from it (Mahalanobis distance of the
+    log-multipliers under ``cov``), or the log roll gradient's standard deviation ``std`` at
+    most half of ``fed_std``, its value when ``fed`` was fed (the data have since told the
+    gradient twice as well; infinite: nothing fed yet).
+    """
+    if not std > 0.5 * fed_std:
+        return True
+    move = p - fed
+    return float(move @ np.linalg.solve(cov, move)) > hysteresis * hysteresis
+
+
 class RollAdaptation:
     """Posterior of the log-multipliers of h_s, K_phi and C_phi of the configured vehicle.
 
@@ -125,6 +140,9 @@ class RollAdaptation:
         self.residual_std = math.nan
         #: Whether the data have rejected the configured roll gradient (:meth:`_test_configured`)
         self.rejected = False
+        #: ``p`` fed back (:meth:`significant_p`) and the log-gradient std then (:meth:`_feed`)
+        self._fed_p = np.zeros(3)
+        self._fed_std = math.inf
         self._summarise()
 
     # ----------------------------------------------------------------------- parameters
@@ -161,11 +179,12 @@ class RollAdaptation:
 
     @property
     def significant_p(self) -> np.ndarray:
-        """Return ``p`` once the data rejected the configured gradient, else 0 (:attr:`rejected`).
+        """Return the ``p`` fed back: 0 (the configured vehicle) until :attr:`rejected`.
 
-        0 is the configured vehicle.
+        From then on the posterior mode at the rejection, replaced only when the posterior has
+        moved away from it by more than its uncertainty (:meth:`_feed`).
         """
-        return self.p if self.rejected else np.zeros(3)
+        return self._fed_p
 
     def _test_configured(self) -> None:
         """Reject the configured roll gradient for good once the data show it is wrong.
@@ -178,10 +197,36 @@ class RollAdaptation:
         deviations away once learned. Once rejected the learned vehicle stays, also where its
         distance to the configured gradient is near the threshold (a 20 % error on the
         unloaded truck): going back and forth would rebuild the filter every time.
+
+        The test is of one sample, repeated on every excited one: not a test of the drive. On a
+        correctly configured truck the learned gradient wanders within 1-2 of its standard
+        deviations (0.3-1 %, within 1.5 % of the configured gradient), so a long drive rejects
+        it within minutes. A sequential test of the whole drive (a Bayes factor bounded by
+        Ville's inequality) rejected it rarely but the mismatched trucks 15 s later, too late
+        for their first turns (docs/load_estimation.md); the test stays, and :meth:`_feed`
+        makes a false rejection cheap.
         """
         if not self.rejected:
             self.rejected = (abs(self._log_gradient(self.p))
                              > self.config.significance * self.log_gradient_std)
+
+    def _feed(self) -> None:
+        """Choose the ``p`` fed back (:attr:`significant_p`) once :attr:`rejected`.
+
+        The posterior mode at the rejection; later modes only once the posterior has moved
+        away from the fed one by more than ``hysteresis`` standard deviations (Mahalanobis
+        distance under the posterior covariance), or once the roll gradient's standard
+        deviation has halved since the fed one (what the data add while they still teach
+        much, a wrongly configured truck's first minutes). On a correctly configured truck
+        the learned h_s and K_phi wander along a line of nearly constant gradient (h_s by
+        ±10 % over 30 minutes, the gradient within 1.5 %) and the gradient within 1-2 of its
+        standard deviations: fed back every ``update_period`` when it changed by 1 %, each
+        change a filter rebuild, this rebuilt the filter every few seconds for noise.
+        """
+        std = self._log_gradient_std
+        if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
+                                   self.config.hysteresis):
+            self._fed_p, self._fed_std = self.p.copy(), std
 
     def _log_gradient(self, p: np.ndarray) -> float:
         """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
@@ -233,6 +278,7 @@ class RollAdaptation:
         jac = np.array([1.0 + moment * GRAVITY / stiff, -k / stiff, 0.0])
         self._log_gradient_std = math.sqrt(max(float(jac @ self.P @ jac), 0.0))
         self._test_configured()
+        self._feed()
         self._significant = self._values(self.significant_p)
 
     def _sample(self, bp: np.ndarray) -> tuple[np.ndarray, float]:
