@@ -23,15 +23,13 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from typing import TYPE_CHECKING, Callable, Mapping, NamedTuple
+from typing import Callable, NamedTuple
 
+from .estimate import Estimate, Step
 from .estimator import EstimatorConfig, FilterState, RollEstimator, roll_moment_noise_psd
 from .load_estimation import LoadEstimationConfig, relative_change
 from .roll_adaptation import Learner, make_learner, roll_gradient
 from .vehicle import VehicleParams
-
-if TYPE_CHECKING:
-    from .pipeline import Estimate
 
 #: Why :class:`NoAdaptation` learns nothing: switched off.
 DISABLED = "disabled (load_estimation.enabled false): configured vehicle"
@@ -39,8 +37,6 @@ DISABLED = "disabled (load_estimation.enabled false): configured vehicle"
 NO_ROLL_GYRO = ("not learning: needs the roll-rate gyro on the sprung mass (imu.mounting body "
                 "or gravity_compensated, imu.use_roll_rate true); configured vehicle")
 
-#: One recorded filter step: ``(dt [s], speed [m/s], steer [rad], channels, channel stds)``.
-Step = tuple[float, float, float, dict, Mapping[str, float] | None]
 #: Swaps the pipeline's vehicle and returns its new live 3-DOF filter.
 Reconfigure = Callable[[VehicleParams], RollEstimator]
 

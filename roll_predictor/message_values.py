@@ -18,7 +18,8 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .pipeline import Estimate, StepResult
+from .estimate import Estimate
+from .pipeline import StepResult
 
 UNKNOWN_VARIANCE = 1.0e6
 

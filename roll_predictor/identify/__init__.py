@@ -51,7 +51,6 @@ from typing import Any, Mapping, Sequence
 from ..vehicle import FIELD_NAMES, VehicleParams, from_overrides
 from .config import IMU_FIELD, Z95, IdentifyConfig
 from .fit import (
-    autocorrelation_time,
     continuous_batch,
     fill_result,
     fit_vehicle,
@@ -71,8 +70,9 @@ from .recording import (
     resample,
     standstill_offsets,
 )
-from .report import FitTrace, IdentificationResult, ParameterEstimate
-from .roll_gradient import RollGradientFit, apply_roll_gradient, fit_roll_gradient
+from .report import FitTrace, IdentificationResult, ParameterEstimate, RollGradientFit
+from .roll_gradient import apply_roll_gradient, fit_roll_gradient
+from .statistics import autocorrelation_time
 
 __all__ = [
     "IMU_FIELD", "Z95", "FitTrace", "IdentificationResult", "IdentifyConfig", "ParameterEstimate",

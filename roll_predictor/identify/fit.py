@@ -24,6 +24,7 @@ from ..vehicle import FIELD_NAMES, FIELD_SPECS, GRAVITY, VehicleParams
 from .config import IMU_FIELD, Z95, IdentifyConfig
 from .recording import FitSegment, Segment
 from .report import FitTrace, IdentificationResult, ParameterEstimate
+from .statistics import autocorrelation_time
 
 #: Columns of the simulated response: steering, steering offset, 4 initial-state components.
 _N_COLUMNS = 6
@@ -220,24 +221,6 @@ class _Problem:
     def channel_rms(self, residuals: np.ndarray) -> np.ndarray:
         """Unweighted residual RMS per channel."""
         return np.sqrt(np.mean(residuals.reshape(-1, self.n_ch) ** 2, axis=0)) / self.weights
-
-
-def autocorrelation_time(residuals: np.ndarray, max_lag: int) -> float:
-    """Integrated autocorrelation time ``1 + 2 sum rho_k`` of a residual series (>= 1).
-
-    The sum stops at the first non-positive autocorrelation or at ``max_lag`` samples.
-    """
-    x = residuals - np.mean(residuals)
-    var = float(np.dot(x, x))
-    if var <= 0.0:
-        return 1.0
-    tau = 1.0
-    for k in range(1, min(max_lag, len(x) - 1) + 1):
-        rho = float(np.dot(x[:-k], x[k:])) / var
-        if rho <= 0.0:
-            break
-        tau += 2.0 * rho
-    return tau
 
 
 @dataclass

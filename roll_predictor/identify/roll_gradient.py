@@ -3,14 +3,13 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Sequence
+from dataclasses import replace
+from typing import Sequence
 
 import numpy as np
 
 from ..vehicle import GRAVITY
 from .config import Z95, IdentifyConfig
-from .fit import autocorrelation_time
 from .recording import (
     Recording,
     StandstillEstimate,
@@ -18,68 +17,8 @@ from .recording import (
     speed_at,
     time_runs,
 )
-
-if TYPE_CHECKING:
-    from .report import IdentificationResult
-
-
-@dataclass(frozen=True)
-class RollGradientFit:
-    """Steady-state roll gradient ``k = phi / a_y`` [rad/(m/s²)] from quasi-steady turns.
-
-    No tyre model and no speed limit: in a quasi-steady turn ``a_y = V r`` (constant side
-    slip) and an IMU on the sprung mass measures ``acc_y = a_y + g phi + offset``, so
-    ``acc_y - V gyro_z = g k V gyro_z + offset`` is a straight line through the turns and the
-    straights between them (one offset per recording: accelerometer offset and mean road bank).
-    The roll-rate gyro, integrated over each moving run, gives an independent value
-    (``phi = k V gyro_z + phi_0 + drift t`` per run). A cab-mounted IMU sees cab and frame
-    roll together, and so does this gradient (what the filter needs for such an IMU).
-
-    Attributes:
-        value, std: the accelerometer estimate and its standard deviation [rad/(m/s²)] (residual
-            variance and autocorrelation included); nan when not fitted.
-        gyro_value, gyro_std: the roll-rate-gyro estimate (nan without a roll-rate channel).
-        duration: quasi-steady samples used [s]; ``excitation``: their std(V gyro_z) [m/s²];
-            ``max_ay``: their largest |V gyro_z| [m/s²]; ``speeds``: their speed range [m/s].
-        reason: why it is not identifiable (empty when it is).
-        applied_to: the vehicle field it set (empty if none).
-    """
-
-    value: float
-    std: float
-    gyro_value: float
-    gyro_std: float
-    duration: float
-    excitation: float
-    max_ay: float
-    speeds: tuple[float, float]
-    reason: str
-    applied_to: str = ""
-
-    @property
-    def identifiable(self) -> bool:
-        """Whether the data determine the roll gradient."""
-        return not self.reason
-
-    def lines(self, model_gradient: float) -> list[str]:
-        """Report lines; ``model_gradient`` is the identified vehicle's gradient [rad/(m/s²)]."""
-        deg = math.degrees
-        head = (f"roll gradient from quasi-steady turns ({self.duration:.1f} s, "
-                f"{self.speeds[0]:.1f}-{self.speeds[1]:.1f} m/s, |a_y| <= {self.max_ay:.2f}, "
-                f"std {self.excitation:.2f} m/s^2):")
-        if not self.identifiable:
-            return [head, f"  not fitted: {self.reason}"]
-        out = [head, f"  accelerometer {deg(self.value):.3f} +- {deg(Z95 * self.std):.3f} "
-                     f"deg/(m/s^2) (95 %)"]
-        if math.isfinite(self.gyro_value):
-            out.append(f"  roll-rate gyro {deg(self.gyro_value):.3f} +- "
-                       f"{deg(Z95 * self.gyro_std):.3f} deg/(m/s^2) (check)")
-        where = (f"set {self.applied_to}" if self.applied_to
-                 else "not applied (fit neither roll_stiffness nor roll_moment_arm, or the "
-                      "3-DOF fit identified them)")
-        out.append(f"  {where}; the vehicle's gradient m_s h_s/(K_phi - m_s g h_s) is "
-                   f"{deg(model_gradient):.3f} deg/(m/s^2)")
-        return out
+from .report import IdentificationResult, RollGradientFit
+from .statistics import autocorrelation_time
 
 
 def _turn_rows(rec: Recording, offsets: Sequence[StandstillEstimate], config: IdentifyConfig
@@ -177,7 +116,7 @@ def _missing_turning(value: float, std: float, duration: float, config: Identify
             f"{math.degrees(value):.2f} deg/(m/s^2)); {advice}")
 
 
-def apply_roll_gradient(result: "IdentificationResult", fit: RollGradientFit,
+def apply_roll_gradient(result: IdentificationResult, fit: RollGradientFit,
                          config: IdentifyConfig) -> None:
     """Set roll_stiffness (else roll_moment_arm) from the gradient where the 3-DOF fit did not.
 

@@ -37,7 +37,8 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..configs import Configs
-from ..pipeline import INPUTS, Estimate, StepResult
+from ..estimate import Estimate
+from ..pipeline import INPUTS, StepResult
 from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
