@@ -25,6 +25,7 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import PlantConfig, fishhook, simulate
 from roll_predictor.plant.commonroad import (
     CommonRoadConfig,
@@ -34,7 +35,6 @@ from roll_predictor.plant.commonroad import (
 )
 from roll_predictor.plant.scenarios import KMH, Manoeuvre, PiecewiseLinear, constant
 from roll_predictor.plant.simulate import _arrays
-from roll_predictor.vehicle import PRESETS
 
 TRUCK = commonroad_vehicle()
 HOOK = fishhook(math.radians(3.5), 65.0 * KMH, name="fishhook_3.5deg")

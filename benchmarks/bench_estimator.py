@@ -36,21 +36,21 @@ from pathlib import Path
 
 import numpy as np
 
-from roll_predictor.accuracy import (
+from roll_predictor.estimation.estimator import RollEstimator
+from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.offline import events, feed
+from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
+from roll_predictor.pipeline import RollPipeline
+from roll_predictor.plant import simulate
+from roll_predictor.plant.accuracy import (
     ALTERNATIVES,
     case_accuracy,
     recording_accuracy,
     roll_accuracy,
 )
-from roll_predictor.estimator import RollEstimator
-from roll_predictor.load_estimation import LoadEstimationConfig
-from roll_predictor.offline import events, feed
-from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
-from roll_predictor.pipeline import RollPipeline
-from roll_predictor.plant import simulate
 from roll_predictor.plant.mismatch import family
 from roll_predictor.plant.replica import simulate_recording
-from roll_predictor.vehicle import PRESETS
 
 SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "fishhook",
              "normal_driving", "straight", "banked_straight")

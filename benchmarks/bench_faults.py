@@ -34,12 +34,11 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from roll_predictor import faults  # noqa: E402
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import RollPipeline  # noqa: E402
-from roll_predictor.plant import simulate  # noqa: E402
+from roll_predictor.plant import faults, simulate  # noqa: E402
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 VEHICLE = PRESETS["paper_loaded"]
 DRIVES = {"normal_driving": (20.0, 35.0), "fishhook": (3.0, math.inf)}  # fault start, run end

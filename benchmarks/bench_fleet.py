@@ -37,9 +37,9 @@ from roll_predictor.plant.kinds import PLANT_NAMES, default_config, plant_vehicl
 from roll_predictor.plant.oracle import HeldSteerOracle
 from roll_predictor.plant.scenarios import random_normal_driving
 from roll_predictor.plant.sweeps import SWEEP_NAMES, sweep
-from roll_predictor.prediction import PredictionConfig
+from roll_predictor.prediction.horizon import PredictionConfig
+from roll_predictor.prediction.warning import WarningConfig
 from roll_predictor.survey.runner import survey
-from roll_predictor.warning import WarningConfig
 
 REPO = Path(__file__).resolve().parents[1]
 #: The configuration file a user gives ``survey`` for each truck.

@@ -55,13 +55,20 @@ from typing import Iterator
 
 import numpy as np
 
-from roll_predictor.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
 from roll_predictor.bag.fast import replay_steps
 from roll_predictor.bag.plan import load_parameters, make_plan
-from roll_predictor.load_estimation import METHODS, MODELS, LoadEstimationConfig, make_estimator
+from roll_predictor.learning.load_estimation import (
+    METHODS,
+    MODELS,
+    LoadEstimationConfig,
+    make_estimator,
+)
+from roll_predictor.learning.roll_adaptation import roll_gradient
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import simulate
+from roll_predictor.plant.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
 from roll_predictor.plant.mismatch import (
     CAB_CASES,
     DRIVING,
@@ -71,8 +78,6 @@ from roll_predictor.plant.mismatch import (
     off_nominal,
 )
 from roll_predictor.plant.scenarios import long_straight, low_speed_turns
-from roll_predictor.roll_adaptation import roll_gradient
-from roll_predictor.vehicle import PRESETS
 
 DIRECTIONS = (("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"))
 CONFIG = Path(__file__).resolve().parent.parent / "config"

@@ -45,9 +45,9 @@ from multiprocessing import Pool
 
 import numpy as np
 
-from roll_predictor.estimator import EstimatorConfig
-from roll_predictor.horizon_anchor import HorizonAnchor
-from roll_predictor.load_estimation import LoadEstimationConfig
+from roll_predictor.estimation.estimator import EstimatorConfig
+from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import AHEAD, collect, events, feed, first_time, lead_times, run_core
 from roll_predictor.pipeline import InputConfig, RollPipeline
 from roll_predictor.plant import (
@@ -66,13 +66,13 @@ from roll_predictor.plant.oracle import (
     summary,
 )
 from roll_predictor.plant.scenarios import KMH, double_lane_change, get_scenario, quasi_steady_turn
+from roll_predictor.plant.sweep_evaluation import leads_of, sweep_monotonicity
 from roll_predictor.plant.sweeps import SWEEP_NAMES, SweepRun
 from roll_predictor.plant.sweeps import sweep as severity_sweep
 from roll_predictor.plant.warm_up import with_warm_up
-from roll_predictor.prediction import PredictionConfig, Predictor
-from roll_predictor.sweep_evaluation import leads_of, sweep_monotonicity
-from roll_predictor.vehicle import PRESETS
-from roll_predictor.warning import CRITICAL, WarningConfig, runs
+from roll_predictor.prediction.anchor import HorizonAnchor
+from roll_predictor.prediction.horizon import PredictionConfig, Predictor
+from roll_predictor.prediction.warning import CRITICAL, WarningConfig, runs
 
 LIMIT = 0.9
 FRICTION = ("brush", "anchored")

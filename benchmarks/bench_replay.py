@@ -35,9 +35,9 @@ from filterpy.kalman import predict, update
 
 from roll_predictor.bag import io
 from roll_predictor.bag.io import bag_info, write_simulation
-from roll_predictor.estimator import RollEstimator
+from roll_predictor.estimation.estimator import RollEstimator
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import random_normal_driving, simulate
-from roll_predictor.vehicle import PRESETS
 
 CLI = [sys.executable, "-m", "roll_predictor"]
 

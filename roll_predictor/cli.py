@@ -20,7 +20,7 @@ from typing import Any, Callable, Sequence
 import yaml
 
 from . import __version__
-from .vehicle import (
+from .model.vehicle import (
     DEFAULT_FIT,
     DEFAULT_PRESET,
     FITTABLE,
@@ -84,7 +84,7 @@ def _add_analyze_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _run_analyze(args: argparse.Namespace) -> int:
-    from .analysis import analyze, format_report
+    from .model.analysis import analyze, format_report
 
     vehicle, source = vehicle_from_args(args)
     report = analyze(vehicle, args.speed, source)
@@ -343,7 +343,7 @@ def _not_identified(result: Any) -> str:
 
 def _run_identify(args: argparse.Namespace) -> int:
     from .identify import IdentifyConfig, identify, load_recording, parse_assignments
-    from .vehicle import save_yaml
+    from .model.vehicle import save_yaml
 
     base, source = vehicle_from_args(args)
     config = IdentifyConfig(fit=tuple(n.strip() for n in args.fit.split(",") if n.strip()))

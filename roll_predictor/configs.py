@@ -11,12 +11,12 @@ from __future__ import annotations
 from dataclasses import dataclass, fields
 from typing import Any, Iterable
 
-from .estimator import EstimatorConfig
-from .load_estimation import LoadEstimationConfig
+from .estimation.estimator import EstimatorConfig
+from .learning.load_estimation import LoadEstimationConfig
+from .model.vehicle import VehicleParams
 from .pipeline import InputConfig, RollPipeline
-from .prediction import PredictionConfig
-from .vehicle import VehicleParams
-from .warning import WarningConfig
+from .prediction.horizon import PredictionConfig
+from .prediction.warning import WarningConfig
 
 
 @dataclass(frozen=True)

@@ -18,7 +18,7 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from .estimate import Estimate
+from .estimation.estimate import Estimate
 from .pipeline import StepResult
 
 UNKNOWN_VARIANCE = 1.0e6

@@ -14,12 +14,12 @@ from typing import Any, Iterator
 
 import numpy as np
 
-from .estimator import EstimatorConfig
-from .load_estimation import LoadEstimationConfig
+from .estimation.estimator import EstimatorConfig
+from .learning.load_estimation import LoadEstimationConfig
+from .model.vehicle import VehicleParams
 from .pipeline import InputConfig, RollPipeline, StepResult
-from .prediction import PredictionConfig
-from .vehicle import VehicleParams
-from .warning import WarningConfig
+from .prediction.horizon import PredictionConfig
+from .prediction.warning import WarningConfig
 
 #: Seconds ahead of the ``ltr_ahead`` output (the prediction-quality figure).
 AHEAD = 1.0

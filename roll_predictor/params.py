@@ -38,9 +38,13 @@ from typing import Any, Iterable, Iterator, Mapping
 
 import yaml
 
-from .adaptation import learning_runs
 from .configs import CONFIG_GROUPS, Configs
-from .load_estimation import LoadEstimationConfig
+from .learning.adaptation import learning_runs
+from .learning.load_estimation import LoadEstimationConfig
+from .learning.roll_adaptation import make_learner
+from .model.vehicle import DEFAULT_PRESET, PRESETS
+from .model.vehicle import preset as vehicle_preset
+from .model.vehicle import ros_parameters as vehicle_ros_parameters
 from .pipeline import check_min_speeds
 from .ranges import (
     Setting,
@@ -51,10 +55,6 @@ from .ranges import (
     setting,
     settings,
 )
-from .roll_adaptation import make_learner
-from .vehicle import DEFAULT_PRESET, PRESETS
-from .vehicle import preset as vehicle_preset
-from .vehicle import ros_parameters as vehicle_ros_parameters
 
 #: Parameter types (the ROS ``ParameterType`` they map to in ``ros/parameters.py``).
 TYPES: tuple[str, ...] = ("bool", "integer", "double", "string", "double_array")

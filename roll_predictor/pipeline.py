@@ -42,21 +42,21 @@ from typing import Mapping
 
 import numpy as np
 
-from .adaptation import Adaptation, NoAdaptation, make_adaptation
-from .divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
-from .estimate import Estimate, Step
-from .estimator import MODEL_MODES, EstimatorConfig, RollEstimator, model_blend
-from .horizon_anchor import HorizonAnchor
-from .imu_pitch import ImuPitch, corrected_roll_rate
-from .input_delay import DelayLine
-from .load_estimation import LoadEstimationConfig
-from .plausibility import PlausibilityConfig
-from .prediction import Prediction, PredictionConfig, Predictor
+from .estimation.divergence import BIAS_PERSISTENCE, BIAS_RESET_WINDOW, Divergence, DivergenceGuard
+from .estimation.estimate import Estimate, Step
+from .estimation.estimator import MODEL_MODES, EstimatorConfig, RollEstimator, model_blend
+from .estimation.imu_pitch import ImuPitch, corrected_roll_rate
+from .estimation.input_delay import DelayLine
+from .estimation.plausibility import PlausibilityConfig
+from .estimation.steering_coast import SteeringCoast
+from .learning.adaptation import Adaptation, NoAdaptation, make_adaptation
+from .learning.load_estimation import LoadEstimationConfig
+from .learning.roll_adaptation import Learner
+from .model.vehicle import VehicleParams
+from .prediction.anchor import HorizonAnchor
+from .prediction.horizon import Prediction, PredictionConfig, Predictor
+from .prediction.warning import UNAVAILABLE, WarningConfig, WarningLogic
 from .ranges import check_settings, setting
-from .roll_adaptation import Learner
-from .steering_coast import SteeringCoast
-from .vehicle import VehicleParams
-from .warning import UNAVAILABLE, WarningConfig, WarningLogic
 
 INPUTS: tuple[str, ...] = ("imu", "steering", "speed")
 #: Time constant [s] of the low-passed speed that sets the 3-DOF filter's share: the share

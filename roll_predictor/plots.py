@@ -26,10 +26,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .manoeuvres import SineSteer, lane_change, sine_lane_change_steer  # noqa: E402
-from .model import BETA, PHI, R, coupling_terms  # noqa: E402
-from .vehicle import GRAVITY, VehicleParams  # noqa: E402
-from .warning import runs  # noqa: E402
+from .model.manoeuvres import SineSteer, lane_change, sine_lane_change_steer  # noqa: E402
+from .model.vehicle import GRAVITY, VehicleParams  # noqa: E402
+from .model.yaw_roll import BETA, PHI, R, coupling_terms  # noqa: E402
+from .prediction.warning import runs  # noqa: E402
 
 #: Resolution of the written PNGs [dots per inch].
 DPI = 100

@@ -20,7 +20,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def _estimate_only():
-    from roll_predictor.prediction import PredictionConfig
+    from roll_predictor.prediction.horizon import PredictionConfig
 
     return PredictionConfig(period=1.0)
 

@@ -12,13 +12,13 @@ import functools
 
 import numpy as np
 
-from roll_predictor.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
 from roll_predictor.plant.scenarios import long_straight
 from roll_predictor.plant.sensors import SensorConfig
-from roll_predictor.prediction import PredictionConfig
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.prediction.horizon import PredictionConfig
 
 #: Scenarios by name beyond the plant's ``SCENARIOS`` (a built Scenario compares by identity).
 NAMED = {"long_straight_60": lambda: long_straight(60.0)}  # no driver jitter: drift checks

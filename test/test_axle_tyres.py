@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from roll_predictor.axle_tyres import AxleSplit, pair_force
-from roll_predictor.estimator import DIST_F, DIST_M
-from roll_predictor.prediction import PredictionConfig, Predictor
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.estimation.estimator import DIST_F, DIST_M
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.prediction.axle_tyres import AxleSplit, pair_force
+from roll_predictor.prediction.horizon import PredictionConfig, Predictor
 
 VEHICLE = PRESETS["paper_unloaded"]
 CONFIG = PredictionConfig()

@@ -8,8 +8,8 @@ import yaml
 
 from roll_predictor import cli
 from roll_predictor.bag import io
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import SCENARIOS, simulate
-from roll_predictor.vehicle import PRESETS
 
 
 @pytest.fixture(scope="module")

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from roll_predictor.cli import COMMANDS, main
-from roll_predictor.model import continuous_matrices, steady_state
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.model.yaw_roll import continuous_matrices, steady_state
 from roll_predictor.plots import PAPER_FIGURES
-from roll_predictor.vehicle import PRESETS
 
 SPEED = 33.333
 

@@ -10,8 +10,8 @@ import pytest
 from plant_runs import simulation
 
 from roll_predictor.cli import EXIT_NOT_IDENTIFIED, EXIT_USAGE, main
+from roll_predictor.model.vehicle import PRESETS, load_yaml
 from roll_predictor.plant import simulate, standstill, write_csv
-from roll_predictor.vehicle import PRESETS, load_yaml
 
 
 def _one_error_line(capsys, command):

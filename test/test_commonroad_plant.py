@@ -13,6 +13,7 @@ import pytest
 
 pytest.importorskip("vehiclemodels")
 
+from roll_predictor.model.vehicle import load_yaml  # noqa: E402
 from roll_predictor.plant import SensorConfig, fishhook, simulate  # noqa: E402
 from roll_predictor.plant.commonroad import (  # noqa: E402
     CommonRoadConfig,
@@ -32,7 +33,6 @@ from roll_predictor.plant.scenarios import (  # noqa: E402
     low_speed_turns,
 )
 from roll_predictor.plant.simulate import _arrays  # noqa: E402
-from roll_predictor.vehicle import load_yaml  # noqa: E402
 
 TRUCK = commonroad_vehicle()
 COMMONROAD_YAML = Path(__file__).resolve().parents[1] / "config" / "commonroad_medium_truck.yaml"

@@ -13,7 +13,7 @@ from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
 from roll_predictor.pipeline import StepResult, rotation_matrix  # noqa: E402
-from roll_predictor.prediction import Prediction  # noqa: E402
+from roll_predictor.prediction.horizon import Prediction  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 
 

@@ -7,9 +7,15 @@ import pytest
 from scipy.integrate import quad_vec
 from scipy.linalg import expm
 
-from roll_predictor.discrete import DiscreteModelCache, LowSpeedError, discretize, van_loan, zoh
-from roll_predictor.model import continuous_matrices
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.model.discrete import (
+    DiscreteModelCache,
+    LowSpeedError,
+    discretize,
+    van_loan,
+    zoh,
+)
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.model.yaw_roll import continuous_matrices
 
 LOADED = PRESETS['paper_loaded']
 A, B = continuous_matrices(LOADED, 25.0)

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
-from roll_predictor import measurement
-from roll_predictor.estimator import (
+from roll_predictor.estimation import measurement
+from roll_predictor.estimation.estimator import (
     BANK,
     BIAS_AY,
     BIAS_GX,
@@ -17,8 +17,8 @@ from roll_predictor.estimator import (
     FilterNoise,
     RollEstimator,
 )
-from roll_predictor.measurement import ImuMounting, Mounting
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.estimation.measurement import ImuMounting, Mounting
+from roll_predictor.model.vehicle import PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 DT = 0.01

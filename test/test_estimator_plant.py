@@ -4,8 +4,8 @@ import pytest
 from conftest import ESTIMATE_ONLY
 from plant_runs import simulation
 
-from roll_predictor.accuracy import ALTERNATIVES, roll_accuracy
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.plant.accuracy import ALTERNATIVES, roll_accuracy
 
 ROLL_LIMIT_DEG = {"lane_change_80": 0.15, "lane_change_120": 0.15, "steady_turn": 0.15,
                   "normal_driving": 0.15, "fishhook": 0.3}

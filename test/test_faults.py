@@ -14,16 +14,16 @@ import numpy as np
 import pytest
 from plant_runs import simulation
 
-from roll_predictor import faults, params
-from roll_predictor.estimator import BIAS_AY, EstimatorConfig
+from roll_predictor import params
+from roll_predictor.estimation.estimator import BIAS_AY, EstimatorConfig
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed
 from roll_predictor.pipeline import AUTO_RATE, STANDSTILL, InputConfig, RollPipeline
-from roll_predictor.plant import simulate
+from roll_predictor.plant import faults, simulate
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn
 from roll_predictor.plant.sensors import SensorConfig
-from roll_predictor.prediction import PredictionConfig, Predictor
-from roll_predictor.vehicle import PRESETS
-from roll_predictor.warning import UNAVAILABLE
+from roll_predictor.prediction.horizon import PredictionConfig, Predictor
+from roll_predictor.prediction.warning import UNAVAILABLE
 
 LOADED = PRESETS["paper_loaded"]
 START = 12.0  # s, fault start in normal_driving, of which the first END seconds are used

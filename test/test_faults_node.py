@@ -17,11 +17,11 @@ from plant_runs import simulation  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
 
-from roll_predictor import faults  # noqa: E402
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import RollPipeline  # noqa: E402
+from roll_predictor.plant import faults  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 WINDOW = (7.0, math.inf)  # s of normal_driving published to the node (until the last slot)
 START = 9.0  # s, start of the first fault

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from roll_predictor.load_estimation import (
+from roll_predictor.learning.load_estimation import (
     BandPass,
     Excitation,
     GatedSignals,

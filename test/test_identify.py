@@ -8,7 +8,6 @@ from conftest import ESTIMATE_ONLY
 from plant_runs import core_run, simulation
 
 from roll_predictor.cli import main
-from roll_predictor.discrete import zoh
 from roll_predictor.identify import (
     IdentifyConfig,
     as_recording,
@@ -17,11 +16,12 @@ from roll_predictor.identify import (
     load_recording,
     parse_assignments,
 )
-from roll_predictor.load_estimation import LoadEstimationConfig
-from roll_predictor.model import continuous_matrices
+from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.model.discrete import zoh
+from roll_predictor.model.vehicle import GRAVITY, PRESETS, load_yaml, save_yaml
+from roll_predictor.model.yaw_roll import continuous_matrices
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate, standstill, write_csv
-from roll_predictor.vehicle import GRAVITY, PRESETS, load_yaml, save_yaml
 
 #: The acceptance parameters and the plant's linearised values they are compared with: the
 #: small-signal cornering stiffness per tyre at the static axle load and K_phi, i.e. Table 1.

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from roll_predictor.identify import IdentifyConfig, identify
+from roll_predictor.learning.roll_adaptation import roll_gradient
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import simulate
 from roll_predictor.plant.scenarios import Knots, Manoeuvre, Scenario, constant
-from roll_predictor.roll_adaptation import roll_gradient
-from roll_predictor.vehicle import PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 

@@ -10,14 +10,14 @@ plant = pytest.importorskip("roll_predictor.plant")
 from conftest import ESTIMATE_ONLY  # noqa: E402
 from plant_runs import core_run, simulation  # noqa: E402
 
-from roll_predictor.accuracy import rmse_deg  # noqa: E402
-from roll_predictor.load_estimation import (  # noqa: E402
+from roll_predictor.learning.load_estimation import (  # noqa: E402
     LoadEstimationConfig,
     LoadModel,
     make_estimator,
 )
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import lead_times  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
+from roll_predictor.plant.accuracy import rmse_deg  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ENABLED = LoadEstimationConfig(enabled=True)  # the default model: the configured truck adapted
@@ -75,7 +75,7 @@ def test_load_model_reproduces_the_two_cases_and_inverts():
 
 
 def test_chassis_mounting_is_rejected():
-    from roll_predictor.measurement import ImuMounting
+    from roll_predictor.estimation.measurement import ImuMounting
     with pytest.raises(ValueError, match="roll-rate"):
         make_estimator(ENABLED, LOADED, ImuMounting("chassis"))
 
@@ -157,8 +157,8 @@ def test_no_warning_with_load_estimation(name, preset):
 
 
 def test_roll_moment_noise_psd_is_the_roll_variance_of_a_moment_error():
-    from roll_predictor.estimator import roll_moment_noise_psd
-    from roll_predictor.vehicle import GRAVITY
+    from roll_predictor.estimation.estimator import roll_moment_noise_psd
+    from roll_predictor.model.vehicle import GRAVITY
     std, force = 500.0, 2.0  # kg m, m/s²
     q = roll_moment_noise_psd(LOADED, std, force)
     stiffness = LOADED.roll_stiffness - LOADED.sprung_mass * GRAVITY * LOADED.roll_moment_arm
@@ -169,7 +169,7 @@ def test_roll_moment_noise_psd_is_the_roll_variance_of_a_moment_error():
 
 
 def test_filter_roll_moment_noise_widens_roll_and_only_in_turns():
-    from roll_predictor.estimator import RollEstimator
+    from roll_predictor.estimation.estimator import RollEstimator
     est = RollEstimator(LOADED)
     est.predict(0.01, 20.0, 0.0)
     before = est.P.copy()
@@ -203,8 +203,8 @@ def test_larger_arm_uncertainty_gives_larger_roll_and_ltr_spread():
 
 
 def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty():
-    from roll_predictor.model import steady_state
-    from roll_predictor.prediction import Predictor
+    from roll_predictor.model.yaw_roll import steady_state
+    from roll_predictor.prediction.horizon import Predictor
     predictor = Predictor(LOADED)
     speed, delta = 20.0, 0.06
     ss = steady_state(LOADED, predictor.horizon_model(speed).step.speed)
@@ -239,7 +239,7 @@ class _CountingFilter:
         self.x, self.P, self.active, self.steps = np.zeros(10), np.eye(10), False, 0
 
     def snapshot(self):
-        from roll_predictor.estimator import FilterState
+        from roll_predictor.estimation.estimator import FilterState
         return FilterState(self.x.copy(), self.P.copy(), self.active)
 
     def resume(self, state):
@@ -254,7 +254,7 @@ class _CountingFilter:
 
 
 def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
-    from roll_predictor.adaptation import FilterHistory, Rebuild
+    from roll_predictor.learning.adaptation import FilterHistory, Rebuild
     history = FilterHistory(30.0)
     history.checkpoint(_CountingFilter())
     step = (0.001, 20.0, 0.0, {"roll_rate": 0.0}, None)
@@ -277,8 +277,8 @@ def test_rebuild_of_30_s_at_1_khz_replays_at_most_the_bound_per_step():
 
 
 def test_incremental_rebuild_ends_in_the_state_of_the_synchronous_replay():
-    from roll_predictor.adaptation import FilterHistory, Rebuild
-    from roll_predictor.estimator import RollEstimator
+    from roll_predictor.estimation.estimator import RollEstimator
+    from roll_predictor.learning.adaptation import FilterHistory, Rebuild
     rng = np.random.default_rng(0)
     steps = [(0.01, 20.0, 0.02 * math.sin(0.05 * k),
               {"yaw_rate": float(rng.normal(0, 0.01)), "roll_rate": float(rng.normal(0, 0.01)),

@@ -3,9 +3,13 @@
 import numpy as np
 import pytest
 
-from roll_predictor.load_transfer import ltr_output, ltr_output_at, roll_output, static_ltr
-from roll_predictor.model import continuous_matrices, lateral_acceleration_row, steady_state
-from roll_predictor.vehicle import GRAVITY, PRESETS
+from roll_predictor.model.load_transfer import ltr_output, ltr_output_at, roll_output, static_ltr
+from roll_predictor.model.vehicle import GRAVITY, PRESETS
+from roll_predictor.model.yaw_roll import (
+    continuous_matrices,
+    lateral_acceleration_row,
+    steady_state,
+)
 
 SPEED = 80 / 3.6
 

@@ -9,18 +9,19 @@ from collections import Counter
 import numpy as np
 import pytest
 
-from roll_predictor.accuracy import MOVING_SPEED, rmse_deg
-from roll_predictor.estimator import (
+from roll_predictor.estimation.estimator import (
     KINEMATIC_SPEED_RATIO,
     EstimatorConfig,
     FilterNoise,
     kinematic_model,
     model_blend,
 )
-from roll_predictor.model import BETA, R
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.model.yaw_roll import BETA, R
 from roll_predictor.offline import run_core
 from roll_predictor.pipeline import RollPipeline
 from roll_predictor.plant import SensorConfig, simulate
+from roll_predictor.plant.accuracy import MOVING_SPEED, rmse_deg
 from roll_predictor.plant.scenarios import (
     CosineSegments,
     Manoeuvre,
@@ -29,7 +30,6 @@ from roll_predictor.plant.scenarios import (
     low_speed_turns,
 )
 from roll_predictor.ros.diagnostics import DiagnosticsReporter, FilterStats
-from roll_predictor.vehicle import PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 from conftest import ESTIMATE_ONLY
 
-from roll_predictor.accuracy import case_accuracy
-from roll_predictor.baselines import calibrated_kinematic_roll, standstill_offset
+from roll_predictor.model.vehicle import GRAVITY, PRESETS
 from roll_predictor.plant import CabConfig, SensorConfig, simulate, standstill
+from roll_predictor.plant.accuracy import case_accuracy
+from roll_predictor.plant.baselines import calibrated_kinematic_roll, standstill_offset
 from roll_predictor.plant.cab import cab_roll
 from roll_predictor.plant.mismatch import (
     CAB_CASES,
@@ -19,7 +20,6 @@ from roll_predictor.plant.mismatch import (
     off_nominal,
 )
 from roll_predictor.plant.scenarios import low_speed_turns
-from roll_predictor.vehicle import GRAVITY, PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 IDEAL = SensorConfig(noise=False)

@@ -12,8 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from roll_predictor.manoeuvres import lane_change, lobe_peaks, sine_lane_change_steer
-from roll_predictor.model import (
+from roll_predictor.model.manoeuvres import lane_change, lobe_peaks, sine_lane_change_steer
+from roll_predictor.model.vehicle import GRAVITY, PRESETS
+from roll_predictor.model.yaw_roll import (
     BETA,
     COUPLING_NAMES,
     PHI,
@@ -27,7 +28,6 @@ from roll_predictor.model import (
     steady_roll_gradient,
     steady_state,
 )
-from roll_predictor.vehicle import GRAVITY, PRESETS
 
 V = 33.333  # 120 km/h, the speed of the paper's Figs. 4-8
 LOADED, UNLOADED = PRESETS['paper_loaded'], PRESETS['paper_unloaded']

@@ -15,8 +15,8 @@ from rosgraph_msgs.msg import Clock  # noqa: E402
 from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
 
 from roll_predictor.pipeline import AUTO_RATE  # noqa: E402
+from roll_predictor.prediction.warning import UNAVAILABLE  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
-from roll_predictor.warning import UNAVAILABLE  # noqa: E402
 
 
 def _values(status):

@@ -12,12 +12,12 @@ import math
 import numpy as np
 from plant_runs import simulation
 
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import first_time
 from roll_predictor.plant import fishhook, simulate, smallest_lift_amplitude
 from roll_predictor.plant.oracle import HeldSteerOracle, first_within
 from roll_predictor.plant.scenarios import KMH, fishhook_steer
-from roll_predictor.vehicle import PRESETS
-from roll_predictor.warning import WarningConfig
+from roll_predictor.prediction.warning import WarningConfig
 
 LOADED = PRESETS["paper_loaded"]
 CRITICAL_TIME = WarningConfig().critical_time

@@ -9,6 +9,7 @@ import math
 import numpy as np
 import pytest
 
+from roll_predictor.model.vehicle import GRAVITY, PRESETS
 from roll_predictor.plant import (
     SCENARIOS,
     Manoeuvre,
@@ -27,7 +28,6 @@ from roll_predictor.plant import (
     write_csv,
 )
 from roll_predictor.plant.scenarios import constant
-from roll_predictor.vehicle import GRAVITY, PRESETS
 
 IDEAL = SensorConfig(noise=False)
 LOADED = PRESETS['paper_loaded']
@@ -35,7 +35,7 @@ UNLOADED = PRESETS['paper_unloaded']
 
 
 def _linear_steady_state(vehicle, speed, delta):
-    from roll_predictor.model import continuous_matrices
+    from roll_predictor.model.yaw_roll import continuous_matrices
     a, b = continuous_matrices(vehicle, speed)
     return -np.linalg.solve(a, b) * delta
 

@@ -5,16 +5,16 @@ import math
 import numpy as np
 import pytest
 
-from roll_predictor.discrete import LowSpeedError
-from roll_predictor.load_transfer import ltr_output_at
-from roll_predictor.model import steady_state
-from roll_predictor.prediction import (
+from roll_predictor.model.discrete import LowSpeedError
+from roll_predictor.model.load_transfer import ltr_output_at
+from roll_predictor.model.vehicle import PRESETS
+from roll_predictor.model.yaw_roll import steady_state
+from roll_predictor.prediction.horizon import (
     PredictionConfig,
     Predictor,
     exceedance_probability,
     first_crossing,
 )
-from roll_predictor.vehicle import PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 SPEED = 80 / 3.6
@@ -237,10 +237,10 @@ def test_config_step_and_horizon_consistency():
 
 
 def test_roll_moment_uncertainty_equals_the_loop_with_extra_noise():
-    from roll_predictor.discrete import van_loan
-    from roll_predictor.estimator import roll_forcing, roll_moment_noise_psd
-    from roll_predictor.model import ay_row
-    from roll_predictor.vehicle import GRAVITY
+    from roll_predictor.estimation.estimator import roll_forcing, roll_moment_noise_psd
+    from roll_predictor.model.discrete import van_loan
+    from roll_predictor.model.vehicle import GRAVITY
+    from roll_predictor.model.yaw_roll import ay_row
     # the linear horizon's spread, checked on its own mean ('brush')
     predictor, std, delta = Predictor(LOADED, PredictionConfig(friction="brush")), 800.0, 0.04
     pred = predictor.predict(X6, P6, SPEED, delta, moment_std=std)

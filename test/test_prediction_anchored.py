@@ -5,14 +5,14 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
-from roll_predictor.estimator import EstimatorConfig  # noqa: E402
-from roll_predictor.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.estimation.estimator import EstimatorConfig  # noqa: E402
+from roll_predictor.learning.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import InputConfig, RollPipeline  # noqa: E402
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
-from roll_predictor.prediction import PredictionConfig  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
-from roll_predictor.warning import WarningConfig  # noqa: E402
+from roll_predictor.prediction.horizon import PredictionConfig  # noqa: E402
+from roll_predictor.prediction.warning import WarningConfig  # noqa: E402
 
 
 def _last_seconds(vehicle, radius, kmh, seconds=1.0):

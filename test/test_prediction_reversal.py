@@ -12,17 +12,17 @@ import pytest
 
 plant = pytest.importorskip("roll_predictor.plant")
 
-from roll_predictor.axle_tyres import AxleSplit  # noqa: E402
-from roll_predictor.estimator import EstimatorConfig  # noqa: E402
-from roll_predictor.horizon_anchor import HorizonAnchor  # noqa: E402
-from roll_predictor.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.estimation.estimator import EstimatorConfig  # noqa: E402
+from roll_predictor.learning.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import InputConfig, RollPipeline  # noqa: E402
 from roll_predictor.plant.cab import CabConfig  # noqa: E402
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
-from roll_predictor.prediction import PredictionConfig  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
-from roll_predictor.warning import WarningConfig  # noqa: E402
+from roll_predictor.prediction.anchor import HorizonAnchor  # noqa: E402
+from roll_predictor.prediction.axle_tyres import AxleSplit  # noqa: E402
+from roll_predictor.prediction.horizon import PredictionConfig  # noqa: E402
+from roll_predictor.prediction.warning import WarningConfig  # noqa: E402
 
 LOADED = PRESETS["paper_loaded"]
 CAB = CabConfig(roll_gradient=np.radians(0.8), frequency=2.0)

@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 from roll_predictor import cli
-from roll_predictor.accuracy import recording_accuracy
-from roll_predictor.imu_pitch import ImuPitch, corrected_roll_rate
-from roll_predictor.input_delay import DelayLine
+from roll_predictor.estimation.imu_pitch import ImuPitch, corrected_roll_rate
+from roll_predictor.estimation.input_delay import DelayLine
+from roll_predictor.model.vehicle import GRAVITY, load_yaml
 from roll_predictor.offline import events, feed
 from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
+from roll_predictor.plant.accuracy import recording_accuracy
 from roll_predictor.plant.replica import TRUTH, TYPICAL, RecordingSensors, simulate_recording
 from roll_predictor.plant.simulate import write_csv
-from roll_predictor.vehicle import GRAVITY, load_yaml
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
 

@@ -15,7 +15,7 @@ from roll_predictor.bag import csvout, io  # noqa: E402
 from roll_predictor.bag.fast import run_fast  # noqa: E402
 from roll_predictor.bag.plan import MissingInputError, load_parameters, make_plan  # noqa: E402
 from roll_predictor.bag.replay import run_node  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 
 HEADER = ("t,beta,yaw_rate,roll_rate,roll,ay,ltr,ltr_peak_predicted,time_to_rollover,"
           "warning_level")

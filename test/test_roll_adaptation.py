@@ -9,15 +9,20 @@ import pytest
 from conftest import ESTIMATE_ONLY
 from plant_runs import simulation
 
-from roll_predictor.accuracy import rmse_deg
-from roll_predictor.load_estimation import LoadEstimationConfig
-from roll_predictor.measurement import ImuMounting
+from roll_predictor.estimation.measurement import ImuMounting
+from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.roll_adaptation import (
+    RollAdaptation,
+    make_learner,
+    moved,
+    roll_gradient,
+)
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
+from roll_predictor.plant.accuracy import rmse_deg
 from roll_predictor.plant.mismatch import CAB_CASES, off_nominal
 from roll_predictor.plant.scenarios import LOW_SPEED_TIMES, low_speed_turns, random_normal_driving
-from roll_predictor.roll_adaptation import RollAdaptation, make_learner, moved, roll_gradient
-from roll_predictor.vehicle import PRESETS
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
 ON = LoadEstimationConfig(enabled=True)

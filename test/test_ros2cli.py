@@ -24,7 +24,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.model.vehicle import PRESETS
 
 REPO = Path(__file__).resolve().parents[1]
 DEFAULT_ENV_SH = Path("/tmp/ros2cli/env.sh")

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from roll_predictor.model import steady_state
-from roll_predictor.steady_cornering import cornering_table, equivalent_steer
-from roll_predictor.vehicle import GRAVITY, PRESETS
+from roll_predictor.model.steady_cornering import cornering_table, equivalent_steer
+from roll_predictor.model.vehicle import GRAVITY, PRESETS
+from roll_predictor.model.yaw_roll import steady_state
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))

@@ -13,11 +13,11 @@ import functools
 
 import pytest
 
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import PlantConfig
+from roll_predictor.plant.sweep_evaluation import run_leads, sweep_monotonicity
 from roll_predictor.plant.sweeps import sweep
-from roll_predictor.prediction import PredictionConfig
-from roll_predictor.sweep_evaluation import run_leads, sweep_monotonicity
-from roll_predictor.vehicle import PRESETS
+from roll_predictor.prediction.horizon import PredictionConfig
 
 FACTORS = {("ours", "fishhook"): (1.2, 1.5, 1.9), ("ours", "j_turn"): (1.3, 1.6, 1.9),
            ("commonroad", "fishhook"): (0.6, 0.8, 1.0),

@@ -5,10 +5,10 @@ import math
 import numpy as np
 import pytest
 
+from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import SensorConfig, simulate
 from roll_predictor.plant.scenarios import KMH, OFF_RAMP, j_turn, off_ramp, over_correct
 from roll_predictor.plant.sweeps import AROUND, SWEEP_NAMES, lift_amplitude, severity, sweep
-from roll_predictor.vehicle import PRESETS
 
 LOADED = PRESETS["paper_loaded"]
 IDEAL = SensorConfig(noise=False)

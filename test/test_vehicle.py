@@ -5,7 +5,14 @@ import re
 
 import pytest
 
-from roll_predictor.vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams, load_yaml, to_yaml
+from roll_predictor.model.vehicle import (
+    FIELD_NAMES,
+    GRAVITY,
+    PRESETS,
+    VehicleParams,
+    load_yaml,
+    to_yaml,
+)
 
 #: Table 1 of Takano et al. (2003), (unloaded, loaded).
 TABLE_1 = {

@@ -10,9 +10,9 @@ plant = pytest.importorskip("roll_predictor.plant")
 
 from plant_runs import simulation  # noqa: E402
 
+from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.plant.oracle import fork_window  # noqa: E402
 from roll_predictor.plant.warm_up import STRAIGHTEN, with_warm_up  # noqa: E402
-from roll_predictor.vehicle import PRESETS  # noqa: E402
 
 WARM = 30.0
 

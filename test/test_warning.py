@@ -5,7 +5,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from roll_predictor.warning import CAUTION, CRITICAL, NONE, WarningConfig, WarningLogic
+from roll_predictor.prediction.warning import CAUTION, CRITICAL, NONE, WarningConfig, WarningLogic
 
 CFG = WarningConfig(caution_time=2.0, critical_time=1.0, caution_probability=0.5,
                     critical_probability=0.9, time_hysteresis=0.3,

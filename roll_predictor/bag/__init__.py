@@ -10,4 +10,9 @@
 * :mod:`.replay`: the real ``roll_predictor`` node in-process under sim time (rclpy).
 * :mod:`.evaluate`: metrics against the truth, summaries, parallel evaluation of many bags.
 * :mod:`.progress`: the progress bar (or plain lines) on stderr.
+
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.learning,
+roll_predictor.prediction, roll_predictor.ranges, roll_predictor.pipeline,
+roll_predictor.configs, roll_predictor.params, roll_predictor.offline,
+roll_predictor.message_values, roll_predictor.plots, roll_predictor.ros
 """

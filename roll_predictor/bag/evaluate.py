@@ -26,7 +26,7 @@ from typing import Any, Callable, Mapping, Sequence
 import numpy as np
 
 from ..offline import lead_times
-from ..warning import runs, warnings_only
+from ..prediction.warning import runs, warnings_only
 from . import csvout, io
 from .fast import ProgressCallback, run_fast
 from .plan import ReplayPlan, make_plan

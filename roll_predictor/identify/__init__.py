@@ -40,6 +40,9 @@ fixed and the rest refitted until every remaining parameter is identifiable.
 Modules: :mod:`.config` (settings), :mod:`.recording` (reading, segments, standstill, the fit
 grid), :mod:`.fit` (the output-error fit), :mod:`.roll_gradient` (quasi-steady turns) and
 :mod:`.report` (results and the printed report); this module runs them in order.
+
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.ranges,
+roll_predictor.pipeline, roll_predictor.bag, roll_predictor.plant
 """
 
 from __future__ import annotations
@@ -48,7 +51,7 @@ import math
 from dataclasses import replace
 from typing import Any, Mapping, Sequence
 
-from ..vehicle import FIELD_NAMES, VehicleParams, from_overrides
+from ..model.vehicle import FIELD_NAMES, VehicleParams, from_overrides
 from .config import IMU_FIELD, Z95, IdentifyConfig
 from .fit import (
     continuous_batch,

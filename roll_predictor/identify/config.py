@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..measurement import ImuMounting
-from ..vehicle import DEFAULT_FIT, FITTABLE
+from ..estimation.measurement import ImuMounting
+from ..model.vehicle import DEFAULT_FIT, FITTABLE
 
 #: IMU field measuring each model channel.
 IMU_FIELD = {"yaw_rate": "gyro_z", "roll_rate": "gyro_x", "lateral_accel": "acc_y"}

@@ -16,11 +16,11 @@ from typing import Mapping, Sequence
 import numpy as np
 from scipy.optimize import least_squares
 
-from .. import measurement
-from ..discrete import zoh
-from ..estimator import FilterNoise
-from ..model import BETA, continuous_matrices, mass_matrix
-from ..vehicle import FIELD_NAMES, FIELD_SPECS, GRAVITY, VehicleParams
+from ..estimation import measurement
+from ..estimation.estimator import FilterNoise
+from ..model.discrete import zoh
+from ..model.vehicle import FIELD_NAMES, FIELD_SPECS, GRAVITY, VehicleParams
+from ..model.yaw_roll import BETA, continuous_matrices, mass_matrix
 from .config import IMU_FIELD, Z95, IdentifyConfig
 from .recording import FitSegment, Segment
 from .report import FitTrace, IdentificationResult, ParameterEstimate

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..vehicle import GRAVITY, VehicleParams
+from ..model.vehicle import GRAVITY, VehicleParams
 from .config import Z95
 from .recording import Segment, StandstillEstimate
 

@@ -8,7 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..vehicle import GRAVITY
+from ..model.vehicle import GRAVITY
 from .config import Z95, IdentifyConfig
 from .recording import (
     Recording,

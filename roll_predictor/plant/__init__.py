@@ -11,6 +11,10 @@ never imports rclpy.
     from roll_predictor.vehicle import PRESETS
     result = simulate("fishhook", PRESETS["paper_loaded"], seed=1)
     write_csv(result, "out/fishhook")
+
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.learning,
+roll_predictor.prediction, roll_predictor.ranges, roll_predictor.offline,
+roll_predictor.pipeline
 """
 
 from .cab import CabConfig

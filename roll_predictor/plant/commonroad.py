@@ -54,8 +54,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional
 
+from ..model.vehicle import VehicleParams
 from ..ranges import check_settings, setting
-from ..vehicle import VehicleParams
 
 #: The truck's parameter set (the shared plant file, copied next to this module).
 PARAMETER_FILE = Path(__file__).with_name("commonroad_medium_truck.json")

@@ -79,8 +79,8 @@ import math
 from dataclasses import dataclass
 from typing import Any, Callable, Optional
 
+from ..model.vehicle import GRAVITY, VehicleParams
 from ..ranges import check_settings, setting
-from ..vehicle import GRAVITY, VehicleParams
 from .tyres import DEFAULT_LOAD_DEGRESSION, fiala_force, load_dependent_stiffness
 
 #: Names of the values :meth:`Plant.run` records per sample, in order.

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import Any, Union
 
-from ..vehicle import PRESETS, VehicleParams
+from ..model.vehicle import PRESETS, VehicleParams
 from .commonroad import CommonRoadConfig, CommonRoadPlant, commonroad_vehicle
 from .dynamics import Plant, PlantConfig
 

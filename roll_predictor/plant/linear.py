@@ -7,9 +7,9 @@ share the filter's model (the plant integrates its own nonlinear equations).
 
 from __future__ import annotations
 
-from ..load_transfer import static_ltr
-from ..model import steady_roll_gradient, steady_state
-from ..vehicle import VehicleParams
+from ..model.load_transfer import static_ltr
+from ..model.vehicle import VehicleParams
+from ..model.yaw_roll import steady_roll_gradient, steady_state
 
 
 def steady_state_gains(vehicle: VehicleParams, speed: float) -> dict[str, float]:

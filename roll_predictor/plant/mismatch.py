@@ -29,7 +29,7 @@ import math
 from dataclasses import dataclass
 from typing import Iterator, Optional
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .cab import CabConfig
 from .scenarios import LOW_SPEED_TIMES, Scenario, low_speed_turns
 

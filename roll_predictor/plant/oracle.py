@@ -21,7 +21,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .dynamics import AUX_INDEX, PlantConfig
 from .kinds import PlantSettings, make_plant
 from .scenarios import Manoeuvre, Scenario, get_scenario

@@ -39,7 +39,7 @@ from typing import Optional
 
 import numpy as np
 
-from ..vehicle import GRAVITY, VehicleParams
+from ..model.vehicle import GRAVITY, VehicleParams
 from .cab import CabConfig
 from .dynamics import PlantConfig
 from .scenarios import CosineSegments, Manoeuvre, Scenario

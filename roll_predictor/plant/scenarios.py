@@ -36,7 +36,7 @@ from typing import Any, Callable, Optional
 
 import numpy as np
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .dynamics import AUX_INDEX, BankFn, PlantConfig, SpeedFn, SteerFn
 from .kinds import make_plant
 from .linear import lift_lateral_acceleration, steady_state_gains

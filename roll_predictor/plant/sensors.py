@@ -31,8 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.vehicle import GRAVITY
 from ..ranges import check_settings, setting
-from ..vehicle import GRAVITY
 
 IMU_CHANNELS: tuple[str, ...] = ("gyro_x", "gyro_y", "gyro_z", "acc_x", "acc_y", "acc_z")
 

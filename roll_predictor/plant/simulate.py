@@ -45,7 +45,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .cab import CabConfig, cab_imu
 from .dynamics import AUX_FIELDS, PlantConfig
 from .kinds import PlantSettings, make_plant, plant_name

@@ -24,7 +24,7 @@ import math
 from dataclasses import dataclass
 from typing import Any, Optional
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .dynamics import AUX_INDEX, PlantConfig
 from .kinds import make_plant
 from .linear import lift_lateral_acceleration, steady_state_gains

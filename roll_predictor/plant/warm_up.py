@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 
-from ..vehicle import VehicleParams
+from ..model.vehicle import VehicleParams
 from .dynamics import PlantConfig
 from .scenarios import (
     Knots,

@@ -15,7 +15,7 @@ from geometry_msgs.msg import AccelWithCovarianceStamped
 from nav_msgs.msg import Odometry
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension, UInt8
 
-from ..estimate import Estimate
+from ..estimation.estimate import Estimate
 from ..message_values import (  # noqa: F401  (re-exported: the node's and tests' one import)
     PREDICTION_FIELDS,
     PREDICTION_LABEL,

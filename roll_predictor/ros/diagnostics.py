@@ -39,9 +39,9 @@ from typing import Any, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from ..learning.roll_adaptation import roll_gradient
 from ..pipeline import INPUTS, StepResult
-from ..roll_adaptation import roll_gradient
-from ..warning import LEVEL_NAMES, UNAVAILABLE
+from ..prediction.warning import LEVEL_NAMES, UNAVAILABLE
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
                           DiagnosticStatus.STALE)

@@ -37,7 +37,7 @@ from sensor_msgs.msg import Imu, JointState
 from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..configs import Configs
-from ..estimate import Estimate
+from ..estimation.estimate import Estimate
 from ..pipeline import INPUTS, StepResult
 from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats

@@ -8,4 +8,9 @@
 * :mod:`.distribute`: the jobs on ``dask.distributed`` (the only module importing Dask).
 * :mod:`.report`: tables (CSV, Parquet), figures and the static HTML page.
 * :mod:`.runner`: all of it for the ``survey`` subcommand.
+
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.learning,
+roll_predictor.prediction, roll_predictor.ranges, roll_predictor.pipeline,
+roll_predictor.configs, roll_predictor.params, roll_predictor.offline,
+roll_predictor.message_values, roll_predictor.bag, roll_predictor.plant, roll_predictor.plots
 """

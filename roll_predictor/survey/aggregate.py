@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping, Sequence
 
-from ..warning import CAUTION, CRITICAL, LEVEL_NAMES
+from ..prediction.warning import CAUTION, CRITICAL, LEVEL_NAMES
 from .summary import ADDITIVE
 
 #: Histogram fields of a bag result that add up element-wise.

@@ -23,7 +23,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from ..warning import LEVEL_NAMES
+from ..prediction.warning import LEVEL_NAMES
 from .store import jsonable, read_window
 from .summary import AY_EDGES, EVENT_COLUMNS, INPUTS, MANOEUVRE_COLUMNS, SPEED_EDGES, SurveyConfig
 

@@ -16,9 +16,9 @@ from pathlib import Path
 from typing import Iterable
 
 from ..bag import io
+from ..model.vehicle import PRESETS
 from ..plant import simulate
 from ..plant.scenarios import random_normal_driving
-from ..vehicle import PRESETS
 
 
 @dataclass(frozen=True)

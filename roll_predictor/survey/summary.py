@@ -32,8 +32,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ..prediction.warning import CAUTION, CRITICAL, LEVEL_NAMES, runs, warnings_only
 from ..ranges import check_settings, setting
-from ..warning import CAUTION, CRITICAL, LEVEL_NAMES, runs, warnings_only
 
 #: Columns of the step table (see the module docstring); ``steer`` is the road-wheel angle the
 #: filter used [rad], ``input_speed`` the held speed input [m/s], ``dof`` the number of

@@ -70,12 +70,12 @@ from typing import Mapping, Sequence
 import numpy as np
 from filterpy.kalman import predict as kf_predict
 
+from ..model.discrete import DiscreteModelCache, LowSpeedError
+from ..model.vehicle import GRAVITY, VehicleParams
+from ..model.yaw_roll import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
+from ..ranges import check_settings, setting
 from . import measurement
-from .discrete import DiscreteModelCache, LowSpeedError
 from .measurement import ImuMounting
-from .model import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
-from .ranges import check_settings, setting
-from .vehicle import GRAVITY, VehicleParams
 
 DIST_F, DIST_M, BANK, BANK_RATE, BIAS_AY, BIAS_GZ, BIAS_GX = 4, 5, 6, 7, 8, 9, 10
 #: Number of dynamic states ``[beta, r, phi_dot, phi, d_F, d_M]`` (the road bank and the biases

@@ -31,7 +31,7 @@ from typing import Any, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .warning import warnings_only
+from ..prediction.warning import warnings_only
 
 #: Tolerances of a recovered output (against the clean run).
 ROLL_TOLERANCE = math.radians(0.5)  # rad

@@ -21,9 +21,12 @@ from typing import Any, Optional
 
 import numpy as np
 
-from .offline import first_time, run_core
-from .plant import SimulationResult, simulate
-from .plant.oracle import (
+from ..model.vehicle import VehicleParams
+from ..offline import first_time, run_core
+from ..prediction.horizon import PredictionConfig
+from ..prediction.warning import WarningConfig
+from . import SimulationResult, simulate
+from .oracle import (
     LEAD_MARGIN,
     HeldSteerOracle,
     LeadCheck,
@@ -32,10 +35,7 @@ from .plant.oracle import (
     lead_check,
     monotonicity_violations,
 )
-from .plant.sweeps import SweepRun
-from .prediction import PredictionConfig
-from .vehicle import VehicleParams
-from .warning import WarningConfig
+from .sweeps import SweepRun
 
 LEVELS = {"caution": 1, "critical": 2}
 

@@ -36,10 +36,10 @@ from typing import Sequence
 
 import numpy as np
 
-from .model import PHI, PHI_DOT, R
-from .model import ay_row as model_ay_row
-from .ranges import check_settings, setting
-from .vehicle import GRAVITY
+from ..model.vehicle import GRAVITY
+from ..model.yaw_roll import PHI, PHI_DOT, R
+from ..model.yaw_roll import ay_row as model_ay_row
+from ..ranges import check_settings, setting
 
 CHANNELS: tuple[str, ...] = ("yaw_rate", "roll_rate", "lateral_accel")
 

@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.vehicle import GRAVITY, VehicleParams
 from .estimator import (
     BANK,
     BANK_RATE,
@@ -53,7 +54,6 @@ from .estimator import (
     UpdateReport,
 )
 from .plausibility import PlausibilityConfig
-from .vehicle import GRAVITY, VehicleParams
 
 #: NIS per accepted channel above which an update is a divergence (see the module docstring).
 NIS_LIMIT = 100.0

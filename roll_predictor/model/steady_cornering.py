@@ -29,8 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .load_transfer import static_ltr
-from .model import steady_roll_gradient, steady_state
 from .vehicle import GRAVITY, VehicleParams
+from .yaw_roll import steady_roll_gradient, steady_state
 
 _GRID = 400
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..model.vehicle import VehicleParams
 from .estimator import DIST_F, DIST_M, RollEstimator
-from .vehicle import VehicleParams
 
 
 class SteeringCoast:

@@ -49,8 +49,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .estimator import DIST_F, DIST_M
-from .vehicle import GRAVITY, VehicleParams
+from ..estimation.estimator import DIST_F, DIST_M
+from ..model.vehicle import GRAVITY, VehicleParams
 
 #: Grid of the grip search: log of C / C_prior (grip 0.3 to 1.3 times the prior). Capped
 #: above: while a transient builds slip faster than the filter's disturbances follow, the

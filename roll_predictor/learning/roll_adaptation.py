@@ -53,9 +53,9 @@ from collections import deque
 
 import numpy as np
 
+from ..estimation.measurement import ImuMounting, Mounting
+from ..model.vehicle import GRAVITY, VehicleParams
 from .load_estimation import GatedSignals, LoadEstimationConfig, LoadEstimator, make_estimator
-from .measurement import ImuMounting, Mounting
-from .vehicle import GRAVITY, VehicleParams
 
 #: Largest factor [-] by which the learner moves h_s, K_phi or C_phi from the configured value
 #: (a factor 4 in each allows roll gradients ~10x the configured one, far beyond the presets' 4x).

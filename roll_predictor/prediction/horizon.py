@@ -89,15 +89,21 @@ import numpy as np
 from scipy.linalg import expm
 from scipy.special import ndtr
 
+from ..estimation.estimator import (
+    N_DYNAMIC,
+    FilterNoise,
+    dynamic_model,
+    roll_forcing,
+    roll_moment_noise_psd,
+)
+from ..model.discrete import DiscreteModel, DiscreteModelCache, van_loan
+from ..model.load_transfer import LinearOutput, ltr_output, roll_output
+from ..model.steady_cornering import CorneringTable, cornering_table, equivalent_steer
+from ..model.vehicle import GRAVITY, VehicleParams
+from ..model.yaw_roll import PHI, ay_row
+from ..ranges import check_settings, setting
+from .anchor import RESIDUAL_FORCE_FLOOR
 from .axle_tyres import Axle, AxleSplit
-from .discrete import DiscreteModel, DiscreteModelCache, van_loan
-from .estimator import N_DYNAMIC, FilterNoise, dynamic_model, roll_forcing, roll_moment_noise_psd
-from .horizon_anchor import RESIDUAL_FORCE_FLOOR
-from .load_transfer import LinearOutput, ltr_output, roll_output
-from .model import PHI, ay_row
-from .ranges import check_settings, setting
-from .steady_cornering import CorneringTable, cornering_table, equivalent_steer
-from .vehicle import GRAVITY, VehicleParams
 
 STEERING_ASSUMPTIONS: tuple[str, ...] = ("hold", "extrapolate")
 LIMITS: tuple[str, ...] = ("ltr", "roll")

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from .manoeuvres import unit_sine_offsets
-from .model import (
+from .vehicle import VehicleParams
+from .yaw_roll import (
     STATE_NAMES,
     continuous_matrices,
     coupling_terms,
@@ -21,7 +22,6 @@ from .model import (
     steady_roll_gradient,
     steady_state,
 )
-from .vehicle import VehicleParams
 
 #: Lane change of the paper's experiment: lateral offset [m] within a travel [m].
 LANE_CHANGE_OFFSET = 3.6

@@ -37,9 +37,9 @@ import math
 
 import numpy as np
 
+from ..model.vehicle import GRAVITY
+from ..model.yaw_roll import PHI, ay_row
 from .axle_tyres import Axle, AxleSplit
-from .model import PHI, ay_row
-from .vehicle import GRAVITY
 
 #: Number of model states the residual covers.
 N_MODEL = 4

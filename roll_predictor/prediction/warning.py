@@ -24,7 +24,7 @@ from typing import Protocol
 
 import numpy as np
 
-from .ranges import check_settings, setting
+from ..ranges import check_settings, setting
 
 NONE, CAUTION, CRITICAL = 0, 1, 2
 #: Published level while the node cannot tell (inputs missing, stale or rejected, the filter

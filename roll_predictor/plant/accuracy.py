@@ -13,10 +13,10 @@ from typing import Any
 
 import numpy as np
 
+from ..learning.load_estimation import LoadEstimationConfig
+from ..model.vehicle import VehicleParams
+from ..offline import run_core
 from . import baselines
-from .load_estimation import LoadEstimationConfig
-from .offline import run_core
-from .vehicle import VehicleParams
 
 ALTERNATIVES: tuple[str, ...] = ("kinematic", "calibrated_kinematic", "quasi_static",
                                   "open_loop")
@@ -92,7 +92,7 @@ def case_accuracy(case: Any, configured: VehicleParams, seed: int = 0,
     given to compare several configurations on one simulation.
     """
     if result is None:
-        from .plant import simulate
+        from . import simulate
         result = simulate(case.scenario, case.plant, seed=seed, cab=case.cab)
     if run is None:
         run = run_core(result, configured, **configs)
@@ -141,7 +141,7 @@ def recording_accuracy(result: Any, configs: Any) -> dict[str, float]:
     the INS; ``mean_gravity``: the mean gravity-referenced error; ``roll_moment_arm``: the
     learned (or configured) h_s at the end [m].
     """
-    from .offline import collect, events, feed
+    from ..offline import collect, events, feed
 
     pipeline = configs.pipeline()
     run = collect([step for t, name, value in events(result)

@@ -27,7 +27,7 @@ from typing import Any, Mapping
 
 import yaml
 
-from .ranges import Setting, check_settings, declaration, setting
+from ..ranges import Setting, check_settings, declaration, setting
 
 #: Gravitational acceleration [m/s²] (the paper's value).
 GRAVITY = 9.81

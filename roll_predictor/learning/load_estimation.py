@@ -64,9 +64,9 @@ from typing import Any
 import numpy as np
 from scipy.linalg import expm
 
-from .measurement import ImuMounting, Mounting
-from .ranges import check_settings, setting
-from .vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
+from ..estimation.measurement import ImuMounting, Mounting
+from ..model.vehicle import FIELD_NAMES, GRAVITY, PRESETS, VehicleParams
+from ..ranges import check_settings, setting
 
 METHODS: tuple[str, ...] = ("rls", "ekf")
 #: What is learned (``load_estimation.model``): the configured truck's roll parameters

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 
-from .vehicle import GRAVITY
+from ..model.vehicle import GRAVITY
 
 #: Time constant [s] of each of the two low-passes.
 PITCH_TIME_CONSTANT = 0.5

@@ -25,11 +25,16 @@ import math
 from collections import deque
 from typing import Callable, NamedTuple
 
-from .estimate import Estimate, Step
-from .estimator import EstimatorConfig, FilterState, RollEstimator, roll_moment_noise_psd
+from ..estimation.estimate import Estimate, Step
+from ..estimation.estimator import (
+    EstimatorConfig,
+    FilterState,
+    RollEstimator,
+    roll_moment_noise_psd,
+)
+from ..model.vehicle import VehicleParams
 from .load_estimation import LoadEstimationConfig, relative_change
 from .roll_adaptation import Learner, make_learner, roll_gradient
-from .vehicle import VehicleParams
 
 #: Why :class:`NoAdaptation` learns nothing: switched off.
 DISABLED = "disabled (load_estimation.enabled false): configured vehicle"

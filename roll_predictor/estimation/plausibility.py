@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .ranges import check_settings, setting
+from ..ranges import check_settings, setting
 
 #: Change of the road-wheel angle [rad] always allowed between two samples (sensor noise and
 #: quantisation, which make the sample-to-sample rate of a fast steering sensor large).

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .discrete import zoh
-from .model import BETA, R, continuous_matrices
 from .vehicle import VehicleParams
+from .yaw_roll import BETA, R, continuous_matrices
 
 #: Default sample step of the simulations [s].
 DEFAULT_DT = 0.005

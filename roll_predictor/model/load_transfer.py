@@ -21,8 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import PHI, PHI_DOT, ay_row, continuous_matrices
 from .vehicle import GRAVITY, VehicleParams
+from .yaw_roll import PHI, PHI_DOT, ay_row, continuous_matrices
 
 
 @dataclass(frozen=True)

@@ -29,9 +29,9 @@ from typing import Any
 
 import numpy as np
 
-from .discrete import DiscreteModelCache
-from .model import PHI, continuous_matrices
-from .vehicle import GRAVITY, VehicleParams
+from ..model.discrete import DiscreteModelCache
+from ..model.vehicle import GRAVITY, VehicleParams
+from ..model.yaw_roll import PHI, continuous_matrices
 
 
 def _held(times: np.ndarray, values: np.ndarray, at: np.ndarray) -> np.ndarray:

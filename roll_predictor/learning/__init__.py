@@ -1,0 +1,10 @@
+"""What the truck is: the learner of its roll parameters while driving (third stage).
+
+* :mod:`.roll_adaptation`: the roll-gradient learner of the configured truck (roll moment arm,
+  roll stiffness and damping) from the band-passed roll response.
+* :mod:`.load_estimation`: its settings and the gated band-pass signals it learns from.
+* :mod:`.adaptation`: the learner's feedback into the filter: the learned vehicle and the
+  filter rebuild.
+
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.ranges
+"""
