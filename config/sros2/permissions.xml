@@ -28,6 +28,7 @@
             <topic>rt/parameter_events</topic>
             <topic>rt/rosout</topic>
             <topic>rt/roll_predictor/state</topic>
+            <topic>rt/roll_predictor/roll</topic>
             <topic>rt/roll_predictor/lateral_acceleration</topic>
             <topic>rt/roll_predictor/prediction</topic>
             <topic>rt/roll_predictor/warning_level</topic>

@@ -13,6 +13,7 @@
             <topic>/parameter_events</topic>
             <topic>/rosout</topic>
             <topic>/roll_predictor/state</topic>
+            <topic>/roll_predictor/roll</topic>
             <topic>/roll_predictor/lateral_acceleration</topic>
             <topic>/roll_predictor/prediction</topic>
             <topic>/roll_predictor/warning_level</topic>
