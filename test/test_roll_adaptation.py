@@ -3,6 +3,7 @@
 import copy
 import functools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -181,13 +182,14 @@ def test_the_first_turn_of_a_drive_with_a_wrong_gradient_is_estimated_within_a_d
 
 
 @pytest.mark.parametrize("preset", ["paper_loaded", "paper_unloaded"])
-def test_a_correctly_configured_truck_keeps_its_vehicle_over_ten_minutes(preset):
+def test_with_hysteresis_a_correctly_configured_truck_keeps_its_vehicle_over_ten_minutes(preset):
     # the learned h_s and K_phi wander along a line of constant gradient (h_s by +-10 %) and the
     # gradient within 1-2 of its standard deviations: the 2 sigma test of every excited sample
     # rejects these drives after some minutes, and the learned vehicle was then fed back
     # (a filter rebuild each time) at every excited sample where it had changed
     vehicle = PRESETS[preset]
-    learner, history = _learn(_sim(random_normal_driving(600.0, seed=0), vehicle), vehicle)
+    learner, history = _learn(_sim(random_normal_driving(600.0, seed=0), vehicle), vehicle,
+                              replace(ON, hysteresis=4.0))
     assert learner.updates > 3000  # plenty of excited samples
     assert np.count_nonzero(np.diff(history[1:])) <= 2  # the rejection and at most one more
     assert abs(history[-1] / roll_gradient(vehicle) - 1.0) < 0.03
@@ -212,7 +214,7 @@ def test_the_fed_vehicle_stays_within_hysteresis_standard_deviations():
     assert not moved(fed, STD, fed, COV / 3.0, 0.58 * STD, 4.0)
 
 
-def _fed_sequence(means, covs, stds, hysteresis=LoadEstimationConfig().hysteresis):
+def _fed_sequence(means, covs, stds, hysteresis=4.0):
     """Apply :func:`moved` along a posterior sequence; return the fed means and changes."""
     fed, fed_std, out, changes = np.zeros(3), math.inf, [], 0
     for p, cov, std in zip(means, covs, stds):
