@@ -70,7 +70,7 @@ HEADER = ("| fault | recovery after it stops [s] | outputs lost | false-warning 
 
 def _actions(pipeline):
     counts = {**pipeline.resets}
-    for name, health in pipeline.health.items():
+    for name, health in pipeline.inputs.health.items():
         counts.update({f"{name} {k}": v for k, v in health.dropped.items()})
     return ", ".join(f"{k}: {v}" for k, v in sorted(counts.items())) or "-"
 

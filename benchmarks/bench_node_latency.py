@@ -69,7 +69,7 @@ def _report() -> None:
     """Print process CPU time (all threads), monotonic time, RSS and IMU counters (JSON)."""
     status = {"cpu": time.process_time(), "wall": time.monotonic(), "rss_kib": _rss_kib()}
     if _NODE:
-        health = _NODE[0].pipeline.health["imu"]
+        health = _NODE[0].pipeline.inputs.health["imu"]
         status.update(received=health.received, missing=health.missing)
     print(json.dumps(status), flush=True)
 

@@ -12,9 +12,10 @@ from dataclasses import dataclass, fields
 from typing import Any, Iterable
 
 from .estimation.estimator import EstimatorConfig
+from .inputs import InputConfig
 from .learning.load_estimation import LoadEstimationConfig
 from .model.vehicle import VehicleParams
-from .pipeline import InputConfig, RollPipeline
+from .pipeline import RollPipeline
 from .prediction.horizon import PredictionConfig
 from .prediction.warning import WarningConfig
 

@@ -15,9 +15,10 @@ from typing import Any, Iterator
 import numpy as np
 
 from .estimation.estimator import EstimatorConfig
+from .inputs import InputConfig
 from .learning.load_estimation import LoadEstimationConfig
 from .model.vehicle import VehicleParams
-from .pipeline import InputConfig, RollPipeline, StepResult
+from .pipeline import RollPipeline, StepResult
 from .prediction.horizon import PredictionConfig
 from .prediction.warning import WarningConfig
 

@@ -14,8 +14,8 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E
 
 from roll_predictor.bag import cdr, io  # noqa: E402
 from roll_predictor.bag.fast import message_sample  # noqa: E402
+from roll_predictor.inputs import rotation_matrix  # noqa: E402
 from roll_predictor.model.vehicle import PRESETS  # noqa: E402
-from roll_predictor.pipeline import rotation_matrix  # noqa: E402
 from roll_predictor.plant import simulate  # noqa: E402
 
 NAMES = {io.IMU_TOPIC: "imu", io.STEERING_TOPIC: "steering", io.SPEED_TOPIC: "speed"}

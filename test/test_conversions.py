@@ -12,7 +12,8 @@ from geometry_msgs.msg import TwistStamped  # noqa: E402
 from nav_msgs.msg import Odometry  # noqa: E402
 from sensor_msgs.msg import Imu, JointState  # noqa: E402
 
-from roll_predictor.pipeline import StepResult, rotation_matrix  # noqa: E402
+from roll_predictor.inputs import rotation_matrix  # noqa: E402
+from roll_predictor.pipeline import StepResult  # noqa: E402
 from roll_predictor.prediction.horizon import Prediction  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 

@@ -16,9 +16,10 @@ from plant_runs import simulation
 
 from roll_predictor import params
 from roll_predictor.estimation.estimator import BIAS_AY, EstimatorConfig
+from roll_predictor.inputs import AUTO_RATE, InputConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed
-from roll_predictor.pipeline import AUTO_RATE, STANDSTILL, InputConfig, RollPipeline
+from roll_predictor.pipeline import STANDSTILL, RollPipeline
 from roll_predictor.plant import faults, simulate
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn
 from roll_predictor.plant.sensors import SensorConfig
@@ -104,7 +105,7 @@ def test_a_steering_outage_in_a_fishhook_is_ridden_out():
     steps, pipeline = _faulted(fault, 3.0, "fishhook")
     stale = [s for s in steps if 3.5 < s.t <= 5.0]
     assert stale and not any(s.active for s in stale)
-    assert pipeline.health["steering"].dropped["out-of-range"] == 100
+    assert pipeline.inputs.health["steering"].dropped["out-of-range"] == 100
     back = next(s for s in steps if s.t > 5.0 and s.active)
     assert back.t < 5.03
     true_roll = np.interp(back.t, sim.truth["t"], sim.truth["roll"])
@@ -121,7 +122,7 @@ def test_one_absurd_steering_sample_has_no_effect():
     for a, b in zip(steps, _clean(), strict=True):
         np.testing.assert_allclose(a.state, b.state, atol=3e-3)
         assert a.warning_level == b.warning_level
-    health = pipeline.health["steering"]
+    health = pipeline.inputs.health["steering"]
     assert health.dropped == {"out-of-range": 1}
     assert "road-wheel angle 1e+12 rad outside ±1 rad" in health.last_drop
 
@@ -132,9 +133,9 @@ def test_out_of_range_values_are_dropped_and_named():
     assert not p.on_steering(0.04, 0.6)  # 0.5 rad in 40 ms: faster than 3 rad/s
     assert p.on_steering(0.5, 0.6)  # the allowance grows with the time since
     assert not p.on_speed(0.0, 80.0) and p.on_speed(0.5, 20.0)
-    assert "speed 80 m/s outside ±50 m/s" == p.health["speed"].last_drop
+    assert "speed 80 m/s outside ±50 m/s" == p.inputs.health["speed"].last_drop
     p.on_imu(0.51, (0.0, 0.0, 10.0), (0.0, 100.0, 9.81))
-    assert p.health["imu"].dropped == {"out-of-range yaw_rate": 1,
+    assert p.inputs.health["imu"].dropped == {"out-of-range yaw_rate": 1,
                                        "out-of-range lateral_accel": 1}
     step = p.on_imu(0.52, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     assert step.active and {"yaw_rate", "lateral_accel", "roll_rate"} == set(step.accepted)
@@ -152,7 +153,7 @@ def test_nan_in_an_unused_axis_keeps_the_used_channels():
     # low-pass (held through the fault), so the roll gyro's pitch correction hardly differs.
     for a, b in zip(steps, _clean(), strict=True):
         np.testing.assert_allclose(a.state, b.state, rtol=0.0, atol=1e-4)
-    assert not pipeline.health["imu"].dropped
+    assert not pipeline.inputs.health["imu"].dropped
     # A rotated IMU mixes x into y: then (only) the lateral channel is spoilt.
     p = RollPipeline(LOADED, inputs=InputConfig(imu_rotation=(0.0, 0.0, 0.1)))
     p.on_steering(0.0, 0.0)
@@ -160,7 +161,7 @@ def test_nan_in_an_unused_axis_keeps_the_used_channels():
     p.on_imu(0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     step = p.on_imu(0.01, (0.0, 0.0, 0.0), (math.nan, 0.0, 9.81))
     assert step.active and set(step.accepted) == {"yaw_rate", "roll_rate"}
-    assert p.health["imu"].last_drop == "lateral_accel not finite"
+    assert p.inputs.health["imu"].last_drop == "lateral_accel not finite"
 
 
 def _straight(p, t0, n, dt=0.01, acc_y=0.0, **imu):
@@ -201,7 +202,7 @@ def test_a_persistent_accelerometer_step_is_followed_not_rejected_for_ever():
     _straight(p, 0.0, 1000)
     steps = _straight(p, 10.0, 1500, acc_y=5.0)
     assert "lateral_accel" in steps[0].rejected
-    assert p.health["imu"].dropped["inconsistent channel"] >= 1
+    assert p.inputs.health["imu"].dropped["inconsistent channel"] >= 1
     assert sum(not s.active for s in steps) <= 3
     # (held for 15 s the step drives the road bank to its range: one more restart near the end)
     assert all(s.active and "lateral_accel" in s.accepted for s in steps[-50:])
@@ -238,10 +239,10 @@ def test_prediction_min_speed_must_not_exceed_filter_min_speed():
 
 def test_one_backward_jump_parameter_acts_on_inputs_and_warnings():
     p = params.configs_from_parameters({"backward_jump": 5.0}).pipeline()
-    assert p.inputs.backward_jump == 5.0 and p.warning.backward_jump == 5.0
+    assert p.inputs.config.backward_jump == 5.0 and p.warning.backward_jump == 5.0
     _straight(p, 100.0, 10)
     assert p.on_imu(97.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)) is None  # 3 s back: out of order
-    assert p.health["imu"].dropped["out-of-order"] == 1 and not p.resets
+    assert p.inputs.health["imu"].dropped["out-of-order"] == 1 and not p.resets
     p.on_imu(90.0, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     assert p.resets["time jump backwards"] == 1
     assert params.unknown_parameters({"warning.backward_jump": 1.0}) == ["warning.backward_jump"]
@@ -253,7 +254,7 @@ def test_missing_imu_samples_are_counted_from_the_stamps():
     for i in kept:
         t = i * 0.001 + 1e-5 * math.sin(i)  # 1 kHz with 10 us jitter
         p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
-    health = p.health["imu"]
+    health = p.inputs.health["imu"]
     assert health.missing == 100 - (kept[0] > 3)  # the first loss is before the period is known
     assert health.period == pytest.approx(0.001, rel=0.01)
     for i in range(1, 101):  # the IMU goes on at 100 Hz: a lower rate, not lost samples
@@ -273,7 +274,7 @@ def test_an_imu_outage_beyond_max_gap_is_a_gap_reset_not_missing_samples():
         p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     for t in (2.5 + 0.001 * i for i in range(500)):  # a 2 s pause (max_gap 0.5 s)
         p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
-    health = p.health["imu"]
+    health = p.inputs.health["imu"]
     assert p.resets["gap"] == 1
     assert health.missing == 0
     assert health.period == pytest.approx(0.001, rel=0.01)
@@ -292,7 +293,7 @@ def test_filter_rate_averages_a_fast_imu():
     averaged, pipeline = _run(_events("lane_change_80", 500.0), InputConfig(filter_rate=100.0))
     assert len(averaged) == pytest.approx(len(per_sample) / 5, rel=0.02)
     automatic, auto = _run(_events("lane_change_80", 500.0))  # filter.rate 0: at most AUTO_RATE
-    assert auto.step_rate == AUTO_RATE == 200.0
+    assert auto.inputs.step_rate == AUTO_RATE == 200.0
     assert len(automatic) == pytest.approx(len(per_sample) / 2.5, rel=0.02)
     assert np.diff([s.t for s in averaged[5:]]).max() == pytest.approx(0.01, abs=1e-6)
 
@@ -304,7 +305,7 @@ def test_filter_rate_averages_a_fast_imu():
                                               ** 2)))
     assert roll_rmse(averaged) <= 1.2 * roll_rmse(per_sample) + 0.05
     assert roll_rmse(automatic) <= 1.2 * roll_rmse(per_sample) + 0.05
-    assert pipeline.health["imu"].received == len(sim.imu["t"])
+    assert pipeline.inputs.health["imu"].received == len(sim.imu["t"])
 
 
 def test_a_warning_level_counts_as_recovered_only_near_the_clean_runs_level():
@@ -375,13 +376,13 @@ def test_random_losses_are_counted_and_a_jittery_sender_gives_no_missing():
     for i in kept:
         p.on_imu(0.001 * i, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
     lost = kept[-1] + 1 - kept.size - kept[0]
-    assert p.health["imu"].missing == pytest.approx(lost, rel=0.03)
-    assert p.health["imu"].period == pytest.approx(0.001, rel=0.02)
+    assert p.inputs.health["imu"].missing == pytest.approx(lost, rel=0.03)
+    assert p.inputs.health["imu"].period == pytest.approx(0.001, rel=0.02)
     jittery = RollPipeline(LOADED)
     for i in range(1000):
         jittery.on_imu(0.01 * i + 0.002 * rng.uniform(-1.0, 1.0), (0.0, 0.0, 0.0),
                        (0.0, 0.0, 9.81))
-    assert jittery.health["imu"].missing == 0
+    assert jittery.inputs.health["imu"].missing == 0
 
 
 def test_backward_speed_is_dropped_and_named_not_standstill():
@@ -393,8 +394,8 @@ def test_backward_speed_is_dropped_and_named_not_standstill():
         p.on_steering(t, 0.0)
         assert not p.on_speed(t, -20.0)
         steps.append(p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81)))
-    assert p.health["speed"].dropped["backward"] == 500
-    assert "backward speed -20 m/s" in p.health["speed"].last_drop
+    assert p.inputs.health["speed"].dropped["backward"] == 500
+    assert "backward speed -20 m/s" in p.inputs.health["speed"].last_drop
     late = steps[-1]
     assert not late.active and "speed rejected (backward speed" in late.inactive_reason
     assert late.published_level == UNAVAILABLE and late.warning_level == 0

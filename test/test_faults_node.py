@@ -107,7 +107,7 @@ def test_every_fault_class_recovers_within_2_s_through_the_node(make_harness):  
     for fault, start in slots:
         faulted = list(faults.inject(faulted, fault, T0 + start))
     h = make_harness(steering="joint_state", speed="twist_stamped")
-    health = h.node.pipeline.health
+    health = h.node.pipeline.inputs.health
     for i, (fault, start) in enumerate(slots):
         until = T0 + (slots[i + 1][1] if i + 1 < len(slots) else end)
         before = {name: dict(health[name].dropped) for name in health}
@@ -190,10 +190,10 @@ def test_min_speed_rule_at_start_and_at_run_time(make_harness, ros_context):  # 
 def test_backward_jump_is_one_parameter(make_harness):  # noqa: F811 (fixture)
     h = make_harness(backward_jump=5.0)
     p = h.node.pipeline
-    assert p.inputs.backward_jump == 5.0 and p.warning.backward_jump == 5.0
+    assert p.inputs.config.backward_jump == 5.0 and p.warning.backward_jump == 5.0
     assert not h.node.has_parameter("warning.backward_jump")
     assert h.node.set_parameters([Parameter("backward_jump", value=2.0)])[0].successful
-    assert p.inputs.backward_jump == 2.0 and p.warning.backward_jump == 2.0
+    assert p.inputs.config.backward_jump == 2.0 and p.warning.backward_jump == 2.0
 
 
 def test_filter_rate_and_missing_samples_at_1khz(make_harness):  # noqa: F811 (fixture)
@@ -216,7 +216,7 @@ def test_filter_rate_and_missing_samples_at_1khz(make_harness):  # noqa: F811 (f
     assert float(values["observed rate [Hz]"]) == pytest.approx(1000.0, rel=0.05)
     assert int(values["missing (stamp gaps)"]) >= 38
     assert _level(d["imu input"]) == "WARN" and "missing" in d["imu input"].message
-    assert not h.node.errors and not sum(h.node.pipeline.health["imu"].dropped.values())
+    assert not h.node.errors and not sum(h.node.pipeline.inputs.health["imu"].dropped.values())
 
 
 def test_a_linalg_error_resets_without_a_callback_error(make_harness):  # noqa: F811 (fixture)

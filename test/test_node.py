@@ -95,7 +95,7 @@ class Harness:
             self.executor.spin_once(timeout_sec=0.01)
 
     def received(self, name):
-        return (self.node.pipeline.health[name].received + self.node.errors[name]
+        return (self.node.pipeline.inputs.health[name].received + self.node.errors[name]
                 + sum(self.node.node_drops[name].values()))
 
     def _send(self, name, pub, msg):
@@ -271,7 +271,7 @@ def test_odometry_speed_steering_wheel_ratio_and_imu_covariance(make_harness):
     results = run_against_core(h, plant_events(n_imu=150, steer_scale=20.0, steer_offset=0.05),
                                cov=cov)
     assert_same(h, results)
-    assert h.node.pipeline.inputs.steering_ratio == 20.0
+    assert h.node.pipeline.inputs.config.steering_ratio == 20.0
 
 
 def test_load_estimation_publishes_roll_moment_arm(make_harness):
@@ -316,7 +316,7 @@ def test_float64_inputs_are_stamped_with_sim_time(make_harness):
     h = make_harness(steering="float64", speed="float64", sim_time=True)
     results = run_against_core(h, plant_events(n_imu=100), sim_time=True)
     assert_same(h, results)
-    health = h.node.pipeline.health
+    health = h.node.pipeline.inputs.health
     assert health["steering"].last_stamp == pytest.approx(plant_events(n_imu=100)[-1][0] - 0.002,
                                                           abs=0.02)
     assert sum(health["speed"].dropped.values()) == 0
@@ -354,7 +354,7 @@ def test_parameters_rejected_and_changed_at_run_time(make_harness):
     assert p.estimator.config.noise.lateral_accel_std == 0.2
     assert p.predictor.config.horizon == 2.0
     assert p.vehicle.roll_moment_arm == 0.8 and p.predictor.vehicle.roll_moment_arm == 0.8
-    assert p.inputs.steering_offset == 0.01 and node.frame_id == "chassis_link"
+    assert p.inputs.config.steering_offset == 0.01 and node.frame_id == "chassis_link"
     assert node._diag_timer.timer_period_ns == 500_000_000
     d = node.describe_parameter("vehicle.mass")
     assert d.floating_point_range[0].from_value == 100.0 and "kg" in d.description
@@ -449,7 +449,8 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     h.imu(t - 0.005, *STRAIGHT, expect_output=False)
     h.imu(t, *STRAIGHT, expect_output=False)
     assert len(h.out["prediction"]) == n_out
-    assert p.health["imu"].dropped["out-of-order"] == 1 and p.health["imu"].dropped["duplicate"]
+    dropped = p.inputs.health["imu"].dropped
+    assert dropped["out-of-order"] == 1 and dropped["duplicate"]
     d = h.diagnostics()
     assert "out-of-order" in d["imu input"].message and "duplicate" in d["imu input"].message
     # A bag loop: the clock jumps back, the filter resets and recovers.
@@ -476,12 +477,12 @@ def test_bad_inputs_give_diagnostics_and_the_estimate_recovers(make_harness):
     t = _drive(h, t + 0.01, 20)
     assert cv.parse_prediction(h.out["prediction"][-1])["active"] == 1.0
     # A burst at 10x the rate (1 kHz): every sample taken, none dropped, averaged to 200 Hz.
-    dropped = sum(p.health["imu"].dropped.values())
+    dropped = sum(p.inputs.health["imu"].dropped.values())
     n_out = len(h.out["prediction"])
     t = _drive(h, t + 0.001, 200, dt=0.001, every=10, expect_output=False)
     h.spin_until(lambda: len(h.out["prediction"]) >= n_out + 39, what="averaged steps")
     assert len(h.out["prediction"]) <= n_out + 41
-    assert sum(p.health["imu"].dropped.values()) == dropped
+    assert sum(p.inputs.health["imu"].dropped.values()) == dropped
     # A forward gap beyond max_gap re-initialises rather than propagating blindly.
     t = _drive(h, t + 1.0, 5)
     assert p.resets["gap"] == 1

@@ -14,7 +14,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
 
-from roll_predictor.pipeline import AUTO_RATE  # noqa: E402
+from roll_predictor.inputs import AUTO_RATE  # noqa: E402
 from roll_predictor.prediction.warning import UNAVAILABLE  # noqa: E402
 from roll_predictor.ros import conversions as cv  # noqa: E402
 
@@ -46,7 +46,7 @@ def test_blind_is_unavailable_never_none(make_harness):  # noqa: F811 (fixture)
     t = _drive(h, t + 0.01, 60, speed=-20.0)  # backward: dropped and named
     assert _last(h)[0] == UNAVAILABLE
     d = h.diagnostics()
-    assert h.node.pipeline.health["speed"].dropped["backward"] == 60
+    assert h.node.pipeline.inputs.health["speed"].dropped["backward"] == 60
     assert "backward speed -20 m/s" in d["speed input"].message
     assert "backward speed" in d["filter"].message and _level(d["filter"]) == "WARN"
     t = _drive(h, t + 0.01, 100)
@@ -75,7 +75,7 @@ def test_a_1khz_imu_at_filter_rate_0_is_averaged_by_the_node(make_harness):  # n
         h.imu(t, *STRAIGHT, expect_output=False)
     h.spin_until(lambda: len(h.out["prediction"]) >= n_out + 78, what="averaged steps")
     assert len(h.out["prediction"]) - n_out <= 82  # 200 Hz, not one step per sample
-    assert h.node.pipeline.step_rate == AUTO_RATE
+    assert h.node.pipeline.inputs.step_rate == AUTO_RATE
     d = h.diagnostics()
     assert "decimating" in d["filter"].message and "200 Hz" in d["filter"].message
     assert _values(d["filter"])["filter rate [Hz]"] == "200"

@@ -19,9 +19,9 @@ from roll_predictor.configs import Configs
 from roll_predictor.estimation.estimator import EstimatorConfig, FilterNoise
 from roll_predictor.estimation.measurement import ImuMounting
 from roll_predictor.estimation.plausibility import PlausibilityConfig
+from roll_predictor.inputs import InputConfig
 from roll_predictor.learning.load_estimation import LoadEstimationConfig
 from roll_predictor.model.vehicle import FIELD_NAMES, PRESETS, VehicleParams, ros_parameters
-from roll_predictor.pipeline import InputConfig
 from roll_predictor.prediction.horizon import PredictionConfig
 from roll_predictor.prediction.warning import WarningConfig
 from roll_predictor.ranges import declaration, kind, parameter_name

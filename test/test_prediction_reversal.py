@@ -13,10 +13,11 @@ import pytest
 plant = pytest.importorskip("roll_predictor.plant")
 
 from roll_predictor.estimation.estimator import EstimatorConfig  # noqa: E402
+from roll_predictor.inputs import InputConfig  # noqa: E402
 from roll_predictor.learning.load_estimation import LoadEstimationConfig  # noqa: E402
 from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
-from roll_predictor.pipeline import InputConfig, RollPipeline  # noqa: E402
+from roll_predictor.pipeline import RollPipeline  # noqa: E402
 from roll_predictor.plant.cab import CabConfig  # noqa: E402
 from roll_predictor.plant.scenarios import KMH, quasi_steady_turn  # noqa: E402
 from roll_predictor.prediction.anchor import HorizonAnchor  # noqa: E402

@@ -93,7 +93,7 @@ def replay_steps(plan: ReplayPlan, progress: ProgressCallback | None = None
     """
     pipeline = plan.configs.pipeline()
     arm, enabled = pipeline.vehicle.roll_moment_arm, pipeline.load is not None
-    inputs = samples(plan, pipeline.rotation, progress)
+    inputs = samples(plan, pipeline.inputs.rotation, progress)
     steps = (step for t, name, value in inputs
              if (step := feed(pipeline, t, name, value)) is not None)
     return pipeline, ((step, step_row(step, arm, enabled)) for step in steps)

@@ -76,7 +76,7 @@ class ReplayNode(RollPredictorNode):
 
     def consumed(self, name: str) -> int:
         """Messages of input ``name`` the node has handled (used, dropped or failed)."""
-        return (self.pipeline.health[name].received + self.errors[name]
+        return (self.pipeline.inputs.health[name].received + self.errors[name]
                 + sum(self.node_drops[name].values()))
 
 

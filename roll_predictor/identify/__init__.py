@@ -42,7 +42,7 @@ grid), :mod:`.fit` (the output-error fit), :mod:`.roll_gradient` (quasi-steady t
 :mod:`.report` (results and the printed report); this module runs them in order.
 
 May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.ranges,
-roll_predictor.pipeline, roll_predictor.bag, roll_predictor.plant
+roll_predictor.inputs, roll_predictor.pipeline, roll_predictor.bag, roll_predictor.plant
 """
 
 from __future__ import annotations

@@ -96,7 +96,7 @@ def load_recording(path: str | Path, parameters: Sequence[str | Path] = ()) -> R
         return as_recording(read_csv(path), str(path))
     from ..bag.fast import samples
     from ..bag.plan import load_parameters, make_plan
-    from ..pipeline import rotation_matrix
+    from ..inputs import rotation_matrix
 
     plan = make_plan(path, load_parameters(list(parameters)))
     inputs = plan.configs.inputs

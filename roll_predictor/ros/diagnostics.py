@@ -39,8 +39,9 @@ from typing import Any, Mapping
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
+from ..inputs import INPUTS
 from ..learning.roll_adaptation import roll_gradient
-from ..pipeline import INPUTS, StepResult
+from ..pipeline import StepResult
 from ..prediction.warning import LEVEL_NAMES, UNAVAILABLE
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR,
@@ -139,8 +140,8 @@ class DiagnosticsReporter:
                  errors: Mapping[str, int], stats: FilterStats) -> list[DiagnosticStatus]:
         """Statuses at ROS time ``now`` [s]; remembers the counts for the next period."""
         period = now - self._prev.now if math.isfinite(self._prev.now) else math.nan
-        timeout = pipeline.inputs.input_timeout
-        out = [self._input_status(name, now, period, pipeline.health[name],
+        timeout = pipeline.inputs.config.input_timeout
+        out = [self._input_status(name, now, period, pipeline.inputs.health[name],
                                   node_drops.get(name, Counter()), timeout)
                for name in INPUTS]
         out.append(self._filter_status(pipeline, errors, stats))
@@ -230,16 +231,17 @@ class DiagnosticsReporter:
         values.update({f"errors: {k}": n for k, n in sorted(errors.items())})
         if pipeline.last_reset:
             values["last reset"] = pipeline.last_reset
-        behind = -pipeline.health["imu"].ahead
+        behind = -pipeline.inputs.health["imu"].ahead
         level, message = self._filter_level(stats, reason, nis, new_resets, new_errors,
                                             pipeline.last_reset)
-        if level == OK and stats.last_active and behind > pipeline.inputs.input_timeout:
+        if level == OK and stats.last_active and behind > pipeline.inputs.config.input_timeout:
             level, message = WARN, (f"active on IMU stamps {behind:.3g} s behind the node "
                                     f"clock: the estimate is that late, or the clocks differ")
-        rate = pipeline.step_rate
+        rate = pipeline.inputs.step_rate
         values["filter rate [Hz]"] = rate if rate > 0.0 else "every IMU sample"
-        if rate > 0.0 and pipeline.inputs.filter_rate == 0.0:
-            message += (f"; decimating: the {1.0 / pipeline.health['imu'].period:.4g} Hz IMU "
+        if rate > 0.0 and pipeline.inputs.config.filter_rate == 0.0:
+            period = pipeline.inputs.health["imu"].period
+            message += (f"; decimating: the {1.0 / period:.4g} Hz IMU "
                         f"averaged to {rate:g} Hz filter steps (filter.rate 0: automatic)")
         if stats.steps and stats.last_level == UNAVAILABLE:
             message += f"; ~/warning_level {UNAVAILABLE} (unavailable)"

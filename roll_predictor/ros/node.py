@@ -38,7 +38,8 @@ from std_msgs.msg import Float64, Float64MultiArray, UInt8
 
 from ..configs import Configs
 from ..estimation.estimate import Estimate
-from ..pipeline import INPUTS, StepResult
+from ..inputs import INPUTS
+from ..pipeline import StepResult
 from . import conversions, startup
 from .diagnostics import DiagnosticsReporter, FilterStats
 from .parameters import ParameterHandler
@@ -108,7 +109,8 @@ class RollPredictorNode(Node):
         self._diag_timer = self.create_timer(float(values["diagnostics_period"]),
                                              self.publish_diagnostics)
         threshold = JumpThreshold(
-            min_forward=None, min_backward=Duration(seconds=-self.pipeline.inputs.backward_jump),
+            min_forward=None,
+            min_backward=Duration(seconds=-self.pipeline.inputs.config.backward_jump),
             on_clock_change=True)
         self._jump_handle = self.get_clock().create_jump_callback(
             threshold, post_callback=self._on_clock_jump)
@@ -207,7 +209,7 @@ class RollPredictorNode(Node):
         if conversions.is_zero_stamp(stamp):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
-        std = conversions.imu_std(msg, self.pipeline.rotation)
+        std = conversions.imu_std(msg, self.pipeline.inputs.rotation)
         estimate = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
         self._log_pipeline_events()
         if estimate is None:
@@ -222,15 +224,15 @@ class RollPredictorNode(Node):
 
         Also logs when the automatic averaging of a fast IMU (``filter.rate`` 0) starts.
         """
-        rate = self.pipeline.step_rate
+        rate = self.pipeline.inputs.step_rate
         if rate != self._step_rate:
             self._step_rate = rate
-            if rate > 0.0 and self.pipeline.inputs.filter_rate == 0.0:
+            if rate > 0.0 and self.pipeline.inputs.config.filter_rate == 0.0:
                 self.get_logger().warning(
-                    f"IMU at {1.0 / self.pipeline.health['imu'].period:.4g} Hz: averaged to "
-                    f"{rate:g} Hz filter steps (filter.rate 0: automatic; see /diagnostics)")
+                    f"IMU at {1.0 / self.pipeline.inputs.health['imu'].period:.4g} Hz: averaged "
+                    f"to {rate:g} Hz filter steps (filter.rate 0: automatic; see /diagnostics)")
         resets = sum(self.pipeline.resets.values())
-        imu = self.pipeline.health["imu"]
+        imu = self.pipeline.inputs.health["imu"]
         drops = sum(imu.dropped.values())
         if (resets, drops) == self._logged:
             return
@@ -256,7 +258,7 @@ class RollPredictorNode(Node):
     def _steering(self, t: float, raw: float) -> None:
         if not self.pipeline.on_steering(t, raw):
             self._warn("steering:bad", "steering sample dropped: "
-                       f"{self.pipeline.health['steering'].last_drop}")
+                       f"{self.pipeline.inputs.health['steering'].last_drop}")
 
     def _on_speed_float(self, msg: Float64) -> None:
         self._speed(self.now_seconds(), float(msg.data))
@@ -270,7 +272,7 @@ class RollPredictorNode(Node):
     def _speed(self, t: float, speed: float) -> None:
         if not self.pipeline.on_speed(t, speed):
             self._warn("speed:bad", "speed sample dropped: "
-                       f"{self.pipeline.health['speed'].last_drop}")
+                       f"{self.pipeline.inputs.health['speed'].last_drop}")
 
     # ------------------------------------------------------------------ outputs
     def publish_estimate(self, result: Estimate, stamp: Any) -> None:

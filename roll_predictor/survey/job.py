@@ -72,8 +72,8 @@ def step_table(steps: Iterable[tuple[StepResult, tuple]]) -> dict[str, np.ndarra
 
 def pipeline_health(pipeline: RollPipeline) -> dict[str, Any]:
     """Received and dropped messages per input and resets of a pipeline that has run."""
-    return {"received": {n: h.received for n, h in pipeline.health.items()},
-            "dropped": {n: dict(h.dropped) for n, h in pipeline.health.items()},
+    return {"received": {n: h.received for n, h in pipeline.inputs.health.items()},
+            "dropped": {n: dict(h.dropped) for n, h in pipeline.inputs.health.items()},
             "resets": dict(pipeline.resets)}
 
 
