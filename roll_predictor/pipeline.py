@@ -116,8 +116,7 @@ class RollPipeline:
         check_min_speeds(estimator, prediction)
         self.vehicle = vehicle
         #: The input stage: held inputs, IMU stamps and channels, health, delays.
-        self.inputs = Inputs(inputs, lambda: self.estimator.config.standstill_speed,
-                             self._open_coast)
+        self.inputs = Inputs(inputs, self._standstill_speed, self._open_coast)
         self.estimator = RollEstimator(vehicle, estimator)
         #: The kinematic low-speed filter (runs below ``filter.min_speed``).
         self.kinematic = RollEstimator(vehicle, estimator, kinematic=True)
@@ -185,6 +184,10 @@ class RollPipeline:
                                       self.estimator.n)
         if load_estimation is not None:
             self.adaptation.reconfigure(load_estimation)
+
+    def _standstill_speed(self) -> float:
+        """Return ``filter.standstill_speed`` [m/s] of the current filter (copies follow it)."""
+        return self.estimator.config.standstill_speed
 
     def _swap_vehicle(self, vehicle: VehicleParams) -> RollEstimator:
         """Continue with ``vehicle`` (learned); the new 3-DOF filter."""
