@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from roll_predictor.estimation.estimator import RollEstimator
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed
 from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml

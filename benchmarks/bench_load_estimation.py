@@ -2,20 +2,18 @@
 
     PYTHONPATH=. python benchmarks/bench_load_estimation.py [--seeds 4] [--straight-minutes 10]
 
-For each method (``load_estimation.method``) and several seeds of the 60 s normal driving, in
-both directions (filter configured with the unloaded preset on the loaded truck and the
-reverse): convergence time (after which h_s stays within 10 % of the truth), h_s error at the
-end, roll RMSE over 20-60 s divided by that of the correctly configured filter without load
-estimation, and CPU per step (the estimator alone, and the whole pipeline including vehicle
-swaps and filter rebuilds, relative to the pipeline without load estimation), and the
-longest single pipeline step with load estimation (wall time [ms], the worst case a rebuild
-adds to one IMU callback) with the most filter steps a rebuild replayed in one step. Then the
-drift and the standard-deviation change of h_s over a long straight (these with the
-``presets`` model and its ``method``; the default model is ``configured``).
+For several seeds of the 60 s normal driving, in both directions (filter configured with the
+unloaded preset on the loaded truck and the reverse): convergence time (after which h_s stays
+within 10 % of the truth), h_s error at the end, roll RMSE over 20-60 s divided by that of the
+correctly configured filter without load estimation, and CPU per step (the estimator alone, and
+the whole pipeline including vehicle swaps and filter rebuilds, relative to the pipeline without
+load estimation), and the longest single pipeline step with load estimation (wall time [ms], the
+worst case a rebuild adds to one IMU callback) with the most filter steps a rebuild replayed in
+one step. Then the drift and the standard-deviation change of h_s over a long straight.
 
 ``--family`` prints the mismatch family (:mod:`roll_predictor.plant.mismatch`: configured with
 the preset, the plant off-nominal, a cab-mounted IMU, low-speed turns) with load estimation off
-and on (``--models``, default the default ``configured``), per case the roll RMSE of each, of
+and on, per case the roll RMSE of each, of
 the correctly configured filter and of the calibrated kinematic estimate, the ratios the
 acceptance asks for (on / correct <= 1.5, on <= calibrated kinematic, cab cases <= 0.3 deg,
 on / off), the RMSE with it on over the whole run ("whole": including the learning before the
@@ -57,13 +55,8 @@ import numpy as np
 
 from roll_predictor.bag.fast import replay_steps
 from roll_predictor.bag.plan import load_parameters, make_plan
-from roll_predictor.learning.load_estimation import (
-    METHODS,
-    MODELS,
-    LoadEstimationConfig,
-    make_estimator,
-)
-from roll_predictor.learning.roll_adaptation import roll_gradient
+from roll_predictor.learning.roll_adaptation import make_learner, roll_gradient
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
@@ -98,8 +91,8 @@ def roll_rmse(run: dict[str, np.ndarray], since: float = 20.0) -> float:
 
 
 def estimator_cost(result, config: LoadEstimationConfig, vehicle) -> float:
-    """Median CPU [us] of one ``update`` of the estimator alone over a run."""
-    est = make_estimator(config, vehicle)
+    """Median CPU [us] of one ``update`` of the learner alone over a run."""
+    est = make_learner(config, vehicle)
     imu = result.imu
     costs = []
     for i in range(1, imu["t"].size):
@@ -123,21 +116,20 @@ def step_peak(result, config: LoadEstimationConfig, vehicle) -> tuple[float, int
 
 
 def compare(seeds: int) -> None:
-    """Print the method comparison table on normal driving."""
+    """Print the learner's table on normal driving, both directions."""
     print(f"normal driving (60 s), seeds 0..{seeds - 1}; conv = time after which h_s stays "
           "within 10 %; ratio = roll RMSE 20-60 s / correctly configured filter")
-    print(f"{'method':6s} {'truth':15s} {'conv s (max)':>12s} {'conv s (med)':>12s} "
+    print(f"{'truth':15s} {'conv s (max)':>12s} {'conv s (med)':>12s} "
           f"{'|err| end %':>11s} {'ratio med':>9s} {'ratio max':>9s} {'n<=1.5x':>7s} "
           f"{'est us':>6s} {'pipe +%':>7s} {'step max ms':>11s} {'replay max':>10s}")
-    for method in METHODS:
-        config = LoadEstimationConfig(enabled=True, model="presets", method=method)
-        for truth, configured in DIRECTIONS:
-            rows = [one_run(config, truth, configured, seed) for seed in range(seeds)]
-            conv, err, ratio, cost, extra, peak, replayed = (np.array(c) for c in zip(*rows))
-            print(f"{method:6s} {truth:15s} {conv.max():12.1f} {np.median(conv):12.1f} "
-                  f"{100 * err.max():11.1f} {np.median(ratio):9.2f} {ratio.max():9.2f} "
-                  f"{int(np.sum(ratio <= 1.5)):3d}/{seeds:<3d} {np.median(cost):6.1f} "
-                  f"{100 * np.median(extra):7.0f} {peak.max():11.1f} {replayed.max():10d}")
+    config = LoadEstimationConfig(enabled=True)
+    for truth, configured in DIRECTIONS:
+        rows = [one_run(config, truth, configured, seed) for seed in range(seeds)]
+        conv, err, ratio, cost, extra, peak, replayed = (np.array(c) for c in zip(*rows))
+        print(f"{truth:15s} {conv.max():12.1f} {np.median(conv):12.1f} "
+              f"{100 * err.max():11.1f} {np.median(ratio):9.2f} {ratio.max():9.2f} "
+              f"{int(np.sum(ratio <= 1.5)):3d}/{seeds:<3d} {np.median(cost):6.1f} "
+              f"{100 * np.median(extra):7.0f} {peak.max():11.1f} {replayed.max():10d}")
 
 
 def one_run(config: LoadEstimationConfig, truth: str, configured: str, seed: int) -> tuple:
@@ -165,16 +157,14 @@ def straight_drift(minutes: float) -> None:
     """Print drift and standard-deviation change of h_s over a long straight."""
     result = simulate(long_straight(60.0 * minutes), PRESETS["paper_loaded"], seed=0)
     print(f"\n{minutes:.0f} min straight at 80 km/h (loaded truck)")
-    for method in ("configured",) + METHODS:
-        config = (LoadEstimationConfig(enabled=True) if method == "configured" else
-                  LoadEstimationConfig(enabled=True, model="presets", method=method))
-        for configured in ("paper_unloaded", "paper_loaded"):
-            run = run_core(result, PRESETS[configured], load_estimation_config=config)
-            a = run["active"]
-            arm, std = run["roll_moment_arm"][a], run["roll_moment_arm_std"][a]
-            print(f"{method:6s} configured {configured:15s} drift {np.ptp(arm) * 1e3:.3f} mm, "
-                  f"std {std[0] * 1e3:.1f} -> {std[-1] * 1e3:.1f} mm, max warning level "
-                  f"{run['level'].max()}")
+    config = LoadEstimationConfig(enabled=True)
+    for configured in ("paper_unloaded", "paper_loaded"):
+        run = run_core(result, PRESETS[configured], load_estimation_config=config)
+        a = run["active"]
+        arm, std = run["roll_moment_arm"][a], run["roll_moment_arm_std"][a]
+        print(f"configured {configured:15s} drift {np.ptp(arm) * 1e3:.3f} mm, "
+              f"std {std[0] * 1e3:.1f} -> {std[-1] * 1e3:.1f} mm, max warning level "
+              f"{run['level'].max()}")
 
 
 #: Acceptance of the mismatch family: on / correct, cab cases' absolute RMSE [deg], and the
@@ -182,13 +172,12 @@ def straight_drift(minutes: float) -> None:
 MAX_RATIO, MAX_CAB, MAX_NOMINAL = 1.5, 0.3, 1.10
 
 
-def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[str, ...],
-                learned: bool, only: tuple[str, ...] = (), with_off: bool = True
-                ) -> Iterator[dict]:
+def family_rows(preset: str, groups: tuple[str, ...], seed: int, learned: bool,
+                only: tuple[str, ...] = (), with_off: bool = True) -> Iterator[dict]:
     """Per case of the family (and, with the parameter group, the nominal case): RMSE off / on.
 
     One simulation and one correctly configured run per case, shared by all configurations;
-    ``learned``: one more run per model for the learned vehicle at the end (else nan);
+    ``learned``: one more run for the learned vehicle at the end (else nan);
     ``only``: the cases whose names contain one of these (all if empty); ``with_off``: also
     the run with load estimation off (else its RMSE is nan; with the plant the configured
     vehicle it is the correctly configured run anyway).
@@ -207,50 +196,46 @@ def family_rows(preset: str, groups: tuple[str, ...], seed: int, models: tuple[s
         row = {"preset": preset, "case": case, "off": {"filter": math.nan} if off is None else
                case_accuracy(case, vehicle, seed, result=result, correct=correct, run=off)}
         whole = dataclasses.replace(case, since=0.0)
-        for model in models:
-            config = LoadEstimationConfig(enabled=True, model=model)
-            run = run_core(result, vehicle, load_estimation_config=config)
-            row[model] = case_accuracy(case, vehicle, seed, result=result, correct=correct,
+        config = LoadEstimationConfig(enabled=True)
+        run = run_core(result, vehicle, load_estimation_config=config)
+        row["on"] = on = case_accuracy(case, vehicle, seed, result=result, correct=correct,
                                        run=run)
-            row[model].update(whole=case_accuracy(whole, vehicle, seed, result=result,
-                                                  correct=correct, run=run)["filter"],
-                              gradient=math.nan, h_s=math.nan, K_phi=math.nan)
-            if learned:
-                pipeline = RollPipeline(vehicle, load_estimation=config)
-                for t, name, value in events(result):
-                    feed(pipeline, t, name, value)
-                end = pipeline.load.vehicle()
-                row[model].update(gradient=math.degrees(roll_gradient(end)),
-                                  h_s=end.roll_moment_arm, K_phi=end.roll_stiffness)
+        on.update(whole=case_accuracy(whole, vehicle, seed, result=result, correct=correct,
+                                      run=run)["filter"],
+                  gradient=math.nan, h_s=math.nan, K_phi=math.nan)
+        if learned:
+            pipeline = RollPipeline(vehicle, load_estimation=config)
+            for t, name, value in events(result):
+                feed(pipeline, t, name, value)
+            end = pipeline.load.vehicle()
+            on.update(gradient=math.degrees(roll_gradient(end)), h_s=end.roll_moment_arm,
+                      K_phi=end.roll_stiffness)
         yield row
 
 
-def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...],
-                 models: tuple[str, ...], learned: bool, only: tuple[str, ...] = (),
-                 with_off: bool = True) -> None:
+def print_family(seed: int, groups: tuple[str, ...], presets: tuple[str, ...], learned: bool,
+                 only: tuple[str, ...] = (), with_off: bool = True) -> None:
     """Print the family table and the acceptance summary."""
     print(f"mismatch family, seed {seed}; roll RMSE [deg] from 30 s on (parameter, cab and "
           "nominal cases, normal driving), whole run (low speed); against the IMU body's roll")
-    print(f"{'preset':15s} {'case':28s} {'model':10s} {'off':>6s} {'on':>6s} {'correct':>7s} "
+    print(f"{'preset':15s} {'case':28s} {'off':>6s} {'on':>6s} {'correct':>7s} "
           f"{'cal.kin':>7s} {'on/corr':>7s} {'on/kin':>6s} {'on/off':>6s} {'whole':>6s} "
           f"{'grad':>5s} "
           f"{'true':>5s} {'h_s':>5s} {'K_phi':>7s}")
     failures: list[str] = []
     for preset in presets:
-        for row in family_rows(preset, groups, seed, models, learned, only, with_off):
-            case, off = row["case"], row["off"]
+        for row in family_rows(preset, groups, seed, learned, only, with_off):
+            case, off, on = row["case"], row["off"], row["on"]
             true = math.degrees(roll_gradient(case.plant))
-            for model in models:
-                on = row[model]
-                ratio = on["filter"] / on["correct"]
-                kin = on["filter"] / on["calibrated_kinematic"]
-                print(f"{preset:15s} {case.name:28s} {model:10s} {off['filter']:6.3f} "
-                      f"{on['filter']:6.3f} {on['correct']:7.3f} "
-                      f"{on['calibrated_kinematic']:7.3f} {ratio:7.2f} {kin:6.2f} "
-                      f"{on['filter'] / off['filter']:6.2f} {on['whole']:6.3f} "
-                      f"{on['gradient']:5.2f} {true:5.2f} "
-                      f"{on['h_s']:5.3f} {on['K_phi']:7.0f}", flush=True)
-                failures += _failures(f"{preset} {case.name} {model}", case.group, on, off)
+            ratio = on["filter"] / on["correct"]
+            kin = on["filter"] / on["calibrated_kinematic"]
+            print(f"{preset:15s} {case.name:28s} {off['filter']:6.3f} "
+                  f"{on['filter']:6.3f} {on['correct']:7.3f} "
+                  f"{on['calibrated_kinematic']:7.3f} {ratio:7.2f} {kin:6.2f} "
+                  f"{on['filter'] / off['filter']:6.2f} {on['whole']:6.3f} "
+                  f"{on['gradient']:5.2f} {true:5.2f} "
+                  f"{on['h_s']:5.3f} {on['K_phi']:7.0f}", flush=True)
+            failures += _failures(f"{preset} {case.name}", case.group, on, off)
     print(f"\nacceptance: on/correct <= {MAX_RATIO}, on <= calibrated kinematic, cab cases <= "
           f"{MAX_CAB} deg, nominal on/off <= {MAX_NOMINAL}: "
           + ("all met" if not failures else f"{len(failures)} not met"))
@@ -359,7 +344,6 @@ def main() -> None:
                         help="print the mismatch family with load estimation instead")
     parser.add_argument("--groups", default="parameter,cab,low_speed")
     parser.add_argument("--presets", default=",".join(PRESETS))
-    parser.add_argument("--models", default="configured", help=f"among {MODELS}")
     parser.add_argument("--seed", type=int, default=0, help="seed of --family")
     parser.add_argument("--cases", default="",
                         help="--family: only cases whose names contain one of these (comma-sep.; "
@@ -382,7 +366,7 @@ def main() -> None:
         return
     if args.family:
         print_family(args.seed, tuple(args.groups.split(",")), tuple(args.presets.split(",")),
-                     tuple(args.models.split(",")), args.learned,
+                     args.learned,
                      tuple(n for n in args.cases.split(",") if n), not args.no_off)
         return
     compare(args.seeds)

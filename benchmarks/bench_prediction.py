@@ -46,7 +46,7 @@ from multiprocessing import Pool
 import numpy as np
 
 from roll_predictor.estimation.estimator import EstimatorConfig
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import AHEAD, collect, events, feed, first_time, lead_times, run_core
 from roll_predictor.pipeline import InputConfig, RollPipeline

@@ -192,21 +192,9 @@
     load_estimation:
       # learn the truck online (off: the configured vehicle is used as is); needs the roll-rate gyro on the sprung mass (imu.mounting body or gravity_compensated, imu.use_roll_rate true): without it nothing is learned and /diagnostics says why (read-only)
       enabled: true
-      # what is learned: configured (the configured vehicle's h_s, roll stiffness and roll damping) or presets (the load fraction between empty_preset and full_preset); see docs/load_estimation.md; configured | presets (read-only)
-      model: configured
-      # estimator of the roll moment with model presets: rls (recursive least squares with forgetting) or ekf (output-error extended Kalman filter); see docs/load_estimation.md; rls | ekf (read-only)
-      method: rls
-      # vehicle preset of load fraction 0 (the load model); paper_unloaded | paper_loaded (read-only)
-      empty_preset: paper_unloaded
-      # vehicle preset of load fraction 1; paper_unloaded | paper_loaded (read-only)
-      full_preset: paper_loaded
-      # RLS forgetting time constant of excited driving; [1, 100000] s
+      # forgetting time constant of the regression while excited; [1, 100000] s
       forgetting_time: 120.0
-      # RLS equation-error standard deviation per sample; [0.001, 1e+07] N m
-      equation_noise_std: 300.0
-      # EKF random walk of the load fraction while excited; [0, 10] 1/sqrt(s)
-      random_walk: 0.02
-      # sample period of the learners: their band-pass, excitation gate and regression step once per period, on the period's inputs (decorrelates the band-passed samples); [0.001, 10] s
+      # sample period of the learner: its band-pass, excitation gate and regression step once per period, on the period's inputs (decorrelates the band-passed samples); [0.001, 10] s
       sample_period: 0.1
       # high-pass corner of the regression band-pass; [0.001, 5] Hz (read-only)
       band_low: 0.03
@@ -232,25 +220,23 @@
       max_rebuild_time: 30.0
       # recorded filter steps a rebuild replays per live filter step (a shadow filter catches up while the live one runs on with the new vehicle and takes over its state when it has; the backlog shrinks by this minus one per step, so a rebuild takes max_rebuild_time / (this - 1) at most, whatever the IMU rate); [2, 100000]
       rebuild_steps_per_update: 25
-      # the rebuild checkpoint moves on only while the h_s standard deviation is at most this (model configured: the roll gradient's, relative, at most this / h_s): before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
+      # the rebuild checkpoint moves on only while the h_s standard deviation is at most this (the roll gradient's, relative, at most this / h_s): before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
       checkpoint_std: 0.05
       # lower bound of the estimate; [0.01, 5] m (read-only)
       min_roll_moment_arm: 0.3
       # upper bound of the estimate; [0.01, 5] m (read-only)
       max_roll_moment_arm: 1.2
-      # prior standard deviation of h_s around the configured vehicle (model presets); [0.001, 5] m (read-only)
-      initial_std: 0.3
-      # relative prior standard deviation of h_s (model configured); [0.01, 2] (read-only)
+      # relative prior standard deviation of h_s; [0.01, 2] (read-only)
       arm_prior_std: 0.3
-      # relative prior standard deviation of the roll stiffness (model configured); [0.01, 2] (read-only)
+      # relative prior standard deviation of the roll stiffness; [0.01, 2] (read-only)
       stiffness_prior_std: 0.5
-      # relative prior standard deviation of the roll damping (model configured); [0.01, 2] (read-only)
+      # relative prior standard deviation of the roll damping; [0.01, 2] (read-only)
       damping_prior_std: 0.7
-      # model configured: keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one, the learned one from then on (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
+      # keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one, the learned one from then on (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
       significance: 2.0
-      # model configured: once the configured gradient is rejected, the fed-back vehicle changes only when the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance), or the roll gradient is known twice as well as when it was fed (0: every change); [0, 100]
+      # once the configured gradient is rejected, the fed-back vehicle changes only when the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance), or the roll gradient is known twice as well as when it was fed (0: every change); [0, 100]
       hysteresis: 4.0
-      # floor of the regression's band-passed roll error per sample (model configured; the RMS of its residuals is used above it); [1e-06, 0.1] rad
+      # floor of the regression's band-passed roll error per sample (the RMS of its residuals is used above it); [1e-06, 0.1] rad
       roll_noise_std: 0.0002
     # period of the /diagnostics report (ROS time); [0.05, 60] s
     diagnostics_period: 1.0

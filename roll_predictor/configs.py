@@ -12,7 +12,7 @@ from dataclasses import dataclass, fields
 from typing import Any, Iterable
 
 from .estimation.estimator import EstimatorConfig
-from .learning.load_estimation import LoadEstimationConfig
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .pipeline import InputConfig, RollPipeline
 from .prediction.horizon import PredictionConfig

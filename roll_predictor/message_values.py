@@ -30,7 +30,8 @@ PREDICTION_FIELDS: tuple[str, ...] = (
 PREDICTION_LABEL = ",".join(PREDICTION_FIELDS)
 
 #: Fields of ``~/roll_moment_arm`` (Float64MultiArray, published only with load estimation
-#: enabled), in order; also ``layout.dim[0].label``. Metres for h_s, load fraction 0..1.
+#: enabled), in order; also ``layout.dim[0].label``. Metres for h_s; the load-fraction fields
+#: are kept in the layout and are NaN (the learner adapts the configured truck, no load cases).
 ROLL_MOMENT_ARM_FIELDS: tuple[str, ...] = (
     "stamp", "roll_moment_arm", "roll_moment_arm_std", "load_fraction", "load_fraction_std")
 ROLL_MOMENT_ARM_LABEL = ",".join(ROLL_MOMENT_ARM_FIELDS)

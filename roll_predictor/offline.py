@@ -15,7 +15,7 @@ from typing import Any, Iterator
 import numpy as np
 
 from .estimation.estimator import EstimatorConfig
-from .learning.load_estimation import LoadEstimationConfig
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .pipeline import InputConfig, RollPipeline, StepResult
 from .prediction.horizon import PredictionConfig

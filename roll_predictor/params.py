@@ -39,9 +39,7 @@ from typing import Any, Iterable, Iterator, Mapping
 import yaml
 
 from .configs import CONFIG_GROUPS, Configs
-from .learning.adaptation import learning_runs
-from .learning.load_estimation import LoadEstimationConfig
-from .learning.roll_adaptation import make_learner
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import DEFAULT_PRESET, PRESETS
 from .model.vehicle import preset as vehicle_preset
 from .model.vehicle import ros_parameters as vehicle_ros_parameters
@@ -232,6 +230,13 @@ def checked_parameters(flat: Mapping[str, Any]) -> dict[str, Any]:
     return values
 
 
+#: Parameters the node no longer has, with what to do instead (named at start-up as unknown).
+RETIRED: dict[str, str] = {
+    f"load_estimation.{name}": "removed: the roll-gradient learner is the only one; delete it"
+    for name in ("model", "method", "empty_preset", "full_preset", "equation_noise_std",
+                 "random_walk", "initial_std")}
+
+
 def unknown_parameters(flat: Iterable[str]) -> list[str]:
     """Names (keys of ``flat``) meant for this node that are not in the table (likely typos).
 
@@ -252,11 +257,17 @@ def closest_parameter(name: str) -> str | None:
 
 
 def unknown_parameters_text(names: Iterable[str]) -> str:
-    """``"vehicle.masss (did you mean vehicle.mass?), filter.foo"``: names with suggestions."""
+    """``"vehicle.masss (did you mean vehicle.mass?), filter.foo"``: names with suggestions.
+
+    A retired parameter (:data:`RETIRED`) is named with what to do instead.
+    """
     out = []
     for name in names:
         match = closest_parameter(name)
-        out.append(f"{name} (did you mean {match}?)" if match else name)
+        if name in RETIRED:
+            out.append(f"{name} ({RETIRED[name]})")
+        else:
+            out.append(f"{name} (did you mean {match}?)" if match else name)
     return ", ".join(out)
 
 
@@ -282,9 +293,6 @@ def configs_from_parameters(flat: Mapping[str, Any]) -> Configs:
     p = checked_parameters(flat)
     configs = _configured(Configs(vehicle_preset(p["vehicle_preset"])), p)
     check_min_speeds(configs.estimator, configs.prediction)
-    load, estimator = configs.load_estimation, configs.estimator
-    if learning_runs(load, estimator):
-        make_learner(load, configs.vehicle, estimator.mounting)  # bounds: valid model
     return configs
 
 

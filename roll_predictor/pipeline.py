@@ -50,8 +50,8 @@ from .estimation.input_delay import DelayLine
 from .estimation.plausibility import PlausibilityConfig
 from .estimation.steering_coast import SteeringCoast
 from .learning.adaptation import Adaptation, NoAdaptation, make_adaptation
-from .learning.load_estimation import LoadEstimationConfig
 from .learning.roll_adaptation import Learner
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .prediction.anchor import HorizonAnchor
 from .prediction.horizon import Prediction, PredictionConfig, Predictor

@@ -12,7 +12,7 @@ import functools
 
 import numpy as np
 
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate

@@ -1,16 +1,16 @@
-"""The learners' band-passed signals: one band-pass step per sample period on the mean inputs."""
+"""The learner's band-passed signals: one band-pass step per sample period on the mean inputs."""
 
 import math
 
 import numpy as np
 import pytest
 
-from roll_predictor.learning.load_estimation import (
+from roll_predictor.learning.gated_signals import (
     BandPass,
     Excitation,
     GatedSignals,
-    LoadEstimationConfig,
 )
+from roll_predictor.learning.settings import LoadEstimationConfig
 
 CONFIG = LoadEstimationConfig()
 
@@ -70,7 +70,7 @@ def test_between_sample_instants_there_is_no_band_pass_output():
 def test_one_step_per_sample_period_matches_the_band_pass_of_every_sample(rate_hz):
     """One step per sample period agrees with a step per IMU sample to 0.2 % of the range.
 
-    The band-passed roll angle, rate, acceleration and specific force the learners read.
+    The band-passed roll angle, rate, acceleration and specific force the learner reads.
     """
     sampled, _ = _sampled(rate_hz)
     reference = _per_step(rate_hz)

@@ -16,7 +16,7 @@ from roll_predictor.identify import (
     load_recording,
     parse_assignments,
 )
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.discrete import zoh
 from roll_predictor.model.vehicle import GRAVITY, PRESETS, load_yaml, save_yaml
 from roll_predictor.model.yaw_roll import continuous_matrices

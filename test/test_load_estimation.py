@@ -1,4 +1,4 @@
-"""Online load (roll moment arm) estimation: configuration, load model and acceptance."""
+"""Online learning of the truck: configuration, pipeline acceptance, uncertainty, rebuild."""
 
 import math
 
@@ -10,19 +10,14 @@ plant = pytest.importorskip("roll_predictor.plant")
 from conftest import ESTIMATE_ONLY  # noqa: E402
 from plant_runs import core_run, simulation  # noqa: E402
 
-from roll_predictor.learning.load_estimation import (  # noqa: E402
-    LoadEstimationConfig,
-    LoadModel,
-    make_estimator,
-)
+from roll_predictor.learning.roll_adaptation import make_learner  # noqa: E402
+from roll_predictor.learning.settings import LoadEstimationConfig  # noqa: E402
 from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import lead_times  # noqa: E402
 from roll_predictor.plant.accuracy import rmse_deg  # noqa: E402
 
 LOADED, UNLOADED = PRESETS["paper_loaded"], PRESETS["paper_unloaded"]
-ENABLED = LoadEstimationConfig(enabled=True)  # the default model: the configured truck adapted
-#: The load model between the two presets (what the tests of the load fraction need).
-PRESET_MODEL = LoadEstimationConfig(enabled=True, model="presets")
+ENABLED = LoadEstimationConfig(enabled=True)  # the configured truck adapted
 
 
 def _run(name, truth, configured, enabled=True, seed=0, config=ENABLED, prediction=None):
@@ -40,11 +35,11 @@ def _roll_rmse(run, since):
 
 
 @pytest.mark.parametrize("change, field", [
-    ({"method": "kalman"}, "method"), ({"forgetting_time": -1.0}, "forgetting_time"),
+    ({"forgetting_time": -1.0}, "forgetting_time"),
     ({"min_roll_moment_arm": 1.0, "max_roll_moment_arm": 0.9}, "min_roll_moment_arm"),
-    ({"band_low": 2.0, "band_high": 1.0}, "band_low"), ({"full_preset": "bus"}, "full_preset"),
+    ({"band_low": 2.0, "band_high": 1.0}, "band_low"),
     ({"update_period": float("nan")}, "update_period"), ({"enabled": "yes"}, "enabled"),
-    ({"model": "table"}, "model"), ({"stiffness_prior_std": 0.0}, "stiffness_prior_std"),
+    ({"stiffness_prior_std": 0.0}, "stiffness_prior_std"),
 ])
 def test_config_rejects_bad_values_naming_the_parameter(change, field):
     with pytest.raises(ValueError, match=f"load_estimation.{field}"):
@@ -57,27 +52,10 @@ def test_config_from_mapping_rejects_unknown_names():
         LoadEstimationConfig.from_mapping({"forgeting_time": 10.0})
 
 
-def test_bounds_that_make_an_unphysical_vehicle_are_rejected():
-    with pytest.raises(ValueError, match="load_estimation.max_roll_moment_arm"):
-        make_estimator(LoadEstimationConfig(max_roll_moment_arm=2.0), LOADED)
-
-
-def test_load_model_reproduces_the_two_cases_and_inverts():
-    model = LoadModel(UNLOADED, LOADED)
-    for fraction, preset in ((0.0, UNLOADED), (1.0, LOADED)):
-        vehicle = model.vehicle(fraction)
-        for name, value in preset.to_dict().items():
-            assert getattr(vehicle, name) == pytest.approx(value, rel=1e-12, abs=1e-12), name
-    moment = model.moment_of_arm(0.7)
-    assert model.roll_moment_arm(moment) == pytest.approx(0.7)
-    assert model.vehicle(0.5).roll_moment_arm == pytest.approx(model.roll_moment_arm(
-        model.moment(0.5)))
-
-
 def test_chassis_mounting_is_rejected():
     from roll_predictor.estimation.measurement import ImuMounting
     with pytest.raises(ValueError, match="roll-rate"):
-        make_estimator(ENABLED, LOADED, ImuMounting("chassis"))
+        make_learner(ENABLED, LOADED, ImuMounting("chassis"))
 
 
 # --------------------------------------------------------------------------- pipeline
@@ -93,26 +71,6 @@ def test_default_learning_keeps_a_right_configuration_and_disabled_reports_the_c
     assert np.isfinite(default["roll_moment_arm_std"][-1])
 
 
-# The seeds on which the roll RMSE ratio was worst (1.83x and 1.97x) while the rebuild still
-# went back to checkpoints whose accelerometer bias the wrong vehicle had shaped.
-@pytest.mark.parametrize("truth, configured, seed", [
-    ("paper_loaded", "paper_unloaded", 1), ("paper_unloaded", "paper_loaded", 3),
-], ids=["loaded-truck-unloaded-config-seed1", "unloaded-truck-loaded-config-seed3"])
-def test_learns_the_arm_within_20_s_and_then_estimates_roll_as_well(truth, configured, seed):
-    run = _run("normal_driving", truth, configured, seed=seed, config=PRESET_MODEL,
-               prediction=ESTIMATE_ONLY)
-    reference = _run("normal_driving", truth, truth, enabled=False, seed=seed,
-                     prediction=ESTIMATE_ONLY)
-    h_true = PRESETS[truth].roll_moment_arm
-    late = run["t"] >= 20.0
-    error = np.abs(run["roll_moment_arm"][late] / h_true - 1.0)
-    assert error.max() <= 0.10, f"h_s error {error.max():.3f} after 20 s"
-    # seed 3 first learns at 18 s: its std needs a few more seconds to fall below 10 %
-    assert np.all(run["roll_moment_arm_std"][run["t"] >= 30.0] < 0.1 * h_true)
-    ratio = _roll_rmse(run, 20.0) / _roll_rmse(reference, 20.0)
-    assert ratio <= 1.5, f"roll RMSE {ratio:.2f}x the correctly configured filter"
-
-
 @pytest.mark.parametrize("configured", ["paper_unloaded", "paper_loaded"])
 def test_straight_driving_neither_drifts_nor_shrinks_the_uncertainty(configured):
     # a minute of straight (the soak of any length: bench_load_estimation.py --straight-minutes)
@@ -126,9 +84,8 @@ def test_straight_driving_neither_drifts_nor_shrinks_the_uncertainty(configured)
 
 def test_the_horizon_period_changes_no_estimate():
     """What ESTIMATE_ONLY relies on: learning, rebuilds and estimates ignore the horizon."""
-    shipped = _run("lane_change_80", "paper_loaded", "paper_unloaded", config=PRESET_MODEL)
-    rare = _run("lane_change_80", "paper_loaded", "paper_unloaded", config=PRESET_MODEL,
-                prediction=ESTIMATE_ONLY)
+    shipped = _run("lane_change_80", "paper_loaded", "paper_unloaded")
+    rare = _run("lane_change_80", "paper_loaded", "paper_unloaded", prediction=ESTIMATE_ONLY)
     assert np.ptp(shipped["roll_moment_arm"]) > 0.0  # it learned (and rebuilt)
     for name in ("beta", "r", "phi_dot", "phi", "phi_std", "ay", "ltr", "ltr_std", "nis",
                  "accel_bias", "model_blend", "active", "roll_moment_arm",
@@ -178,28 +135,6 @@ def test_filter_roll_moment_noise_widens_roll_and_only_in_turns():
     est.add_roll_moment_noise(1.0e6, 0.01)
     assert est.P[2, 2] > before[2, 2] and est.P[3, 3] >= before[3, 3]
     np.testing.assert_array_equal(est.P[6:, 6:], before[6:, 6:])  # biases untouched
-
-
-def _frozen(initial_std):
-    """Load estimation that never learns (no excitation is enough): h_s holds its prior."""
-    return LoadEstimationConfig(enabled=True, model="presets", initial_std=initial_std,
-                                min_lateral_excitation=20.0)
-
-
-def test_larger_arm_uncertainty_gives_larger_roll_and_ltr_spread():
-    tight = _run("lane_change_80", "paper_loaded", "paper_loaded", config=_frozen(0.005))
-    wide = _run("lane_change_80", "paper_loaded", "paper_loaded", config=_frozen(0.3))
-    for run in (tight, wide):  # nothing learned, no vehicle swap
-        assert np.all(run["roll_moment_arm"] == LOADED.roll_moment_arm)
-    turn = wide["active"] & (np.abs(wide["ay"]) > 1.0)
-    assert turn.sum() > 100
-    # the LTR's spread is mostly that of a_y and the tyre-force disturbances: a smaller share
-    for name, median in (("phi_std", 1.2), ("ltr_std", 1.05)):
-        ratio = wide[name][turn] / tight[name][turn]
-        assert np.all(ratio > 1.0) and np.median(ratio) > median, (name, np.median(ratio))
-    straight = tight["active"] & (tight["t"] < 1.0)  # before the lane change: far smaller
-    ratio = wide["phi_std"] / tight["phi_std"]
-    assert np.median(ratio[straight]) < 0.5 * (1.0 + np.median(ratio[turn]))
 
 
 def test_prediction_spread_and_exceedance_grow_with_the_roll_moment_uncertainty():
@@ -306,7 +241,7 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
     from roll_predictor.offline import events, feed
     from roll_predictor.pipeline import RollPipeline
     bound = 10
-    config = LoadEstimationConfig(enabled=True, model="presets", rebuild_steps_per_update=bound)
+    config = LoadEstimationConfig(enabled=True, rebuild_steps_per_update=bound)
     pipeline = RollPipeline(UNLOADED, prediction=ESTIMATE_ONLY, load_estimation=config)
     replayed, started, finished, was = [], 0, 0, None
     for t, name, value in events(simulation("normal_driving", "paper_loaded", 1)):

@@ -292,6 +292,7 @@ def test_load_estimation_publishes_roll_moment_arm(make_harness):
         np.testing.assert_allclose(msg.data, cv.roll_moment_arm_values(r), rtol=1e-12)
     last = cv.parse_roll_moment_arm(arms[-1])
     assert 0.3 <= last["roll_moment_arm"] <= 1.2 and last["roll_moment_arm_std"] > 0.0
+    assert np.isnan(last["load_fraction"]) and np.isnan(last["load_fraction_std"])  # no load cases
     values = {kv.key: kv.value for kv in h.diagnostics()["load estimation"].values}
     assert values["enabled"] == "true" and "excited" in values and "updates" in values
     assert float(values["roll_moment_arm [m]"]) == pytest.approx(last["roll_moment_arm"])

@@ -70,6 +70,14 @@ def test_unknown_parameter_in_a_params_file_fails(params_context):
     assert "vehicle_presett (did you mean vehicle_preset?)" in text
 
 
+def test_a_retired_learner_setting_in_a_params_file_fails_naming_it(params_context):
+    ctx = params_context("/**:\n  ros__parameters:\n    load_estimation:\n"
+                         "      model: configured\n")
+    with pytest.raises(ValueError, match=r"load_estimation\.model \(removed: the roll-gradient "
+                                         r"learner is the only one; delete it\)"):
+        RollPredictorNode(context=ctx)
+
+
 def test_other_nodes_parameters_in_a_shared_file_only_warn(params_context, capfd):
     ctx = params_context("/**:\n  ros__parameters:\n    use_sim_time: false\n"
                          "    camera_exposure: 0.01\n"

@@ -19,7 +19,7 @@ from roll_predictor.configs import Configs
 from roll_predictor.estimation.estimator import EstimatorConfig, FilterNoise
 from roll_predictor.estimation.measurement import ImuMounting
 from roll_predictor.estimation.plausibility import PlausibilityConfig
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import FIELD_NAMES, PRESETS, VehicleParams, ros_parameters
 from roll_predictor.pipeline import InputConfig
 from roll_predictor.prediction.horizon import PredictionConfig
@@ -72,12 +72,10 @@ def test_load_estimation_parameters():
         spec = table[f"load_estimation.{f.name}"]
         assert spec.default == f.default and spec.group == "load_estimation"
         assert spec.read_only == (f.name in params.LOAD_ESTIMATION_READ_ONLY)
-    assert table["load_estimation.method"].choices == ("rls", "ekf")
     assert table["load_estimation.min_roll_moment_arm"].unit == "m"
     config = params.configs_from_parameters({
-        "load_estimation.enabled": True, "load_estimation.method": "ekf",
-        "load_estimation.forgetting_time": 60}).load_estimation
-    assert config == LoadEstimationConfig(enabled=True, method="ekf", forgetting_time=60.0)
+        "load_estimation.enabled": True, "load_estimation.forgetting_time": 60}).load_estimation
+    assert config == LoadEstimationConfig(enabled=True, forgetting_time=60.0)
     with pytest.raises(ValueError, match=r"load_estimation\.band_low .* below"):
         params.configs_from_parameters({"load_estimation.band_low": 2.0,
                                         "load_estimation.band_high": 1.0})
@@ -110,8 +108,8 @@ def test_read_only_are_the_structural_parameters():
     assert ro == {"vehicle_preset", "imu.mounting", "imu.use_roll_rate", "steering.type",
                   "speed.type"} | {f"load_estimation.{n}" for n in
                                    params.LOAD_ESTIMATION_READ_ONLY}
-    assert {"load_estimation.enabled", "load_estimation.method", "load_estimation.empty_preset",
-            "load_estimation.full_preset"} <= ro
+    assert {"load_estimation.enabled", "load_estimation.band_low",
+            "load_estimation.arm_prior_std"} <= ro
     assert all(s.runtime != s.read_only for s in params.parameter_table().values())
 
 
@@ -219,6 +217,15 @@ def test_unknown_parameters_flags_typos_only():
                                                "vehicle_presett"]
     assert params.unknown_parameters_text(["vehicle.masss", "filter.foo"]) == \
         "vehicle.masss (did you mean vehicle.mass?), filter.foo"
+
+
+def test_retired_learner_settings_are_unknown_and_say_what_to_do():
+    table = params.parameter_table()
+    assert not set(params.RETIRED) & set(table)
+    assert params.unknown_parameters({"load_estimation.model": "configured"}) == \
+        ["load_estimation.model"]
+    assert params.unknown_parameters_text(["load_estimation.model"]) == \
+        "load_estimation.model (removed: the roll-gradient learner is the only one; delete it)"
 
 
 def test_flat_parameters_from_yaml_later_files_win(tmp_path):

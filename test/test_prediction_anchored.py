@@ -6,7 +6,7 @@ import pytest
 plant = pytest.importorskip("roll_predictor.plant")
 
 from roll_predictor.estimation.estimator import EstimatorConfig  # noqa: E402
-from roll_predictor.learning.load_estimation import LoadEstimationConfig  # noqa: E402
+from roll_predictor.learning.settings import LoadEstimationConfig  # noqa: E402
 from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
 from roll_predictor.pipeline import InputConfig, RollPipeline  # noqa: E402

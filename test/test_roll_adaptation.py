@@ -1,4 +1,4 @@
-"""Adapting the configured truck's roll parameters online (load_estimation.model: configured)."""
+"""Adapting the configured truck's roll parameters online (load_estimation.enabled)."""
 
 import copy
 import functools
@@ -10,13 +10,13 @@ from conftest import ESTIMATE_ONLY
 from plant_runs import simulation
 
 from roll_predictor.estimation.measurement import ImuMounting
-from roll_predictor.learning.load_estimation import LoadEstimationConfig
 from roll_predictor.learning.roll_adaptation import (
     RollAdaptation,
     make_learner,
     moved,
     roll_gradient,
 )
+from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import run_core
 from roll_predictor.plant import simulate
@@ -64,8 +64,8 @@ def soft_learned():
     return _learn(_sim("normal_driving", SOFT), LOADED)
 
 
-def test_default_is_on_with_the_configured_model_and_disabled_is_no_learner():
-    assert LoadEstimationConfig().enabled and LoadEstimationConfig().model == "configured"
+def test_default_is_on_and_disabled_is_no_learner():
+    assert LoadEstimationConfig().enabled
     assert make_learner(OFF, LOADED) is None
     assert isinstance(make_learner(ON, LOADED), RollAdaptation)
     with pytest.raises(ValueError, match="roll-rate"):

@@ -367,7 +367,7 @@ def roll_moment_noise_psd(vehicle: VehicleParams, moment_std: float, specific_fo
     stationary variance ``q / (2 C_phi K')``; the PSD of the same roll variance as the error of
     standard deviation ``moment_std`` [kg m] is therefore
     ``q = 2 C_phi / K' (moment_std (a_y + g phi))²``. (The inertia's share of the load,
-    which the load model also moves, is left out: it acts only on roll acceleration.)
+    which the learner also moves, is left out: it acts only on roll acceleration.)
     """
     stiffness = vehicle.roll_stiffness - vehicle.sprung_mass * GRAVITY * vehicle.roll_moment_arm
     moment = moment_std * specific_force

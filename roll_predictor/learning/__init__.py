@@ -2,7 +2,8 @@
 
 * :mod:`.roll_adaptation`: the roll-gradient learner of the configured truck (roll moment arm,
   roll stiffness and damping) from the band-passed roll response.
-* :mod:`.load_estimation`: its settings and the gated band-pass signals it learns from.
+* :mod:`.gated_signals`: the band-passed signals it learns from and their excitation gate.
+* :mod:`.settings`: the learning settings (``load_estimation.*``).
 * :mod:`.adaptation`: the learner's feedback into the filter: the learned vehicle and the
   filter rebuild.
 

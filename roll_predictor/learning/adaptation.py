@@ -4,8 +4,8 @@
 
 - :meth:`Adaptation.widen` adds the roll-moment noise of the learner's uncertainty after a
   3-DOF prediction;
-- :meth:`Adaptation.learn` feeds the learner (:func:`roll_predictor.roll_adaptation.make_learner`:
-  load estimation or roll adaptation) after a step, keeps the checkpoint and the steps since
+- :meth:`Adaptation.learn` feeds the learner (:class:`.roll_adaptation.RollAdaptation`) after a
+  step, keeps the checkpoint and the steps since
   (:class:`FilterHistory`), swaps in the learned vehicle every ``update_period`` when it changed
   enough, and then rebuilds the filter a bounded number of steps per live step
   (:class:`Rebuild`); it returns what the step publishes about the roll moment;
@@ -32,9 +32,9 @@ from ..estimation.estimator import (
     RollEstimator,
     roll_moment_noise_psd,
 )
-from ..model.vehicle import VehicleParams
-from .load_estimation import LoadEstimationConfig, relative_change
+from ..model.vehicle import FIELD_NAMES, VehicleParams
 from .roll_adaptation import Learner, make_learner, roll_gradient
+from .settings import LoadEstimationConfig
 
 #: Why :class:`NoAdaptation` learns nothing: switched off.
 DISABLED = "disabled (load_estimation.enabled false): configured vehicle"
@@ -50,13 +50,20 @@ class Learned(NamedTuple):
     """What a step publishes about the roll moment (NaN: not estimated).
 
     ``roll_moment_arm`` [m] is h_s (learned, or the configured one with learning off) with its
-    standard deviation; ``load_fraction`` (0: empty, 1: full load case) with its own.
+    standard deviation; ``load_fraction`` and its standard deviation are NaN: the learner adapts
+    the configured truck's roll parameters and has no load cases to interpolate between.
     """
 
     roll_moment_arm: float
     roll_moment_arm_std: float = math.nan
     load_fraction: float = math.nan
     load_fraction_std: float = math.nan
+
+
+def relative_change(old: VehicleParams, new: VehicleParams) -> float:
+    """Largest relative change of any field between two vehicles."""
+    return max(abs(getattr(new, n) - getattr(old, n)) / max(abs(getattr(old, n)), 1e-9)
+               for n in FIELD_NAMES)
 
 
 class FilterHistory:
@@ -259,8 +266,7 @@ class Adaptation:
             if self._may_checkpoint(step):
                 self._history.checkpoint(live)
             self._feed_back(t, live)
-        return Learned(learner.roll_moment_arm, learner.roll_moment_arm_std,
-                       learner.load_fraction, learner.load_fraction_std)
+        return Learned(learner.roll_moment_arm, learner.roll_moment_arm_std)
 
     def _may_checkpoint(self, step: Estimate) -> bool:
         """Whether this step's filter state may become the rebuild checkpoint.
@@ -322,7 +328,7 @@ class Adaptation:
 def learning_runs(config: LoadEstimationConfig, estimator: EstimatorConfig) -> bool:
     """Whether ``config`` learns with the filter's IMU: enabled, and the roll-rate gyro used.
 
-    The roll equation the learners fit needs the roll rate of the sprung mass;
+    The roll equation the learner fits needs the roll rate of the sprung mass;
     ``imu.use_roll_rate`` true implies a mounting that has it (``EstimatorConfig`` checks).
     """
     return config.enabled and estimator.use_roll_rate

@@ -1,4 +1,4 @@
-"""Online adaptation of the configured truck's roll parameters (model ``configured``).
+"""Online adaptation of the configured truck's roll parameters: the learner.
 
 What the data determine. The roll equation with what an IMU on the sprung mass measures
 (MODEL.md; ``acc_y = a_y + g phi - h_imu phi''`` + bias, ``gyro_x = phi'`` + bias) is::
@@ -22,17 +22,16 @@ it; where it does not, the Gaussian priors (``arm_prior_std``, ``stiffness_prior
 uncertainty stays. An effective roll gradient of a cab on its own suspension plus the frame, as
 a cab-mounted IMU sees it, is absorbed the same way (mostly as a softer roll stiffness).
 
-Estimation: both sides are band-passed as in :mod:`roll_predictor.load_estimation` (the same
-:class:`~roll_predictor.load_estimation.GatedSignals`: band-pass removing biases and a constant
-bank, and the excitation gate). Every ``sample_period`` an excited sample adds one row to the
-normal equations of the regression (when the gate opens, also the eligible samples of the
-``excitation_window`` before: the gate's RMS lags the turn entry it detects, and the entry is
-what shows the roll gradient), *linear* in ``q = [G, c, i]``,
+Estimation: both sides are band-passed (:class:`.gated_signals.GatedSignals`: a band-pass
+removing biases and a constant bank, and the excitation gate). Every ``sample_period`` an
+excited sample adds one row to the normal equations of the regression (when the gate opens, also
+the eligible samples of the ``excitation_window`` before: the gate's RMS lags the turn entry it
+detects, and the entry is what shows the roll gradient), *linear* in ``q = [G, c, i]``,
 
     phi_bp = G (a_bp + g_c phi_bp) - c phi'_bp - i phi''_bp + n_g s_g + n_a s_a
 
 (``g_c = g`` for a gravity-compensated IMU, else 0; ``n_g s_g``, ``n_a s_a`` the start-up
-transients of the band-pass, as in the RLS there, marginalised out), with exponential forgetting
+transients of the band-pass, marginalised out), with exponential forgetting
 (``forgetting_time``) while excited. The posterior of ``p`` (Gaussian priors times this
 likelihood through ``q(p)``) is found by warm-started Gauss-Newton steps; its covariance is the
 inverse Hessian. The noise of one sample is the regression's residual variance at the estimate
@@ -40,10 +39,9 @@ inverse Hessian. The noise of one sample is the regression's residual variance a
 fits this truck. Without excitation nothing is added and nothing is forgotten: the estimate
 neither drifts nor changes its uncertainty on a straight.
 
-No rclpy here; :class:`roll_predictor.pipeline.RollPipeline` feeds it through the interface it
-shares with :class:`~roll_predictor.load_estimation.LoadEstimator`: ``update``, ``restart``,
-``excited``, ``updates``, ``settled``, ``vehicle()``, ``roll_moment_std`` and the reported
-``roll_moment_arm``/``load_fraction`` (NaN: there is no load model here).
+No rclpy here; :class:`.adaptation.Adaptation` feeds it through ``update``, ``restart``,
+``excited``, ``updates``, ``settled``, ``rejected``, ``vehicle()``, ``roll_moment_std`` and the
+reported ``roll_moment_arm`` with its standard deviation.
 """
 
 from __future__ import annotations
@@ -55,7 +53,8 @@ import numpy as np
 
 from ..estimation.measurement import ImuMounting, Mounting
 from ..model.vehicle import GRAVITY, VehicleParams
-from .load_estimation import GatedSignals, LoadEstimationConfig, LoadEstimator, make_estimator
+from .gated_signals import GatedSignals
+from .settings import LoadEstimationConfig
 
 #: Largest factor [-] by which the learner moves h_s, K_phi or C_phi from the configured value
 #: (a factor 4 in each allows roll gradients ~10x the configured one, far beyond the presets' 4x).
@@ -407,19 +406,13 @@ class RollAdaptation:
         """Learned roll gradient per lateral acceleration [rad/(m/s²)]."""
         return roll_gradient(self.vehicle())
 
-    #: No load model here: the load fraction is not defined.
-    load_fraction = math.nan
-    load_fraction_std = math.nan
 
-
-Learner = LoadEstimator | RollAdaptation
+Learner = RollAdaptation
 
 
 def make_learner(config: LoadEstimationConfig, vehicle: VehicleParams,
                  mounting: ImuMounting = ImuMounting()) -> Learner | None:
-    """Make the configured learner (``load_estimation.model``); None when disabled."""
+    """Make the learner of ``vehicle``'s roll parameters; None when disabled."""
     if not config.enabled:
         return None
-    if config.model == "configured":
-        return RollAdaptation(config, vehicle, mounting)
-    return make_estimator(config, vehicle, mounting)
+    return RollAdaptation(config, vehicle, mounting)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..learning.load_estimation import LoadEstimationConfig
+from ..learning.settings import LoadEstimationConfig
 from ..model.vehicle import VehicleParams
 from ..offline import run_core
 from . import baselines

@@ -22,10 +22,10 @@ STALE     input: never received or older than ``input_timeout``; filter: no IMU 
           period
 ========  ==================================================================================
 
-A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled, the
-model and method, whether the latest step was excited (learning), the number of learning
-updates, the learned roll gradient [deg/(m/s²)], roll stiffness and damping, the current h_s ±
-std [m] and load fraction ± std (NaN with model ``configured``). When nothing is learned, the
+A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled,
+whether the latest step was excited (learning), the number of learning updates, the learned
+roll gradient [deg/(m/s²)], roll stiffness and damping and the current h_s ± std [m]. When
+nothing is learned, the
 message says why (switched off, or no roll-rate gyro on the sprung mass) and the values hold
 the configured vehicle's h_s.
 """
@@ -257,14 +257,12 @@ class DiagnosticsReporter:
         h, h_std = load.roll_moment_arm, load.roll_moment_arm_std
         learned = load.vehicle()
         gradient = math.degrees(roll_gradient(learned))
-        values = {"enabled": True, "model": load.config.model, "method": load.config.method,
-                  "excited": load.excited, "updates": load.updates,
+        values = {"enabled": True, "excited": load.excited, "updates": load.updates,
                   "roll gradient [deg/(m/s^2)]": gradient,
                   "roll_stiffness [N m/rad]": learned.roll_stiffness,
                   "roll_damping [N m s/rad]": learned.roll_damping,
                   "roll_moment_arm [m]": h,
-                  "roll_moment_arm std [m]": h_std, "load_fraction": load.load_fraction,
-                  "load_fraction std": load.load_fraction_std}
+                  "roll_moment_arm std [m]": h_std}
         state = "learning" if load.excited else "holding (not excited)"
         message = (f"{state}; roll gradient {gradient:.2f} deg/(m/s^2), h_s {h:.3f} ± "
                    f"{h_std:.3f} m, {load.updates} update(s)")
