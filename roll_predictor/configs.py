@@ -13,7 +13,7 @@ from typing import Any, Iterable
 
 from .estimation.estimator import EstimatorConfig
 from .inputs import InputConfig
-from .learning.load_estimation import LoadEstimationConfig
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .pipeline import RollPipeline
 from .prediction.horizon import PredictionConfig

@@ -16,7 +16,7 @@ import numpy as np
 
 from .estimation.estimator import EstimatorConfig
 from .inputs import InputConfig
-from .learning.load_estimation import LoadEstimationConfig
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .pipeline import RollPipeline, StepResult
 from .prediction.horizon import PredictionConfig

@@ -41,8 +41,8 @@ from .estimation.imu_pitch import ImuPitch, corrected_roll_rate
 from .estimation.steering_coast import SteeringCoast
 from .inputs import InputConfig, Inputs
 from .learning.adaptation import Adaptation, NoAdaptation, make_adaptation
-from .learning.load_estimation import LoadEstimationConfig
 from .learning.roll_adaptation import Learner
+from .learning.settings import LoadEstimationConfig
 from .model.vehicle import VehicleParams
 from .prediction.anchor import HorizonAnchor
 from .prediction.horizon import Prediction, PredictionConfig, Predictor
