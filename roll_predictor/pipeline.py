@@ -80,8 +80,8 @@ class StepResult(Estimate):
     ``prediction.min_speed``. ``roll_moment_arm`` [m] is the online estimate of h_s with its
     standard deviation ``roll_moment_arm_std`` [m] when load estimation is enabled; when it is
     disabled it is the configured vehicle's h_s and the standard deviation is NaN (not
-    estimated). ``load_fraction`` and its ``load_fraction_std`` (0: empty, 1: full load case)
-    are NaN when load estimation is disabled.
+    estimated). ``load_fraction`` and its ``load_fraction_std`` are always NaN: the
+    roll-gradient learner has no load model; they keep ``~/roll_moment_arm``'s layout.
     """
 
     ltr: float = math.nan
