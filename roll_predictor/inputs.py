@@ -150,6 +150,8 @@ class InputHealth:
     _gaps: tuple[int, int, int, float] = (0, 0, 0, math.nan)
     _jitter: float = _MAX_JITTER  # mean |step - period| / period of the regular steps (at the
     # limit until regular steps have shown it)
+    # early steps (shorter than the period by _GAP) in a row of one length, the latest [s]
+    _early: tuple[int, float] = (0, math.nan)
 
     def drop(self, key: str, t: float, detail: str = "") -> None:
         """Count a dropped sample under ``key``; ``detail`` (else ``key``) is shown."""
@@ -167,15 +169,23 @@ class InputHealth:
         whose regular steps jitter by more than :data:`_MAX_JITTER` of the period (stamped on
         receipt, not by the sensor) cannot tell a gap from jitter: nothing is counted then,
         nor before regular steps have shown the jitter to be lower, nor for a gap that is not
-        a whole number of periods within the jitter (a late sample, not a lost one).
+        a whole number of periods within the jitter (a late sample, not a lost one). A step shorter
+        than the period by the gap ratio re-seeds the period (a faster rate) where the regular
+        steps have shown the stamps' jitter below :data:`_MAX_JITTER`, or once
+        :data:`_RATE_CHANGE` of them in a row have one length; otherwise it is an early sample
+        of jittery stamps: re-seeding on it would make every regular step after it read as a
+        gap of many samples.
         A step longer than ``max_gap`` [s] is an outage of the stream (the filter
         re-initialises, a "gap" reset), not samples lost from it: it counts none.
         """
         period = self.period
-        if not math.isfinite(period) or _GAP * dt < period:  # first step, or a faster rate
+        if not math.isfinite(period):  # first step
             self.period, self._gaps = dt, (0, 0, 0, math.nan)
+        elif _GAP * dt < period:
+            self._early_step(dt)
         elif dt <= _GAP * period:
             self.period = period + _PERIOD_WEIGHT * (dt - period)
+            self._early = (0, math.nan)
             self._jitter += _JITTER_WEIGHT * (abs(dt - period) / period - self._jitter)
             if self._jitter <= _MAX_JITTER:
                 self.missing += self._gaps[1]
@@ -190,6 +200,18 @@ class InputHealth:
             whole = abs(periods - round(periods)) <= _MAX_JITTER + 2.0 * self._jitter
             lost += round(periods) - 1 if dt <= max_gap and whole else 0
             self._gaps = (count + 1, lost, steady, dt)
+
+    def _early_step(self, dt: float) -> None:
+        """Take a step shorter than the period by the gap ratio: jitter, or a faster rate."""
+        early, previous = self._early
+        early = early + 1 if abs(dt - previous) <= _MAX_JITTER * previous else 1
+        if self._jitter < _MAX_JITTER or early >= _RATE_CHANGE:
+            # regular stamps, or a run of one length: a faster rate; its jitter not yet shown
+            self.period, self._gaps, self._early = dt, (0, 0, 0, math.nan), (0, math.nan)
+            self._jitter = _MAX_JITTER
+            return
+        self._early = (early, dt)
+        self._jitter += _JITTER_WEIGHT * (abs(dt - self.period) / self.period - self._jitter)
 
 
 @dataclass

@@ -385,6 +385,22 @@ def test_random_losses_are_counted_and_a_jittery_sender_gives_no_missing():
     assert jittery.inputs.health["imu"].missing == 0
 
 
+def test_an_early_sample_of_jittery_stamps_does_not_reseed_the_period():
+    """Stamps taken on publish in a loop: about 2 ms apart (+-30 %), now and then 20 us apart.
+
+    One such early step re-seeded the period at 20 us, and every regular step after it read as
+    a gap of a hundred samples (tens of thousands "missing" in seconds, the IMU input WARN).
+    """
+    rng = np.random.default_rng(3)
+    p = RollPipeline(LOADED)
+    t = 0.0
+    for i in range(3000):
+        t += 2e-5 if i % 50 == 49 else 0.002 * (1.0 + 0.3 * rng.uniform(-1.0, 1.0))
+        p.on_imu(t, (0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
+    assert p.inputs.health["imu"].missing == 0
+    assert p.inputs.health["imu"].period == pytest.approx(0.002, rel=0.2)
+
+
 def test_backward_speed_is_dropped_and_named_not_standstill():
     p = RollPipeline(LOADED)
     _straight(p, 0.0, 200)
