@@ -15,7 +15,7 @@ pytest.importorskip("rclpy")
 
 from plant_runs import simulation  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
+from test_node import STRAIGHT, T0, _drive, _level, feed_1khz, make_harness  # noqa: E402,F401
 
 from roll_predictor.model.vehicle import PRESETS  # noqa: E402
 from roll_predictor.offline import events, feed  # noqa: E402
@@ -199,16 +199,8 @@ def test_backward_jump_is_one_parameter(make_harness):  # noqa: F811 (fixture)
 def test_filter_rate_and_missing_samples_at_1khz(make_harness):  # noqa: F811 (fixture)
     h = make_harness(sim_time=True, diagnostics_period=60.0, **{"filter.rate": 100.0})
     h.set_clock(T0)
-    n_out, t = len(h.out["prediction"]), T0
-    for i in range(400):
-        if i % 10 == 7:
-            continue  # lost samples: 10 %
-        t = T0 + 0.001 * i
-        if i % 10 == 0:
-            h.set_clock(t)
-            h.steering(t, 0.0)
-            h.speed(t, 20.0)
-        h.imu(t, *STRAIGHT, expect_output=False)
+    n_out = len(h.out["prediction"])
+    feed_1khz(h, 400, lost=(7,))  # lost samples: 10 %
     h.spin_until(lambda: len(h.out["prediction"]) >= n_out + 38, what="averaged steps")
     assert len(h.out["prediction"]) - n_out <= 41  # one step per 10 ms, not per sample
     d = h.diagnostics()

@@ -387,6 +387,23 @@ def test_bad_parameters_at_start_fail_with_a_clear_message(ros_context):
 STRAIGHT = ((0.0, 0.0, 0.0), (0.0, 0.0, 9.81))
 
 
+def feed_1khz(h, n, lost=()):
+    """Publish a 1 kHz IMU from ``T0`` for ``n`` samples, steering and speed at 100 Hz.
+
+    Samples whose index modulo 10 is in ``lost`` are skipped; the sim clock follows at 100 Hz;
+    no output is expected per sample.
+    """
+    for i in range(n):
+        if i % 10 in lost:
+            continue
+        t = T0 + 0.001 * i
+        if i % 10 == 0:
+            h.set_clock(t)
+            h.steering(t, 0.0)
+            h.speed(t, 20.0)
+        h.imu(t, *STRAIGHT, expect_output=False)
+
+
 def _drive(h, t0, n, dt=0.01, steering=True, speed=20.0, clock=True, every=1,
            expect_output=True):
     """Straight driving: IMU at 1/dt, steering and speed every ``every`` IMU samples."""

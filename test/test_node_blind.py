@@ -12,7 +12,7 @@ pytest.importorskip("rclpy")
 
 from rclpy.parameter import Parameter  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-from test_node import STRAIGHT, T0, _drive, _level, make_harness  # noqa: E402,F401
+from test_node import STRAIGHT, T0, _drive, _level, feed_1khz, make_harness  # noqa: E402,F401
 
 from roll_predictor.inputs import AUTO_RATE  # noqa: E402
 from roll_predictor.prediction.warning import UNAVAILABLE  # noqa: E402
@@ -66,13 +66,7 @@ def test_a_1khz_imu_at_filter_rate_0_is_averaged_by_the_node(make_harness):  # n
     h = make_harness(sim_time=True, diagnostics_period=60.0)
     h.set_clock(T0)
     n_out = len(h.out["prediction"])
-    for i in range(400):
-        t = T0 + 0.001 * i
-        if i % 10 == 0:
-            h.set_clock(t)
-            h.steering(t, 0.0)
-            h.speed(t, 20.0)
-        h.imu(t, *STRAIGHT, expect_output=False)
+    feed_1khz(h, 400)
     h.spin_until(lambda: len(h.out["prediction"]) >= n_out + 78, what="averaged steps")
     assert len(h.out["prediction"]) - n_out <= 82  # 200 Hz, not one step per sample
     assert h.node.pipeline.inputs.step_rate == AUTO_RATE
