@@ -22,6 +22,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- compiled kernels (optional: without it the same arithmetic runs in numpy). -->
+  <exec_depend>python3-numba</exec_depend>
   <!-- filterpy has no Debian/Ubuntu package; rosdep's pip-installer key convention. -->
   <exec_depend>python3-filterpy-pip</exec_depend>
   <!-- rosbag2 reading/writing without a ROS install (pure Python). -->

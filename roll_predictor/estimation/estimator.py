@@ -27,7 +27,9 @@ force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steer
 linearised at the prediction (extended update, needed for the ``cos(phi)``/``sin(phi)`` terms of
 a body-fixed IMU); prediction is filterpy's ``predict``, the update is filterpy's Joseph form
 written out so that the innovation covariance computed for the gate is reused (one small inverse
-per step). Each channel's normalised innovation is gated on a chi-square threshold.
+per step). Each channel's normalised innovation is gated on a chi-square threshold. Both run as
+compiled kernels (:mod:`roll_predictor.kernels.kalman`; a test holds them to filterpy's own
+``predict`` and ``KalmanFilter.update`` to 1e-12).
 
 Low speed: the 3-DOF model's ``1/V`` terms (tyre slip from ``v_y / V`` and ``l r / V``) hold
 down to ``min_speed``. Below it a second filter of the same state runs on the kinematic
@@ -68,8 +70,8 @@ from dataclasses import dataclass
 from typing import Mapping, Sequence
 
 import numpy as np
-from filterpy.kalman import predict as kf_predict
 
+from ..kernels import compiler, kalman
 from ..model.discrete import DiscreteModelCache, LowSpeedError
 from ..model.vehicle import GRAVITY, VehicleParams
 from ..model.yaw_roll import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
@@ -406,7 +408,6 @@ class RollEstimator:
         self._rejections = {name: 0 for name in measurement.CHANNELS}
         self.x = np.zeros(self.n)
         self.P = np.zeros((self.n, self.n))
-        self._eye = np.eye(self.n)
         self.active = False
         self.delta = 0.0
         self.model = None
@@ -417,6 +418,7 @@ class RollEstimator:
         self._fresh = False  # motion states at straight ahead: start them from the next sample
         self._learned = False  # whether road bank and biases have been updated (not at start)
         self.reset()
+        compiler.warm_up()  # once per process, before the first sample
 
     # ----------------------------------------------------------------------- model
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -565,8 +567,8 @@ class RollEstimator:
             return False
         self.delta = float(delta)
         self._settle -= dt
-        self.x, self.P = kf_predict(self.x, self.P, self.model.F, self.model.Q, self.delta,
-                                    self.model.G)
+        self.x, self.P = kalman.predict(self.x, self.P, self.model.F, self.model.Q,
+                                        self.model.G, self.delta)
         return True
 
     def add_roll_moment_noise(self, psd: float, dt: float) -> None:
@@ -665,7 +667,7 @@ class RollEstimator:
         names = [k for k in z if k != "roll_rate" or self.config.use_roll_rate]
         if not self.active or self.model is None or not names:
             return UpdateReport((), tuple(names), math.nan, 0)
-        std = std or {}
+        std, cfg = std or {}, self.config
         if self._fresh:
             self._start_from(z)
         layout = self._channel_layout(tuple(names))
@@ -674,19 +676,21 @@ class RollEstimator:
         var = layout[2]
         if std:
             var = np.square([std.get(n, math.sqrt(v)) for n, v in zip(names, var)])
-        pht = self.P @ h.T
-        s = h @ pht
-        s.flat[::len(names) + 1] += var
-        keep, readmitted = self._gate(names, y.tolist(), s.diagonal().tolist())
-        accepted = tuple(n for n, k in zip(names, keep) if k)
-        rejected = tuple(n for n, k in zip(names, keep) if not k)
+        counts = np.array([self._rejections[n] for n in names], dtype=np.int64)
+        hold_from = _SLOW if self._settle > 0.0 else self.n
+        x, p, status, channel_nis, nis = kalman.gated_update(
+            self.x, self.P, h, y, var, float(cfg.gate_threshold),
+            int(cfg.max_consecutive_rejections), counts, hold_from)
+        for name, count in zip(names, counts.tolist()):
+            self._rejections[name] = count
+        status = status.tolist()
+        accepted = tuple(n for n, k in zip(names, status) if k)
+        rejected = tuple(n for n, k in zip(names, status) if not k)
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
-        if rejected:
-            kept = np.flatnonzero(keep)
-            h, y, var = h[kept], y[kept], var[kept]
-            pht, s = pht[:, kept], s[np.ix_(kept, kept)]
-        nis = self._joseph_update(h, y, var, pht, s)
+        readmitted = tuple((n, float(v)) for n, k, v in zip(names, status, channel_nis.tolist())
+                           if k == 2)
+        self.x, self.P = x, p
         self._learned = True
         return UpdateReport(accepted, rejected, nis, len(accepted), readmitted)
 
@@ -717,47 +721,6 @@ class RollEstimator:
         # The truck need not be in a steady turn: the initial variance is widened by the step.
         self.P[BETA, BETA] += (beta * r) ** 2
         self.P[PHI, PHI] += (phi * r) ** 2
-
-    def _joseph_update(self, h: np.ndarray, y: np.ndarray, var: np.ndarray, pht: np.ndarray,
-                       s: np.ndarray) -> float:
-        """Kalman update with innovation ``y`` in Joseph form (as filterpy's ``update``).
-
-        Written out to reuse ``P H'`` and ``S`` from the gate: one small inverse per step.
-        Returns the normalised innovation squared ``y' S^-1 y``.
-        """
-        si = np.linalg.inv(s)
-        k = pht @ si
-        if self._settle > 0.0:
-            k[_SLOW:] = 0.0  # considered, not estimated (Joseph form: P stays exact)
-        self.x = self.x + k @ y
-        i_kh = self._eye - k @ h
-        p = i_kh @ self.P @ i_kh.T + (k * var) @ k.T
-        self.P = 0.5 * (p + p.T)
-        return float(y @ si @ y)
-
-    def _gate(self, names: list[str], y: list[float], s_diag: list[float]
-              ) -> tuple[list[bool], tuple[tuple[str, float], ...]]:
-        """Per channel: kept (innovation within the χ² gate, or rejected too often in a row).
-
-        Also returns the channels kept only for the second reason, with their normalised
-        innovation squared.
-        """
-        keep = [True] * len(names)
-        threshold = self.config.gate_threshold
-        if threshold <= 0:
-            return keep, ()
-        readmitted = []
-        for i, name in enumerate(names):
-            nis = y[i] * y[i] / s_diag[i]
-            if nis <= threshold:
-                self._rejections[name] = 0
-            elif self._rejections[name] < self.config.max_consecutive_rejections:
-                self._rejections[name] += 1
-                keep[i] = False
-            else:
-                self._rejections[name] = 0
-                readmitted.append((name, nis))
-        return keep, tuple(readmitted)
 
     # ----------------------------------------------------------------------- outputs
     @property
@@ -795,3 +758,4 @@ class RollEstimator:
     def _ay(self, rows: measurement.OutputRows) -> float:
         """a_y [m/s²] of the current state and steer (``rows`` of the current model)."""
         return float(rows.ay @ self.x + rows.ay_feed * self.delta)
+

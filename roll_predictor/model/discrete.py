@@ -76,7 +76,9 @@ def discretize(a: np.ndarray, b: np.ndarray, qc: np.ndarray, dt: float, speed: f
                ) -> DiscreteModel:
     """ZOH + Van Loan discretisation of one continuous model over ``dt`` [s]."""
     f, g = zoh(a, b, dt)
-    return DiscreteModel(F=f, G=g, Q=van_loan(a, qc, dt), A=a, B=b, speed=speed, dt=dt)
+    # contiguous copies: the compiled filter (roll_predictor.kernels) takes them as they are
+    return DiscreteModel(F=np.ascontiguousarray(f), G=np.ascontiguousarray(g),
+                         Q=van_loan(a, qc, dt), A=a, B=b, speed=speed, dt=dt)
 
 
 class DiscreteModelCache:
