@@ -11,5 +11,5 @@
 * :mod:`.imu_pitch`: the IMU's pitch (grade, mount tilt) that mixes yaw rate into the roll gyro.
 * :mod:`.estimate`: one step's estimate (state, covariance, bank, a_y) as the later stages read it.
 
-May import: roll_predictor.model, roll_predictor.ranges
+May import: roll_predictor.model, roll_predictor.kernels, roll_predictor.ranges
 """

@@ -8,5 +8,6 @@
   grip).
 * :mod:`.warning`: warning levels from predictions, with hysteresis and a minimum hold.
 
-May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.ranges
+May import: roll_predictor.model, roll_predictor.estimation, roll_predictor.kernels,
+roll_predictor.ranges
 """

@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..estimation.estimator import DIST_F, DIST_M
+from ..kernels import axles
 from ..model.vehicle import GRAVITY, VehicleParams
 
 #: Grid of the grip search: log of C / C_prior (grip 0.3 to 1.3 times the prior). Capped
@@ -59,6 +59,7 @@ _LOG_GRID = np.linspace(math.log(0.3), math.log(1.3), 41)
 _GRID = np.exp(_LOG_GRID)
 #: Range of the residual scale.
 SCALE_RANGE = (0.5, 2.0)
+_SCALE_RANGE = np.array(SCALE_RANGE)
 #: Slip step [rad] of the characteristic's slope (central difference).
 _SLOPE_STEP = 1e-4
 
@@ -71,19 +72,8 @@ def pair_force(alpha: float, stiffness: float, grip: float, ltr: float, k2: floa
     ``grip`` [N] at the static load; ``ltr``: the axle's load transfer ratio; ``k2``: load
     degression; ``load``: the axle's load over its static load (longitudinal transfer).
     """
-    return float(_pair_grid(alpha, stiffness, np.array([grip]), ltr, k2, load)[0])
-
-
-def _pair_grid(alpha, stiffness, grips: np.ndarray, ltr: float, k2: float, load=1.0
-               ) -> np.ndarray:
-    """Return the forces of :func:`pair_force` at every grip of ``grips`` (broadcast)."""
-    share = min(abs(ltr), 1.0)
-    base = stiffness * np.abs(alpha) / (3.0 * grips)
-    total = 0.0
-    for x in (load * (1.0 + share), load * (1.0 - share)):
-        free = 1.0 - np.minimum(base * np.maximum(1.0 - k2 * (x - 1.0), 0.0), 1.0)
-        total = total + x * (1.0 - free * free * free)
-    return -np.sign(alpha) * 0.5 * grips * total
+    return float(axles.pair_force(float(alpha), float(stiffness), float(grip), float(ltr),
+                                  float(k2), float(load)))
 
 
 @dataclass(frozen=True)
@@ -94,31 +84,6 @@ class Axle:
     grip: float
     scale: float
     offset: float
-
-
-def learn_axles(alpha: np.ndarray, force: np.ndarray, force_var: np.ndarray,
-                stiffness: np.ndarray, prior_grip: np.ndarray, spread: float, ltr: float,
-                k2: float, load: np.ndarray) -> list[Axle]:
-    """Axle characteristics through the measured ``force`` [N] at slip ``alpha`` [rad].
-
-    One row per axle in every (m, 1) array: ``force_var`` [N²] the variance of the measured
-    force; ``stiffness`` [N/rad] the configured small-slip stiffness of the axle;
-    ``prior_grip`` [N] the prior on the grip, ``spread`` its log standard deviation; ``ltr``
-    the current load transfer ratio and ``k2`` the load degression, ``load`` the axle's
-    relative load (see the module docstring).
-    """
-    var = np.maximum(force_var, 1.0)
-    grips = prior_grip * _GRID
-    model_forces = _pair_grid(alpha, stiffness, grips, ltr, k2, load)
-    cost = (model_forces - force) ** 2 / var + (_LOG_GRID / spread) ** 2
-    axles = []
-    for i, best in enumerate(np.argmin(cost, axis=1).tolist()):
-        model, measured, v = float(model_forces[i, best]), float(force[i, 0]), float(var[i, 0])
-        scale = min(max(1.0 + (measured - model) * model / (model * model + v),
-                        SCALE_RANGE[0]), SCALE_RANGE[1])
-        axles.append(Axle(float(stiffness[i, 0]), float(grips[i, best]), scale,
-                          measured - scale * model))
-    return axles
 
 
 class AxleSplit:
@@ -145,8 +110,9 @@ class AxleSplit:
         self.pitch_r = h_cg / (GRAVITY * self.lf)
         # d_F, d_M -> front, rear axle force rows
         self.split = np.array([[self.lr, 1.0], [self.lf, -1.0]]) / self.wheelbase
-        self._stiffness = np.array([[self.kf], [self.kr]])
-        self._prior = np.array([[self.grip_f], [self.grip_r]])
+        self._geometry = np.concatenate([self.split.ravel(), [
+            self.lf, self.lr, self.kf, self.kr, self.ef, self.er, self.pitch_f, self.pitch_r,
+            self.grip_f, self.grip_r, self.k2]])
 
     def slips(self, beta: float, r: float, phi: float, speed: float, delta: float
               ) -> tuple[float, float]:
@@ -159,36 +125,16 @@ class AxleSplit:
         """Front and rear characteristics from the estimate ``x`` (6,) and covariance ``p``.
 
         ``ltr``: the current load transfer ratio (both axles carry it, as with a roll
-        stiffness split in proportion to the static axle loads).
+        stiffness split in proportion to the static axle loads). The grip is the maximum a
+        posteriori one on a grid (module docstring) under the variance of the measured force
+        minus the characteristic's, which share the slip's error: where the characteristic is
+        as steep as the linear tyres (small slip), the difference is the disturbance share
+        ``dF`` alone, which the filter knows poorly even when it knows the sum well (a side
+        slip error and a disturbance that cancels it look the same in a steady turn); the
+        characteristic's slope there is the prior's (:func:`roll_predictor.kernels.axles.learn`).
         """
-        a_f, a_r = self.slips(x[0], x[1], x[3], speed, delta)
-        alpha = np.array([[a_f], [a_r]])
-        a_x = -x[1] * x[0] * speed
-        load = np.array([[1.0 - self.pitch_f * a_x], [1.0 + self.pitch_r * a_x]])
-        d_f, d_r = self.split @ x[DIST_F:DIST_M + 1]
-        var = self._residual_variance(p, speed, alpha, ltr, load)
-        front, rear = learn_axles(
-            alpha, np.array([[-self.kf * a_f + d_f], [-self.kr * a_r + d_r]]),
-            var, self._stiffness, self._prior, self.spread, ltr, self.k2, load)
-        return front, rear
-
-    def _residual_variance(self, p: np.ndarray, speed: float, alpha: np.ndarray, ltr: float,
-                           load: np.ndarray) -> np.ndarray:
-        """(2, 1) variance [N²] of each axle's measured force minus its characteristic's.
-
-        The measured force ``-2 K alpha + dF`` and the characteristic at the estimated slip
-        ``alpha`` share the slip's error: where the characteristic is as steep as the linear
-        tyres (small slip), the difference is the disturbance share ``dF`` alone, which the
-        filter knows poorly even when it knows the sum well (a side slip error and a
-        disturbance that cancels it look the same in a steady turn). Gradients over
-        ``[beta, r, phi_dot, phi, d_F, d_M]``; the characteristic's slope is the prior's.
-        """
-        slip_rows = np.array([[1.0, self.lf / speed, 0.0, -self.ef, 0.0, 0.0],
-                              [1.0, -self.lr / speed, 0.0, -self.er, 0.0, 0.0]])
-        h = _SLOPE_STEP
-        slope = (_pair_grid(alpha + h, self._stiffness, self._prior, ltr, self.k2, load)
-                 - _pair_grid(alpha - h, self._stiffness, self._prior, ltr, self.k2, load)
-                 ) / (2.0 * h)
-        rows = -(self._stiffness + slope) * slip_rows
-        rows[:, DIST_F:DIST_M + 1] = self.split
-        return ((rows @ p[:6, :6]) * rows).sum(axis=1, keepdims=True)
+        out = axles.learn(np.ascontiguousarray(x, dtype=float),
+                          np.ascontiguousarray(p, dtype=float), float(speed), float(delta),
+                          float(ltr), self._geometry, self.spread, _LOG_GRID, _GRID,
+                          _SLOPE_STEP, _SCALE_RANGE).tolist()
+        return Axle(*out[0]), Axle(*out[1])

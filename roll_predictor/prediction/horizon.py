@@ -96,6 +96,8 @@ from ..estimation.estimator import (
     roll_forcing,
     roll_moment_noise_psd,
 )
+from ..kernels import compiler
+from ..kernels import horizon as horizon_kernels
 from ..model.discrete import DiscreteModel, DiscreteModelCache, van_loan
 from ..model.load_transfer import LinearOutput, ltr_output, roll_output
 from ..model.steady_cornering import CorneringTable, cornering_table, equivalent_steer
@@ -110,6 +112,8 @@ LIMITS: tuple[str, ...] = ("ltr", "roll")
 FRICTION_MODELS: tuple[str, ...] = ("none", "brush", "anchored")
 DISTURBANCES: tuple[str, ...] = ("hold", "decay", "ignore")
 MAX_STEPS = 2000
+_NO_RESIDUAL = np.zeros(4)
+_NO_PSD = np.zeros(0)
 
 
 @dataclass(frozen=True)
@@ -260,8 +264,8 @@ class HorizonModel:
             :meth:`Predictor.predict` needs, without propagating the full state covariance).
         force_along: the same for ``a_y + g phi`` [m/s²], what the roll moment ``m_s h_s``
             acts on (for the uncertainty of the roll moment arm).
-        rows: ``F[:4, :6]`` and ``G[:4]`` of a *double* step, then the LTR row, as flat tuples
-            of floats with the disturbance columns ``d_F, d_M`` turned into the front and rear
+        rows: ``F[:4, :6]`` and ``G[:4]`` of a *double* step, then the LTR row, flat (34,),
+            with the disturbance columns ``d_F, d_M`` turned into the front and rear
             axle force columns (``d_F = dF_f + dF_r``, ``d_M = l_f dF_f - l_r dF_r``): the
             nonlinear horizon's loop runs at twice the step and interpolates between.
         forcing: (4, 4) ``int_0^(2 step) e^(A s) ds`` of the model states: a double step's
@@ -276,9 +280,9 @@ class HorizonModel:
     cornering: CorneringTable
     along: "OutputAlong"
     force_along: "OutputAlong"
-    rows: tuple
+    rows: np.ndarray
     forcing: np.ndarray
-    specific_force: tuple
+    specific_force: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -331,11 +335,9 @@ class OutputAlong:
 
     def spread(self, p0: np.ndarray, moment_psd: np.ndarray | None = None) -> np.ndarray:
         """(m, N+1) standard deviations of the outputs (``moment_psd`` as in :meth:`along`)."""
-        var = ((self.gains @ p0) * self.gains).sum(axis=2) + self.noise
-        if moment_psd is not None:
-            for row, moment in zip(var, self.moment):
-                row[1:] += np.convolve(moment_psd, moment)[:len(moment_psd)]
-        return np.sqrt(np.maximum(var, 0.0))
+        return horizon_kernels.spread(self.gains, np.ascontiguousarray(p0, dtype=float),
+                                      self.noise, self.moment,
+                                      _NO_PSD if moment_psd is None else moment_psd)
 
 
 def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
@@ -385,8 +387,7 @@ def build_horizon_model(step: DiscreteModel, n_steps: int, ltr: LinearOutput,
     return HorizonModel(step, ltr, cornering,
                         OutputAlong.project((ltr, roll_output(n)), powers, responses, noise, unit),
                         OutputAlong.project((force,), powers, responses, noise, unit),
-                        tuple(float(v) for v in loop), forcing_step,
-                        tuple(float(v) for v in specific))
+                        np.ascontiguousarray(loop), forcing_step, np.ascontiguousarray(specific))
 
 
 class Predictor:
@@ -414,6 +415,7 @@ class Predictor:
         self.axles = AxleSplit(vehicle, config.mu, config.mu_spread, config.load_degression)
         n = config.n_steps
         self.t = np.arange(n + 1) * config.step
+        compiler.warm_up()  # once per process, before the first sample
 
     def _continuous(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         # 'ignore' starts them at zero and holds them there: the plain linear model. 'decay'
@@ -485,77 +487,18 @@ class Predictor:
         ltr_feed = model.ltr.feed
         ltr = float(model.ltr.row @ x0 + ltr_feed * steer[0])
         front, rear = axles or self.axles.learn(x0, p0, model.step.speed, float(steer[0]), ltr)
-        ax = self.axles
-        (f00, f01, f02, f03, f0f, f0r, f10, f11, f12, f13, f1f, f1r,
-         f20, f21, f22, f23, f2f, f2r, f30, f31, f32, f33, f3f, f3r,
-         g0, g1, g2, g3, w0, w1, w2, w3, wf, wr) = model.rows
-        kf, kr, k2 = ax.kf, ax.kr, ax.k2
-        speed = model.step.speed
-        lfv, lrv, ef, er = ax.lf / speed, ax.lr / speed, ax.ef, ax.er
-        pitch_f, pitch_r = ax.pitch_f * speed, ax.pitch_r * speed  # per r * beta
-        # pair forces inlined (axle_tyres.pair_force): the loop is the horizon's cost
-        hf, qf, cf = 0.5 * front.scale * front.grip, kf / (3.0 * front.grip), front.offset
-        hr, qr, cr = 0.5 * rear.scale * rear.grip, kr / (3.0 * rear.grip), rear.offset
-        b, r, pd, ph = (float(v) for v in x0[:4])
-        n_steps = len(inputs)
-        last = (n_steps + 1) // 2
-        coarse = steer[np.minimum(np.arange(last + 1) * 2, n_steps)]
-        pairs = np.append(inputs, inputs[-1])
-        held = np.outer(0.5 * (pairs[0:2 * last:2] + pairs[1:2 * last:2]), (g0, g1, g2, g3))
-        held = held.tolist()  # Python floats: numpy scalars would make the loop ~3x slower
-        u0 = u1 = u2 = u3 = 0.0  # the residual's double-step response
-        if residual is not None:
-            u0, u1, u2, u3 = (model.forcing @ np.asarray(residual, dtype=float)[:4]).tolist()
-        e0, e1, e2, e3, ef_, er_, ed = model.specific_force
-        floor = RESIDUAL_FORCE_FLOOR * RESIDUAL_FORCE_FLOOR
-        now = None  # a_y + g phi at the horizon's start
-        states, rolls = [], []  # the LTR's state part, the roll angle
-        for k, d in enumerate(coarse.tolist()):
-            share = ltr if ltr >= 0.0 else -ltr
-            if share > 1.0:
-                share = 1.0
-            rb = r * b
-            # front axle: a_x = -r beta V unloads it by pitch_f a_x
-            a_f = b + lfv * r - d - ef * ph
-            z = 1.0 + pitch_f * rb
-            x1, x2 = z * (1.0 + share), z * (1.0 - share)
-            q = (a_f if a_f >= 0.0 else -a_f) * qf
-            s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
-            q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
-            q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
-            pair = hf * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-            df = (kf * a_f - pair if a_f > 0.0 else kf * a_f + pair) + cf
-            # rear axle
-            a_r = b - lrv * r - er * ph
-            z = 1.0 - pitch_r * rb
-            x1, x2 = z * (1.0 + share), z * (1.0 - share)
-            q = (a_r if a_r >= 0.0 else -a_r) * qr
-            s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
-            q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
-            q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
-            pair = hr * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-            dr = (kr * a_r - pair if a_r > 0.0 else kr * a_r + pair) + cr
-            state = w0 * b + w1 * r + w2 * pd + w3 * ph + wf * df + wr * dr
-            states.append(state)
-            rolls.append(ph)
-            ltr = state + ltr_feed * d
-            if k == last:
-                break
-            c0, c1, c2, c3 = held[k]
-            # the residual's share: 1 while the horizon turns as the truck does now, fading
-            # as its turn fades and none once it turns the other way (module docstring)
-            e = e0 * b + e1 * r + e2 * pd + e3 * ph + ef_ * df + er_ * dr + ed * d
-            if now is None:
-                now = e
-            w = (e * now + floor) / (now * now + floor)
-            w = 0.0 if w <= 0.0 else (1.0 if w >= 1.0 else w)
-            b, r, pd, ph = (
-                f00 * b + f01 * r + f02 * pd + f03 * ph + f0f * df + f0r * dr + c0 + u0 * w,
-                f10 * b + f11 * r + f12 * pd + f13 * ph + f1f * df + f1r * dr + c1 + u1 * w,
-                f20 * b + f21 * r + f22 * pd + f23 * ph + f2f * df + f2r * dr + c2 + u2 * w,
-                f30 * b + f31 * r + f32 * pd + f33 * ph + f3f * df + f3r * dr + c3 + u3 * w)
-        return (_interpolated(states, n_steps) + ltr_feed * steer,
-                _interpolated(rolls, n_steps))
+        ax, speed = self.axles, model.step.speed
+        tyres = np.array([ax.kf, ax.kr, ax.k2, ax.lf / speed, ax.lr / speed, ax.ef, ax.er,
+                          ax.pitch_f * speed, ax.pitch_r * speed,  # per r * beta
+                          0.5 * front.scale * front.grip, ax.kf / (3.0 * front.grip),
+                          front.offset, 0.5 * rear.scale * rear.grip, ax.kr / (3.0 * rear.grip),
+                          rear.offset])
+        forced = _NO_RESIDUAL if residual is None else (
+            model.forcing @ np.asarray(residual, dtype=float)[:4])
+        states, rolls = horizon_kernels.anchored_loop(
+            model.rows, tyres, np.ascontiguousarray(x0, dtype=float), steer, inputs, forced,
+            model.specific_force, RESIDUAL_FORCE_FLOOR * RESIDUAL_FORCE_FLOOR, ltr, ltr_feed)
+        return states + ltr_feed * steer, rolls
 
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
         if self.config.friction in ("none", "anchored"):
@@ -641,15 +584,6 @@ def _dynamic(x: np.ndarray, P: np.ndarray, disturbances: bool) -> tuple[np.ndarr
     x0[:m] = x[:m]
     p0[:m, :m] = P[:m, :m]
     return x0, p0
-
-
-def _interpolated(coarse: list[float], n_steps: int) -> np.ndarray:
-    """(n_steps+1,) values at every step from ``coarse`` at every other one (linear)."""
-    values = np.array(coarse)
-    fine = np.empty(2 * len(values) - 1)
-    fine[0::2] = values
-    fine[1::2] = 0.5 * (values[:-1] + values[1:])
-    return fine[:n_steps + 1]
 
 
 def first_crossing(t: np.ndarray, magnitude: np.ndarray, limit: float) -> float | None:
