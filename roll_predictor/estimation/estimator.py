@@ -412,7 +412,8 @@ class RollEstimator:
         self.delta = 0.0
         self.model = None
         self._rows: tuple | None = None
-        self._forcing: tuple | None = None
+        # (speed, dt) of a discrete model -> its roll-moment noise shape (shared with twins)
+        self._forcings: dict[tuple[float, float], np.ndarray] = {}
         self._layouts: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._settle = 0.0  # s left of the settling after a (re)start (slow states held)
         self._fresh = False  # motion states at straight ahead: start them from the next sample
@@ -461,7 +462,7 @@ class RollEstimator:
         shadow filter the matrix exponentials the live one already computed.)
         """
         twin = RollEstimator(self.vehicle, self.config, self.kinematic)
-        twin._models = self._models
+        twin._models, twin._forcings = self._models, self._forcings
         return twin
 
     def _initial_variances(self) -> np.ndarray:
@@ -581,12 +582,16 @@ class RollEstimator:
         """
         if not psd > 0.0 or self.model is None:
             return
-        if self._forcing is None or self._forcing[0] is not self.model:
+        key = (self.model.speed, self.model.dt)
+        shape = self._forcings.get(key)
+        if shape is None:
+            if len(self._forcings) >= self._models.max_entries:
+                self._forcings.clear()
             g = np.zeros(self.n)
             g[:4] = roll_forcing(self.vehicle, self.model.speed)
             fg = self.model.F @ g
-            self._forcing = (self.model, np.outer(g, g) + np.outer(fg, fg))
-        self.P += (0.5 * psd * dt) * self._forcing[1]
+            shape = self._forcings[key] = np.outer(g, g) + np.outer(fg, fg)
+        self.P += (0.5 * psd * dt) * shape
 
     def specific_force(self) -> float:
         """Return ``a_y + g phi`` [m/s²] of the estimate (what the roll moment acts on)."""
