@@ -2,6 +2,7 @@
 
     python benchmarks/bench_replay.py [--minutes 10] [--folder-bags 4] [--keep DIR]
     python benchmarks/bench_replay.py --floor BAG
+    python benchmarks/bench_replay.py --against REV [--bag BAG] [--rounds 3]
 
 Generates a ``--minutes`` long 100 Hz bag of random normal driving (loaded truck) and times
 ``roll-predictor replay`` on it as a fresh process (start-up, imports and discovery included),
@@ -16,12 +17,24 @@ rosbags; reading the input messages' raw bytes; and one bare ``filterpy.kalman.p
 ``update`` per IMU sample at the shipped filter's size (its own discrete model, measurement
 Jacobian and noise), and what that leaves of the 200x budget per IMU sample, for comparison
 with the shipped filter step (``bench_estimator.py``) and horizon (``bench_prediction.py``).
+
+``--against REV`` compares this tree with the git revision ``REV`` side by side on one bag
+(``--bag``, else a ``--minutes`` long ``roll-predictor simulate normal_driving`` bag of the loaded
+preset): a temporary ``git worktree`` of ``REV``, then ``replay --fast`` with the shipped
+defaults from each tree in turn, interleaved, ``--rounds`` rounds; each replay's CPU time (user +
+system of the child process) gives its real-time factor per core, and the median of the rounds
+the ratio. Then the per-call cost of the filter step (``RollEstimator.predict`` + ``update``),
+the horizon (``Predictor.predict``) and the axle learning (``AxleSplit.learn``), timed inside a
+``run_core`` drive of 60 s with a near-limit curve, in each tree (thread CPU time); and the
+kernels' warm-up (compile or cache load) at start-up from a cold and a warm numba cache.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -120,6 +133,104 @@ def stack_floor(bag: Path, duration: float) -> None:
           "prediction.period (bench_prediction.py)")
 
 
+def cpu_timed(args: list[str], tree: Path) -> float:
+    """Run a CLI command with ``roll_predictor`` from ``tree``; return its CPU time [s]."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(CLI + args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                   env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(tree)})
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def call_costs() -> dict[str, float]:
+    """Mean CPU time [us] per call of the filter step, horizon and axle learning in a drive."""
+    from roll_predictor.offline import run_core
+    from roll_predictor.prediction.axle_tyres import AxleSplit
+    from roll_predictor.prediction.horizon import Predictor
+
+    spent: dict[str, list[float]] = {}
+
+    def timing(owner, name, label):
+        method = getattr(owner, name)
+
+        def timed_call(*args, **kwargs):
+            start = time.thread_time()
+            out = method(*args, **kwargs)
+            spent.setdefault(label, []).append(time.thread_time() - start)
+            return out
+        setattr(owner, name, timed_call)
+
+    for owner, name, label in ((RollEstimator, "predict", "filter predict"),
+                               (RollEstimator, "update", "filter update"),
+                               (Predictor, "predict", "horizon"),
+                               (AxleSplit, "learn", "axle learning")):
+        timing(owner, name, label)
+    truck = PRESETS["paper_loaded"]
+    run_core(simulate(random_normal_driving(60.0, seed=2, near_limit=1), truck, seed=2), truck)
+    costs = {label: 1e6 * statistics.fmean(times) for label, times in spent.items()}
+    costs["filter step"] = costs["filter predict"] + costs["filter update"]
+    return costs
+
+
+def warm_up_times(tree: Path) -> tuple[float, float]:
+    """Seconds of the kernels' warm-up in a fresh process from a cold and a warm numba cache."""
+    code = ("from roll_predictor.kernels import axles, compiler, horizon, kalman; "
+            "print(compiler.warm_up())")
+    with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
+        env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_CACHE_DIR": cache}
+        return tuple(float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
+                                          capture_output=True, text=True).stdout)
+                     for _ in range(2))
+
+
+def against(revision: str, bag: Path | None, minutes: float, rounds: int) -> None:
+    """Print this tree against ``revision`` side by side (module docstring, ``--against``)."""
+    here = Path(__file__).resolve().parent.parent
+    root = Path(tempfile.mkdtemp(prefix="bench_against_"))
+    base = root / "base"
+    subprocess.run(["git", "-C", str(here), "worktree", "add", "--detach", str(base), revision],
+                   check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        if bag is None:
+            bag = root / "normal_driving"
+            subprocess.run(CLI + ["simulate", "normal_driving", "--duration", str(60 * minutes),
+                                  "-o", str(bag)], check=True, stdout=subprocess.DEVNULL)
+        duration = bag_info(bag).duration
+        print(f"{duration:.0f} s bag {bag}; {os.cpu_count()} CPUs, load average "
+              f"{os.getloadavg()[0]:.2f} at the start; this tree against {revision}")
+        trees = {"this tree": here, revision: base}
+        cpu: dict[str, list[float]] = {label: [] for label in trees}
+        for i in range(rounds):
+            for label, tree in trees.items():
+                seconds = cpu_timed(["replay", str(bag), "--fast", "--csv",
+                                     str(root / f"{i}.csv")], tree)
+                cpu[label].append(seconds)
+                print(f"  round {i + 1} {label:<10} replay --fast: {seconds:6.1f} s CPU, "
+                      f"{duration / seconds:6.1f}x real time per core")
+        median = {label: statistics.median(times) for label, times in cpu.items()}
+        print(f"median: this tree {duration / median['this tree']:.1f}x, {revision} "
+              f"{duration / median[revision]:.1f}x real time per core (CPU time); ratio "
+              f"{median[revision] / median['this tree']:.2f}x; load average "
+              f"{os.getloadavg()[0]:.2f} at the end")
+        costs = {}
+        for label, tree in trees.items():
+            done = subprocess.run([sys.executable, __file__, "--calls"], check=True,
+                                  capture_output=True, text=True,
+                                  env={**os.environ, "PYTHONPATH": str(tree)})
+            costs[label] = json.loads(done.stdout)
+        print(f"per call [us] (CPU, in a run_core drive)   {revision:>10} {'this tree':>10}")
+        for name in ("filter step", "filter predict", "filter update", "horizon",
+                     "axle learning"):
+            print(f"  {name:<42} {costs[revision][name]:10.1f} {costs['this tree'][name]:10.1f}")
+        cold, warm = warm_up_times(here)
+        print(f"kernels' warm-up at start-up (before the first message): {cold:.1f} s from a "
+              f"cold numba cache, {1e3 * warm:.0f} ms from a warm one")
+    finally:
+        subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(base)],
+                       check=False)
+        shutil.rmtree(root, ignore_errors=True)
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--minutes", type=float, default=10.0)
@@ -127,7 +238,18 @@ def main() -> int:
     parser.add_argument("--keep", type=Path, help="keep the bags and outputs in this directory")
     parser.add_argument("--floor", type=Path, metavar="BAG",
                         help="only print the floor of the stack for this existing bag")
+    parser.add_argument("--against", metavar="REV",
+                        help="compare with git revision REV side by side (module docstring)")
+    parser.add_argument("--bag", type=Path, help="--against: the bag (default: simulate one)")
+    parser.add_argument("--rounds", type=int, default=3, help="--against: interleaved rounds")
+    parser.add_argument("--calls", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.calls:
+        print(json.dumps(call_costs()))
+        return 0
+    if args.against:
+        against(args.against, args.bag, args.minutes, args.rounds)
+        return 0
     if args.floor:
         stack_floor(args.floor, bag_info(args.floor).duration)
         return 0

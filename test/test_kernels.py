@@ -157,3 +157,9 @@ def test_an_unwritable_install_caches_under_ros_home_or_the_user_cache(tmp_path,
     assert compiler.cache_dir({"NUMBA_CACHE_DIR": "/somewhere"}) == "/somewhere"
     (tmp_path / "file").write_text("")
     assert compiler.cache_dir({"ROS_HOME": str(tmp_path / "file")}) == ""  # nowhere: no cache
+
+
+def test_the_compiled_convolution_is_numpys():
+    psd, moment = np.random.default_rng(1).uniform(size=(2, 60))
+    ours = horizon._causal_loop(psd, moment)
+    np.testing.assert_allclose(ours, horizon._causal_numpy(psd, moment), rtol=1e-12, atol=0.0)

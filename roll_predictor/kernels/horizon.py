@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .compiler import kernel, on_warm_up
+from .compiler import COMPILED, kernel, on_warm_up
 
 
 @kernel
@@ -118,8 +118,29 @@ def spread(gains, p0, noise, moment, moment_psd):
         g = gains[i]
         var[i] = ((g @ p0) * g).sum(axis=1) + noise[i]
         if steps:
-            var[i, 1:] += np.convolve(moment_psd, moment[i])[:steps]
+            var[i, 1:] += causal_convolution(moment_psd, moment[i])
     return np.sqrt(np.maximum(var, 0.0))
+
+
+@kernel
+def _causal_loop(a, b):
+    """``c_k = sum_{j <= k} a_j b_{k-j}`` for ``k < len(a)`` (numba: a loop, not np.convolve)."""
+    out = np.zeros(a.shape[0])
+    for k in range(a.shape[0]):
+        total = 0.0
+        for j in range(k + 1):
+            total += a[j] * b[k - j]
+        out[k] = total
+    return out
+
+
+def _causal_numpy(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`_causal_loop` in numpy (the pure-Python path: the loop would be slow there)."""
+    return np.convolve(a, b)[:a.shape[0]]
+
+
+#: The first ``len(a)`` terms of the convolution of ``a`` and ``b``.
+causal_convolution = _causal_loop if COMPILED else _causal_numpy
 
 
 @on_warm_up
