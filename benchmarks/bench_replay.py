@@ -3,6 +3,7 @@
     python benchmarks/bench_replay.py [--minutes 10] [--folder-bags 4] [--keep DIR]
     python benchmarks/bench_replay.py --floor BAG
     python benchmarks/bench_replay.py --against REV [--bag BAG] [--rounds 3]
+    python benchmarks/bench_replay.py --stalls
 
 Generates a ``--minutes`` long 100 Hz bag of random normal driving (loaded truck) and times
 ``roll-predictor replay`` on it as a fresh process (start-up, imports and discovery included),
@@ -25,8 +26,9 @@ defaults from each tree in turn, interleaved, ``--rounds`` rounds; each replay's
 system of the child process) gives its real-time factor per core, and the median of the rounds
 the ratio. Then the per-call cost of the filter step (``RollEstimator.predict`` + ``update``),
 the horizon (``Predictor.predict``) and the axle learning (``AxleSplit.learn``), timed inside a
-``run_core`` drive of 60 s with a near-limit curve, in each tree (thread CPU time); and the
-kernels' warm-up (compile or cache load) at start-up from a cold and a warm numba cache.
+``run_core`` drive of 60 s with a near-limit curve, in each tree (thread CPU time); and
+(``--stalls`` alone) the start-up of this tree's pipeline, which compiles or loads the kernels
+ahead, and its first steps, from a cold and a warm numba cache (fresh processes).
 """
 
 from __future__ import annotations
@@ -172,15 +174,41 @@ def call_costs() -> dict[str, float]:
     return costs
 
 
-def warm_up_times(tree: Path) -> tuple[float, float]:
-    """Seconds of the kernels' warm-up in a fresh process from a cold and a warm numba cache."""
-    code = ("from roll_predictor.kernels import axles, compiler, horizon, kalman; "
-            "print(compiler.warm_up())")
+def first_steps() -> dict[str, float]:
+    """Seconds to make the pipeline (kernels warmed up) and of its first and typical steps."""
+    from roll_predictor.offline import events, feed
+    from roll_predictor.pipeline import RollPipeline
+
+    truck = PRESETS["paper_loaded"]
+    samples = list(events(simulate(random_normal_driving(5.0, seed=4), truck, seed=4)))
+    start, cpu = time.perf_counter(), time.process_time()
+    pipeline = RollPipeline(truck)
+    made, made_cpu = time.perf_counter() - start, time.process_time() - cpu
+    steps = []
+    for t, name, value in samples:
+        start = time.perf_counter()
+        if feed(pipeline, t, name, value) is not None:
+            steps.append(time.perf_counter() - start)
+    return {"made": made, "made_cpu": made_cpu, "first": max(steps[:3]),
+            "typical": statistics.median(steps)}
+
+
+def stalls(tree: Path) -> list[dict[str, float]]:
+    """:func:`first_steps` in fresh processes from a cold, then a warm numba cache."""
     with tempfile.TemporaryDirectory(prefix="numba_cache_") as cache:
         env = {**os.environ, "PYTHONPATH": str(tree), "NUMBA_CACHE_DIR": cache}
-        return tuple(float(subprocess.run([sys.executable, "-c", code], env=env, check=True,
-                                          capture_output=True, text=True).stdout)
-                     for _ in range(2))
+        return [json.loads(subprocess.run([sys.executable, __file__, "--first-steps"], env=env,
+                                          check=True, capture_output=True, text=True).stdout)
+                for _ in range(2)]
+
+
+def print_stalls(tree: Path) -> None:
+    """Print the start-up and first steps of the pipeline from a cold and a warm numba cache."""
+    for cache, times in zip(("cold", "warm"), stalls(tree)):
+        print(f"  {cache} numba cache: pipeline made (kernels compiled or loaded ahead) in "
+              f"{times['made']:.2f} s wall, {times['made_cpu']:.2f} s CPU; then first IMU "
+              f"steps at most {1e3 * times['first']:.1f} ms, median step "
+              f"{1e3 * times['typical']:.2f} ms")
 
 
 def against(revision: str, bag: Path | None, minutes: float, rounds: int) -> None:
@@ -222,9 +250,7 @@ def against(revision: str, bag: Path | None, minutes: float, rounds: int) -> Non
         for name in ("filter step", "filter predict", "filter update", "horizon",
                      "axle learning"):
             print(f"  {name:<42} {costs[revision][name]:10.1f} {costs['this tree'][name]:10.1f}")
-        cold, warm = warm_up_times(here)
-        print(f"kernels' warm-up at start-up (before the first message): {cold:.1f} s from a "
-              f"cold numba cache, {1e3 * warm:.0f} ms from a warm one")
+        print_stalls(here)
     finally:
         subprocess.run(["git", "-C", str(here), "worktree", "remove", "--force", str(base)],
                        check=False)
@@ -242,10 +268,16 @@ def main() -> int:
                         help="compare with git revision REV side by side (module docstring)")
     parser.add_argument("--bag", type=Path, help="--against: the bag (default: simulate one)")
     parser.add_argument("--rounds", type=int, default=3, help="--against: interleaved rounds")
+    parser.add_argument("--stalls", action="store_true",
+                        help="only the start-up and first steps, cold and warm numba cache")
     parser.add_argument("--calls", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--first-steps", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
-    if args.calls:
-        print(json.dumps(call_costs()))
+    if args.calls or args.first_steps:
+        print(json.dumps(call_costs() if args.calls else first_steps()))
+        return 0
+    if args.stalls:
+        print_stalls(Path(__file__).resolve().parent.parent)
         return 0
     if args.against:
         against(args.against, args.bag, args.minutes, args.rounds)
