@@ -139,7 +139,7 @@ def cpu_timed(args: list[str], tree: Path) -> float:
     """Run a CLI command with ``roll_predictor`` from ``tree``; return its CPU time [s]."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     subprocess.run(CLI + args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(tree)})
+                   cwd=tree, env={**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(tree)})
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
@@ -223,6 +223,7 @@ def against(revision: str, bag: Path | None, minutes: float, rounds: int) -> Non
             bag = root / "normal_driving"
             subprocess.run(CLI + ["simulate", "normal_driving", "--duration", str(60 * minutes),
                                   "-o", str(bag)], check=True, stdout=subprocess.DEVNULL)
+        bag = bag.resolve()
         duration = bag_info(bag).duration
         print(f"{duration:.0f} s bag {bag}; {os.cpu_count()} CPUs, load average "
               f"{os.getloadavg()[0]:.2f} at the start; this tree against {revision}")
