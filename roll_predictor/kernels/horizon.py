@@ -49,26 +49,10 @@ def anchored_loop(rows, tyres, x0, steer, inputs, residual, specific, floor, ltr
         if share > 1.0:
             share = 1.0
         rb = r * b
-        # front axle: a_x = -r beta V unloads it by pitch_f a_x
-        a_f = b + lfv * r - d - ef * ph
-        z = 1.0 + pitch_f * rb
-        x1, x2 = z * (1.0 + share), z * (1.0 - share)
-        q = (a_f if a_f >= 0.0 else -a_f) * qf
-        s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
-        q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
-        q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
-        pair = hf * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-        df = (kf * a_f - pair if a_f > 0.0 else kf * a_f + pair) + cf
-        # rear axle
-        a_r = b - lrv * r - er * ph
-        z = 1.0 - pitch_r * rb
-        x1, x2 = z * (1.0 + share), z * (1.0 - share)
-        q = (a_r if a_r >= 0.0 else -a_r) * qr
-        s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
-        q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
-        q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
-        pair = hr * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
-        dr = (kr * a_r - pair if a_r > 0.0 else kr * a_r + pair) + cr
+        # a_x = -r beta V unloads the front axle by pitch_f a_x, loads the rear one
+        df = axle_deficit(b + lfv * r - d - ef * ph, 1.0 + pitch_f * rb, share, k2, kf, hf, qf,
+                          cf)
+        dr = axle_deficit(b - lrv * r - er * ph, 1.0 - pitch_r * rb, share, k2, kr, hr, qr, cr)
         state = w0 * b + w1 * r + w2 * pd + w3 * ph + wf * df + wr * dr
         states[k] = state
         rolls[k] = ph
@@ -93,6 +77,22 @@ def anchored_loop(rows, tyres, x0, steer, inputs, residual, specific, floor, ltr
             rows[18] * b + rows[19] * r + rows[20] * pd + rows[21] * ph + rows[22] * df
             + rows[23] * dr + pair_input * g3 + u3 * w)
     return interpolated(states, n_steps), interpolated(rolls, n_steps)
+
+
+@kernel
+def axle_deficit(alpha, load, share, k2, stiffness, half_grip, q_slip, offset):
+    """Return an axle's force minus its linear tyres' [N] at slip ``alpha`` [rad] (its ``dF``).
+
+    ``load``: the axle's load over the static one; ``share``: |LTR| (<= 1); ``half_grip`` =
+    ``scale grip / 2``, ``q_slip`` = ``K / (3 grip)``, ``offset`` [N] (``anchored_loop``).
+    """
+    x1, x2 = load * (1.0 + share), load * (1.0 - share)
+    q = (alpha if alpha >= 0.0 else -alpha) * q_slip
+    s1, s2 = 1.0 - k2 * (x1 - 1.0), 1.0 - k2 * (x2 - 1.0)
+    q1 = 1.0 if s1 <= 0.0 else (0.0 if q * s1 >= 1.0 else 1.0 - q * s1)
+    q2 = 1.0 if s2 <= 0.0 else (0.0 if q * s2 >= 1.0 else 1.0 - q * s2)
+    pair = half_grip * (x1 * (1.0 - q1 * q1 * q1) + x2 * (1.0 - q2 * q2 * q2))
+    return (stiffness * alpha - pair if alpha > 0.0 else stiffness * alpha + pair) + offset
 
 
 @kernel
