@@ -78,6 +78,14 @@ def kernel(function: Callable) -> Callable:
     return _NJIT(cache=CACHED, nogil=True)(function)
 
 
+def native(values):
+    """``values`` (an array) as a kernel loops over it fastest: as is compiled, else a list.
+
+    (Pure Python indexes a list of floats about three times faster than an array.)
+    """
+    return values if COMPILED else values.tolist()
+
+
 def on_warm_up(example: Callable[[], None]) -> Callable[[], None]:
     """Register ``example``: calls of the kernels with arguments of the types used in service."""
     _warm_ups.append(example)

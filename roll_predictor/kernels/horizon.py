@@ -38,7 +38,7 @@ def anchored_loop(rows, tyres, x0, steer, inputs, residual, specific, floor, ltr
         specific[4], specific[5], specific[6]
     u0, u1, u2, u3 = residual[0], residual[1], residual[2], residual[3]
     b, r, pd, ph = x0[0], x0[1], x0[2], x0[3]
-    n_steps = inputs.shape[0]
+    n_steps = len(inputs)
     last = (n_steps + 1) // 2
     states = np.empty(last + 1)
     rolls = np.empty(last + 1)

@@ -495,9 +495,11 @@ class Predictor:
                           rear.offset])
         forced = _NO_RESIDUAL if residual is None else (
             model.forcing @ np.asarray(residual, dtype=float)[:4])
+        native = compiler.native
         states, rolls = horizon_kernels.anchored_loop(
-            model.rows, tyres, np.ascontiguousarray(x0, dtype=float), steer, inputs, forced,
-            model.specific_force, RESIDUAL_FORCE_FLOOR * RESIDUAL_FORCE_FLOOR, ltr, ltr_feed)
+            native(model.rows), native(tyres), native(np.ascontiguousarray(x0, dtype=float)),
+            native(steer), native(inputs), native(forced), native(model.specific_force),
+            RESIDUAL_FORCE_FLOOR * RESIDUAL_FORCE_FLOOR, ltr, ltr_feed)
         return states + ltr_feed * steer, rolls
 
     def _effective(self, steer: np.ndarray, model: HorizonModel) -> np.ndarray:
