@@ -22,11 +22,12 @@ with the shipped filter step (``bench_estimator.py``) and horizon (``bench_predi
 ``--against REV`` compares this tree with the git revision ``REV`` side by side on one bag
 (``--bag``, else a ``--minutes`` long ``roll-predictor simulate normal_driving`` bag of the loaded
 preset): a temporary ``git worktree`` of ``REV``, then ``replay --fast`` with the shipped
-defaults from each tree in turn, interleaved, ``--rounds`` rounds; each replay's CPU time (user +
-system of the child process) gives its real-time factor per core, and the median of the rounds
-the ratio. Then the per-call cost of the filter step (``RollEstimator.predict`` + ``update``),
-the horizon (``Predictor.predict``) and the axle learning (``AxleSplit.learn``), timed inside a
-``run_core`` drive of 60 s with a near-limit curve, in each tree (thread CPU time); and
+defaults from each tree in turn (numba caches filled first), interleaved, ``--rounds`` rounds;
+each replay's CPU time (user + system of the child process) gives its real-time factor per
+core, and the median of the rounds the ratio. Then the per-call cost of the filter step
+(``RollEstimator.predict`` + ``update``), the horizon (``Predictor.predict``) and the axle
+learning (``AxleSplit.learn``), timed inside a ``run_core`` drive of 60 s with a near-limit
+curve, in each tree (thread CPU time); and
 (``--stalls`` alone) the start-up of this tree's pipeline, which compiles or loads the kernels
 ahead, and its first steps, from a cold and a warm numba cache (fresh processes).
 """
@@ -55,6 +56,10 @@ from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.plant import random_normal_driving, simulate
 
 CLI = [sys.executable, "-m", "roll_predictor"]
+#: Compiles (or loads) a tree's kernels into its numba cache, where it has them.
+PRIME = ("import importlib.util, roll_predictor.pipeline as p\n"
+         "if importlib.util.find_spec('roll_predictor.kernels'):\n"
+         "    from roll_predictor.kernels import compiler; compiler.warm_up()")
 
 
 def make_bag(path: Path, seconds: float, seed: int) -> float:
@@ -228,6 +233,9 @@ def against(revision: str, bag: Path | None, minutes: float, rounds: int) -> Non
         print(f"{duration:.0f} s bag {bag}; {os.cpu_count()} CPUs, load average "
               f"{os.getloadavg()[0]:.2f} at the start; this tree against {revision}")
         trees = {"this tree": here, revision: base}
+        for tree in trees.values():  # a tree's compiled kernels cached before the rounds
+            subprocess.run([sys.executable, "-c", PRIME], check=True, cwd=tree,
+                           env={**os.environ, "PYTHONPATH": str(tree)})
         cpu: dict[str, list[float]] = {label: [] for label in trees}
         for i in range(rounds):
             for label, tree in trees.items():
