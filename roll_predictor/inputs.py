@@ -257,8 +257,7 @@ class Inputs:
     def __init__(self, config: InputConfig, standstill_speed: Callable[[], float],
                  on_steering_rejected: Callable[[], None]) -> None:
         self.config = config
-        #: Rotation from the IMU frame to the vehicle frame of the current ``config``.
-        self.rotation = rotation_matrix(*config.imu_rotation)
+        self._set_rotation(config)
         self._standstill_speed = standstill_speed
         self._on_steering_rejected = on_steering_rejected
         #: Latest accepted steering (road-wheel angle [rad]) and speed [m/s].
@@ -278,7 +277,18 @@ class Inputs:
                                                            self.config.speed_delay):
             self.delay_line = _delay_line(config)  # what the old one held is dropped
         self.config = config
+        self._set_rotation(config)
+
+    def _set_rotation(self, config: InputConfig) -> None:
+        """Take ``config``'s IMU rotation and the per-channel lookups of the IMU step."""
+        #: Rotation from the IMU frame to the vehicle frame of the current ``config``.
         self.rotation = rotation_matrix(*config.imu_rotation)
+        # An axis-aligned rotation (entries 0 and +-1: the products are exact, so any order of
+        # the sums gives numpy's result) is applied in plain floats, a few times faster.
+        aligned = bool(np.isin(self.rotation, (-1.0, 0.0, 1.0)).all())
+        self._rows = tuple(map(tuple, self.rotation.tolist())) if aligned else None
+        limits = config.plausibility
+        self._limits = (limits.max_yaw_rate, limits.max_roll_rate, limits.max_specific_force)
 
     def restart(self, now: float | None = None) -> None:
         """Start the IMU time line afresh (a filter reset): no step, average or delayed input.
@@ -487,11 +497,40 @@ class Inputs:
         A non-finite IMU component spoils only the channels the rotation mixes it into (a NaN
         in ``angular_velocity.y`` leaves yaw and roll rate of an upright IMU intact).
         """
-        vectors = (np.asarray(angular_velocity, dtype=float),
-                   np.asarray(linear_acceleration, dtype=float))
-        omega, acc = (self.rotation @ v for v in vectors)
-        z = {"yaw_rate": float(omega[2]), "roll_rate": float(omega[0]),
-             "lateral_accel": float(acc[1])}
+        yaw, roll, lateral = self._rotated(angular_velocity, linear_acceleration)
+        max_yaw, max_roll, max_lateral = self._limits
+        if abs(yaw) <= max_yaw and abs(roll) <= max_roll and abs(lateral) <= max_lateral:
+            return {"yaw_rate": yaw, "roll_rate": roll, "lateral_accel": lateral}
+        return self._checked(t, {"yaw_rate": yaw, "roll_rate": roll, "lateral_accel": lateral},
+                             (np.asarray(angular_velocity, dtype=float),
+                              np.asarray(linear_acceleration, dtype=float)))
+
+    def _rotated(self, angular_velocity: np.ndarray, linear_acceleration: np.ndarray
+                 ) -> tuple[float, float, float]:
+        """Yaw rate, roll rate [rad/s] and lateral specific force [m/s²] in the vehicle frame."""
+        rows = self._rows
+        if rows is None:
+            omega = self.rotation @ np.asarray(angular_velocity, dtype=float)
+            acc = self.rotation @ np.asarray(linear_acceleration, dtype=float)
+            return float(omega[2]), float(omega[0]), float(acc[1])
+        (r0, r1, r2), (a0, a1, a2), (y0, y1, y2) = rows
+        wx, wy, wz = angular_velocity
+        ax, ay, az = linear_acceleration
+        return (float(y0 * wx + y1 * wy + y2 * wz), float(r0 * wx + r1 * wy + r2 * wz),
+                float(a0 * ax + a1 * ay + a2 * az))
+
+    def forward_specific_force(self, linear_acceleration: np.ndarray) -> float:
+        """Longitudinal specific force [m/s²] in the vehicle frame of an IMU-frame vector."""
+        rows = self._rows
+        if rows is None:
+            return float(self.rotation[0] @ np.asarray(linear_acceleration, dtype=float))
+        ax, ay, az = linear_acceleration
+        f0, f1, f2 = rows[0]
+        return float(f0 * ax + f1 * ay + f2 * az)
+
+    def _checked(self, t: float, z: dict[str, float], vectors: tuple[np.ndarray, np.ndarray]
+                 ) -> dict[str, float]:
+        """``z`` without its non-finite or implausible channels (each drop counted)."""
         health = self.health["imu"]
         for name, value in list(z.items()):
             if not math.isfinite(value):

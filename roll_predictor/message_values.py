@@ -63,10 +63,14 @@ def is_zero_stamp(stamp: Any) -> bool:
 
 
 # --------------------------------------------------------------------------- inputs
-def imu_vectors(msg: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Angular velocity [rad/s] and linear acceleration [m/s²] of a ``sensor_msgs/Imu``."""
+def imu_vectors(msg: Any) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Angular velocity [rad/s] and linear acceleration [m/s²] of a ``sensor_msgs/Imu``.
+
+    Plain float triples (what :meth:`roll_predictor.pipeline.RollPipeline.estimate` takes
+    fastest; any 3-vector will do there).
+    """
     w, a = msg.angular_velocity, msg.linear_acceleration
-    return np.array([w.x, w.y, w.z], dtype=float), np.array([a.x, a.y, a.z], dtype=float)
+    return (float(w.x), float(w.y), float(w.z)), (float(a.x), float(a.y), float(a.z))
 
 
 def covariance_known(cov: Sequence[float]) -> bool:

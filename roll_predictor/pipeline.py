@@ -72,7 +72,7 @@ def check_min_speeds(estimator: EstimatorConfig, prediction: PredictionConfig) -
             f"wherever the estimate is active)")
 
 
-@dataclass(frozen=True)
+@dataclass
 class StepResult(Estimate):
     """Everything one filter step produces: its :class:`Estimate` completed by ``finish``.
 
@@ -378,7 +378,7 @@ class RollPipeline:
 
         Without a finite longitudinal specific force or speed the pitch is held.
         """
-        acc_x = float(self.inputs.rotation[0] @ np.asarray(linear_acceleration, dtype=float))
+        acc_x = self.inputs.forward_specific_force(linear_acceleration)
         speed, yaw_rate = self.inputs.speed.value, z.get("yaw_rate", math.nan)
         if not math.isfinite(yaw_rate):
             return

@@ -45,7 +45,7 @@ def test_imu_vectors_and_covariance_rules():
     msg.angular_velocity.x, msg.angular_velocity.z = 0.1, 0.3
     msg.linear_acceleration.y = 2.0
     omega, acc = cv.imu_vectors(msg)
-    assert omega.tolist() == [0.1, 0.0, 0.3] and acc.tolist() == [0.0, 2.0, 0.0]
+    assert omega == (0.1, 0.0, 0.3) and acc == (0.0, 2.0, 0.0)
     eye = np.eye(3)
     assert cv.imu_std(msg, eye) == {}  # all zeros: unknown
     msg.angular_velocity_covariance = [-1.0] + [0.0] * 8

@@ -15,9 +15,12 @@ import numpy as np
 Step = tuple[float, float, float, dict, Mapping[str, float] | None]
 
 
-@dataclass(frozen=True)
+@dataclass
 class Estimate:
     """The filter part of one step (SI units, radians, seconds): :meth:`RollPipeline.estimate`.
+
+    A record, not to be changed once made (not frozen: a frozen dataclass costs several times
+    more to make, and one is made per filter step).
 
     ``state`` is ``[beta, r, phi_dot, phi]``; estimates are NaN while ``active`` is False.
     ``accel_bias`` [m/s²] is the filter's lateral accelerometer bias state and ``model_blend``

@@ -101,8 +101,8 @@ def exceeds(risk: Risk | None, time_threshold: float, probability_threshold: flo
     ttr = risk.time_to_rollover
     if ttr is not None and ttr <= time_threshold:
         return True
-    if probability_threshold >= 1.0:
-        return False
+    if probability_threshold >= 1.0 or not risk.exceedance_probability >= probability_threshold:
+        return False  # no step of the horizon reaches it, nor one soon (a subset of them)
     probability = (risk.probability_within(time_threshold) if soon
                    else risk.exceedance_probability)
     return probability >= probability_threshold
@@ -121,6 +121,12 @@ class WarningLogic:
         self.level = NONE
         self._last_t = math.nan
         self._last_kept: dict[int, float] = {}
+        # per level (caution, critical): (its level, raise thresholds, keep thresholds, soon)
+        self._levels = tuple(
+            (level, config.thresholds(level),
+             (config.thresholds(level)[0] + config.time_hysteresis,
+              config.thresholds(level)[1] - config.probability_hysteresis), level == CRITICAL)
+            for level in (CAUTION, CRITICAL))
 
     def reset(self) -> None:
         """Back to level 0 with no history."""
@@ -130,14 +136,13 @@ class WarningLogic:
 
     def raise_condition(self, level: int, risk: Risk | None) -> bool:
         """Whether ``risk`` alone justifies entering ``level``."""
-        return exceeds(risk, *self.config.thresholds(level), soon=level == CRITICAL)
+        _, raising, _, soon = self._levels[level - CAUTION]
+        return exceeds(risk, *raising, soon=soon)
 
     def keep_condition(self, level: int, risk: Risk | None) -> bool:
         """Whether ``risk`` justifies staying at ``level`` (hysteresis-relaxed thresholds)."""
-        time_threshold, probability_threshold = self.config.thresholds(level)
-        return exceeds(risk, time_threshold + self.config.time_hysteresis,
-                       probability_threshold - self.config.probability_hysteresis,
-                       soon=level == CRITICAL)
+        _, _, keeping, soon = self._levels[level - CAUTION]
+        return exceeds(risk, *keeping, soon=soon)
 
     def update(self, t: float, prediction: Risk | None) -> int:
         """Return the level at message time ``t`` [s] for ``prediction`` (None: no risk).
@@ -151,13 +156,17 @@ class WarningLogic:
             self.reset()
         now = t if not math.isfinite(self._last_t) else max(t, self._last_t)
         self._last_t = now
-        for level in (CAUTION, CRITICAL):
-            held = level <= self.level and self.keep_condition(level, prediction)
-            if held or self.raise_condition(level, prediction):
-                self._last_kept[level] = now
-        self.level = max((level for level, since in self._last_kept.items()
-                          if now - since < self.config.hold_time
-                          or since == now), default=NONE)
+        if prediction is not None:
+            for level, raising, keeping, soon in self._levels:
+                held = level <= self.level and exceeds(prediction, *keeping, soon=soon)
+                if held or exceeds(prediction, *raising, soon=soon):
+                    self._last_kept[level] = now
+        if self._last_kept:
+            hold = self.config.hold_time
+            self.level = max((level for level, since in self._last_kept.items()
+                              if now - since < hold or since == now), default=NONE)
+        else:
+            self.level = NONE
         return self.level
 
 
