@@ -128,34 +128,42 @@ def roll_quaternion(phi: float) -> tuple[float, float, float, float]:
     return math.sin(0.5 * phi), 0.0, 0.0, math.cos(0.5 * phi)
 
 
+_UNKNOWN = np.diag(np.full(6, UNKNOWN_VARIANCE))
+_UNKNOWN.flags.writeable = False
+#: The estimated twist components and the state each maps from, and their 3x3 block of the
+#: flattened 6x6 covariance (row-major).
+_TWIST_MAP = ((_VY, _BETA), (_WX, _PHI_DOT), (_WZ, _R))
+_TWIST_BLOCK = [6 * a + b for a, _ in _TWIST_MAP for b, _ in _TWIST_MAP]
+
+
 def unknown_covariance() -> np.ndarray:
-    return np.diag(np.full(6, UNKNOWN_VARIANCE))
+    """6x6 covariance with :data:`UNKNOWN_VARIANCE` on the diagonal (a new array)."""
+    return _UNKNOWN.copy()
 
 
 def twist_covariance(state: np.ndarray, cov: np.ndarray, speed: float) -> np.ndarray:
     """6x6 twist covariance: ``v_y = V tan(beta)``, ``w_x = phi_dot``, ``w_z = r``.
 
     ``beta`` is mapped through ``d(V tan beta)/d beta = V / cos² beta``; ``v_x`` (the measured
-    speed), ``v_z`` and ``w_y`` are not estimated and get :data:`UNKNOWN_VARIANCE`.
+    speed), ``v_z`` and ``w_y`` are not estimated and get :data:`UNKNOWN_VARIANCE`. The
+    Jacobian has one entry per estimated row, so ``J C Jᵀ`` is ``(j_a C_ab) j_b`` on those rows.
     """
-    jac = np.zeros((6, 4))
-    jac[_VY, _BETA] = speed / math.cos(state[_BETA]) ** 2
-    jac[_WX, _PHI_DOT] = 1.0
-    jac[_WZ, _R] = 1.0
-    out = jac @ cov @ jac.T
-    for i in (_VX, _VZ, _WY):
-        out[i, i] = UNKNOWN_VARIANCE
+    c = np.asarray(cov, dtype=float).tolist()
+    gains = (speed / math.cos(state[_BETA]) ** 2, 1.0, 1.0)
+    out = _UNKNOWN.copy()
+    out.put(_TWIST_BLOCK, [ga * c[sa][sb] * gb for (_, sa), ga in zip(_TWIST_MAP, gains)
+                           for (_, sb), gb in zip(_TWIST_MAP, gains)])
     return out
 
 
 def pose_covariance(roll_variance: float) -> np.ndarray:
     """6x6 pose covariance: the (gravity-referenced) roll variance [rad²], the rest unknown."""
-    out = unknown_covariance()
+    out = _UNKNOWN.copy()
     out[3, 3] = roll_variance
     return out
 
 
-@dataclass(frozen=True)
+@dataclass
 class StateFields:
     """The values ``~/state`` carries for an estimate (what goes on the wire).
 
@@ -174,7 +182,7 @@ class StateFields:
     @classmethod
     def of(cls, result: Estimate) -> StateFields:
         """Return the fields of an (active) step's estimate."""
-        beta, r, phi_dot, _ = (float(v) for v in result.state)
+        beta, r, phi_dot, _ = result.state.tolist()
         speed = float(result.speed)
         return cls(speed, speed * math.tan(beta), phi_dot, r,
                    roll_quaternion(result.roll_gravity))

@@ -123,7 +123,7 @@ def _sample_bits(sample):
     if not isinstance(value, tuple):
         return type(value), _bits([t, value])
     omega, acc, std = value
-    return (_bits([t]), omega.dtype, omega.tobytes(), acc.dtype, acc.tobytes(),
+    return (_bits([t]), [type(v) for v in (*omega, *acc)], _bits(omega), _bits(acc),
             [(k, type(v), _bits([v])) for k, v in std.items()])
 
 

@@ -108,6 +108,22 @@ class DivergenceGuard:
 
         ``x`` and ``p`` are the filter's full state and covariance after the update ``report``.
         """
+        var = p.diagonal()
+        if not ((np.abs(x) <= self.bounds).all() and np.isfinite(p).all()
+                and (var >= 0.0).all() and (var <= self.variance_bounds).all()):
+            return self._bounds_fault(x, p)  # the usual step: four reductions, no more
+        if report.readmitted:
+            names = tuple(name for name, _ in report.readmitted)
+            detail = ", ".join(f"{name} (NIS {nis:.3g})" for name, nis in report.readmitted)
+            return Divergence("NIS", f"{detail} rejected by the gate too often in a row",
+                              suspect=tuple(BIAS_OF[name] for name in names), channels=names)
+        if report.dof and not report.nis <= NIS_LIMIT * report.dof:
+            return Divergence("NIS", f"NIS {report.nis:.3g} over {report.dof} channel(s) "
+                              f"(limit {NIS_LIMIT:g} per channel)")
+        return None
+
+    def _bounds_fault(self, x: np.ndarray, p: np.ndarray) -> Divergence | None:
+        """The state or covariance out of its bounds (NaN is), the first one named."""
         bad = ~(np.abs(x) <= self.bounds)  # NaN fails the comparison too
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
@@ -119,14 +135,6 @@ class DivergenceGuard:
             i = int(np.flatnonzero(bad)[0])
             return Divergence("covariance", f"{_NAMES[i]} variance {var[i]:.3g} (std bound "
                               f"{self.bounds[i]:.3g})", forget=_slow(bad))
-        if report.readmitted:
-            names = tuple(name for name, _ in report.readmitted)
-            detail = ", ".join(f"{name} (NIS {nis:.3g})" for name, nis in report.readmitted)
-            return Divergence("NIS", f"{detail} rejected by the gate too often in a row",
-                              suspect=tuple(BIAS_OF[name] for name in names), channels=names)
-        if report.dof and not report.nis <= NIS_LIMIT * report.dof:
-            return Divergence("NIS", f"NIS {report.nis:.3g} over {report.dof} channel(s) "
-                              f"(limit {NIS_LIMIT:g} per channel)")
         return None
 
 

@@ -57,16 +57,17 @@ def seconds_stamp(t: float) -> Time:
 
 
 def state_message(result: Estimate, stamp: Any, frame_id: str,
-                  odom_frame: str = ODOM_FRAME) -> Odometry:
+                  odom_frame: str = ODOM_FRAME, msg: Odometry | None = None) -> Odometry:
     """``nav_msgs/Odometry`` of an (active) estimate (:class:`StateFields`).
 
     ``pose.pose.orientation`` is the roll relative to the gravity-aligned frame alone (body
     roll plus road bank; pitch and yaw unknown, position zero and unknown); the twist, in
     ``child_frame_id = frame_id``, is ``linear.x = V``, ``linear.y = V tan(beta)``,
-    ``angular.x = phi_dot``, ``angular.z = r``.
+    ``angular.x = phi_dot``, ``angular.z = r``. ``msg``: an Odometry this function filled
+    before, to fill again (the node's, made once: a message costs more to make than to fill).
     """
     fields = StateFields.of(result)
-    msg = Odometry()
+    msg = Odometry() if msg is None else msg
     msg.header.stamp = stamp
     msg.header.frame_id = odom_frame
     msg.child_frame_id = frame_id
@@ -83,13 +84,15 @@ def state_message(result: Estimate, stamp: Any, frame_id: str,
     return msg
 
 
-def lateral_acceleration_message(result: Estimate, stamp: Any, frame_id: str
+def lateral_acceleration_message(result: Estimate, stamp: Any, frame_id: str,
+                                 msg: AccelWithCovarianceStamped | None = None
                                  ) -> AccelWithCovarianceStamped:
     """``AccelWithCovarianceStamped`` with ``accel.linear.y = a_y`` and its variance.
 
-    Every other component is zero with :data:`UNKNOWN_VARIANCE`.
+    Every other component is zero with :data:`UNKNOWN_VARIANCE`. ``msg``: one this function
+    filled before, to fill again.
     """
-    msg = AccelWithCovarianceStamped()
+    msg = AccelWithCovarianceStamped() if msg is None else msg
     msg.header.stamp = stamp
     msg.header.frame_id = frame_id
     msg.accel.accel.linear.y = float(result.ay)
@@ -99,30 +102,40 @@ def lateral_acceleration_message(result: Estimate, stamp: Any, frame_id: str
     return msg
 
 
-def prediction_message(result: StepResult) -> Float64MultiArray:
-    """``std_msgs/Float64MultiArray`` of :func:`prediction_values`, labelled."""
-    return _labelled_message(PREDICTION_LABEL, prediction_values(result))
+def prediction_message(result: StepResult, msg: Float64MultiArray | None = None
+                       ) -> Float64MultiArray:
+    """``std_msgs/Float64MultiArray`` of :func:`prediction_values`, labelled.
+
+    ``msg``: one this function filled before, to fill again (likewise for the other labelled
+    messages).
+    """
+    return _labelled_message(PREDICTION_LABEL, prediction_values(result), msg)
 
 
-def _labelled_message(label: str, values: list[float]) -> Float64MultiArray:
+def _labelled_message(label: str, values: list[float], msg: Float64MultiArray | None = None
+                      ) -> Float64MultiArray:
     """One-dimensional ``Float64MultiArray`` whose layout label names the fields."""
-    n = len(values)
-    msg = Float64MultiArray()
-    msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
+    if msg is None:
+        n = len(values)
+        msg = Float64MultiArray()
+        msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
     msg.data = values
     return msg
 
 
-def roll_message(result: Estimate) -> Float64MultiArray:
+def roll_message(result: Estimate, msg: Float64MultiArray | None = None) -> Float64MultiArray:
     """``std_msgs/Float64MultiArray`` of :func:`roll_values` (body roll, bank), labelled."""
-    return _labelled_message(ROLL_LABEL, roll_values(result))
+    return _labelled_message(ROLL_LABEL, roll_values(result), msg)
 
 
-def roll_moment_arm_message(result: StepResult) -> Float64MultiArray:
+def roll_moment_arm_message(result: StepResult, msg: Float64MultiArray | None = None
+                            ) -> Float64MultiArray:
     """``std_msgs/Float64MultiArray`` of :func:`roll_moment_arm_values`, labelled."""
-    return _labelled_message(ROLL_MOMENT_ARM_LABEL, roll_moment_arm_values(result))
+    return _labelled_message(ROLL_MOMENT_ARM_LABEL, roll_moment_arm_values(result), msg)
 
 
-def warning_message(level: int) -> UInt8:
+def warning_message(level: int, msg: UInt8 | None = None) -> UInt8:
     """``std_msgs/UInt8`` warning level (0 none, 1 caution, 2 critical, 3 unavailable)."""
-    return UInt8(data=int(level))
+    msg = UInt8() if msg is None else msg
+    msg.data = int(level)
+    return msg

@@ -96,6 +96,10 @@ class RollPredictorNode(Node):
         self.stats = FilterStats()
         self._last_log: dict[str, float] = {}
         self._logged = (0, 0)  # filter resets and IMU drops already logged
+        # The output messages by publisher, made by the first step and filled again for each next
+        # one: publish() serialises a message before it returns, and making one (Odometry:
+        # tens of microseconds) costs more than filling it.
+        self._out: dict[Any, Any] = {}
         self._step_rate = 0.0  # filter steps per second last logged (0: every IMU sample)
         self._params = ParameterHandler(self, self._on_parameters)
         values = self._params.values
@@ -278,10 +282,11 @@ class RollPredictorNode(Node):
     def publish_estimate(self, result: Estimate, stamp: Any) -> None:
         """Publish the estimate of a step (state, a_y, roll and bank), when active."""
         if result.active:
-            self.state_pub.publish(conversions.state_message(result, stamp, self.frame_id))
-            self.accel_pub.publish(
-                conversions.lateral_acceleration_message(result, stamp, self.frame_id))
-            self.roll_pub.publish(conversions.roll_message(result))
+            self._publish(self.state_pub, conversions.state_message, result, stamp,
+                          self.frame_id)
+            self._publish(self.accel_pub, conversions.lateral_acceleration_message, result,
+                          stamp, self.frame_id)
+            self._publish(self.roll_pub, conversions.roll_message, result)
 
     def publish_step(self, result: StepResult, stamp: Any) -> None:
         """Publish the rest of a finished step: prediction and warning level (always).
@@ -289,10 +294,15 @@ class RollPredictorNode(Node):
         With load estimation enabled also ``~/roll_moment_arm`` (every step).
         """
         self.stats.add(result)
-        self.prediction_pub.publish(conversions.prediction_message(result))
-        self.warning_pub.publish(conversions.warning_message(result.published_level))
+        self._publish(self.prediction_pub, conversions.prediction_message, result)
+        self._publish(self.warning_pub, conversions.warning_message, result.published_level)
         if self.roll_moment_arm_pub is not None:
-            self.roll_moment_arm_pub.publish(conversions.roll_moment_arm_message(result))
+            self._publish(self.roll_moment_arm_pub, conversions.roll_moment_arm_message, result)
+
+    def _publish(self, publisher: Any, fill: Callable[..., Any], *args: Any) -> None:
+        """Publish ``fill(*args, msg=...)``: the topic's message of the previous step refilled."""
+        msg = self._out[publisher] = fill(*args, msg=self._out.get(publisher))
+        publisher.publish(msg)
 
     def publish_diagnostics(self) -> None:
         """Publish one ``/diagnostics`` report (timer callback, ROS time)."""
