@@ -123,7 +123,7 @@ class DivergenceGuard:
         return None
 
     def _bounds_fault(self, x: np.ndarray, p: np.ndarray) -> Divergence | None:
-        """The state or covariance out of its bounds (NaN is), the first one named."""
+        """Return the fault of the state or covariance out of its bounds (NaN is): the first."""
         bad = ~(np.abs(x) <= self.bounds)  # NaN fails the comparison too
         if bad.any():
             i = int(np.flatnonzero(bad)[0])
