@@ -11,7 +11,13 @@ cut in half (corrupt) and one without the steering topic. Then:
    cluster start-up and report included): the 2-worker speed-up and its efficiency
    T1 / (2 T2);
 3. prints what 64 such workers would take for 1000 truck-hours at the measured per-worker
-   rate (arithmetic, assuming the measured efficiency holds).
+   rate (arithmetic, assuming the measured efficiency holds), and with a core per worker at
+   the measured CPU cost.
+
+The figures of steps 2 and 3 are printed as one block headed by the date, the commit, the
+machine and its load; ``--write-docs docs/survey.md`` also puts that block into the file
+between its ``<!-- bench_survey figures -->`` and ``<!-- end bench_survey figures -->`` lines
+(what the docs quote is what the benchmark printed).
 
 Run with ``nice -n 10 .venv/bin/python benchmarks/bench_survey.py`` (the machine is shared);
 the load average before and after each measurement is printed with it.
@@ -20,9 +26,12 @@ the load average before and after each measurement is printed with it.
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import os
+import re
 import shutil
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -85,6 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scaling-bags", type=int, default=6)
     parser.add_argument("--skip-fleet", action="store_true",
                         help="only the 1- and 2-worker scaling runs")
+    parser.add_argument("--write-docs", type=Path, metavar="FILE.md",
+                        help="put the figure block into FILE.md (docs/survey.md) too")
     args = parser.parse_args(argv)
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     print(f"machine: {os.cpu_count()} cores, load average {load()}; nice "
@@ -112,22 +123,63 @@ def main(argv: list[str] | None = None) -> int:
 
     subset = sorted(p for p in (fleet).glob("truck*/day*"))[:args.scaling_bags]
     print(f"scaling over {len(subset)} bags:")
+    before = load()
     t1, summary1, results1 = timed_survey(subset, args.root / "scale1", 1)
-    t2, summary2, _ = timed_survey(subset, args.root / "scale2", 2)
+    t2, summary2, results2 = timed_survey(subset, args.root / "scale2", 2)
     hours = summary1["totals"]["driving_time"] / 3600.0
     assert summary2["totals"]["driving_time"] == summary1["totals"]["driving_time"]
+    figures = scaling_figures(hours, len(subset), t1, t2, cpu_time(results1), cpu_time(results2),
+                              f"{before} -> {load()}")
+    print("\n".join(figures))
+    if args.write_docs:
+        write_docs(args.write_docs, figures)
+        print(f"wrote the figures into {args.write_docs}")
+    return 0
+
+
+def cpu_time(results: list) -> float:
+    """Worker CPU time [s] of a survey's bag tasks."""
+    return sum(r["cpu_time"] for r in results if "cpu_time" in r)
+
+
+def scaling_figures(hours: float, bags: int, t1: float, t2: float, cpu1: float, cpu2: float,
+                    loads: str) -> list[str]:
+    """Return the block of scaling and cluster figures (what docs/survey.md quotes)."""
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
+                            text=True, cwd=Path(__file__).resolve().parents[1]).stdout.strip()
+    stamp = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
     efficiency = t1 / (2.0 * t2)
     per_worker = hours / (t1 / 3600.0)  # truck-hours per wall-hour of one worker
-    print(f"  speed-up {t1 / t2:.2f}, efficiency T1/(2 T2) = {efficiency:.2f} "
-          f"({'met' if efficiency >= 0.8 else 'NOT met'}: >= 0.8)")
-    print(f"  per-worker rate {per_worker:.1f} truck-hours per wall-hour (1-worker run)")
-    need = 1000.0 / (64 * per_worker * efficiency)
-    print(f"  64 workers, 1000 truck-hours: 1000 / (64 x {per_worker:.1f} x {efficiency:.2f}) "
-          f"= {need:.2f} h = {need * 60:.0f} min (at this machine's measured wall-clock rate)")
-    per_core = hours / (sum(r["cpu_time"] for r in results1) / 3600.0)
-    print(f"  per busy core {per_core:.1f} truck-hours per CPU-hour; 64 workers with a core "
-          f"each: 1000 / (64 x {per_core:.1f}) = {1000.0 / (64 * per_core):.2f} h")
-    return 0
+    per_core = hours / (cpu1 / 3600.0)  # truck-hours per CPU-hour
+    need, need_core = 1000.0 / (64 * per_worker * efficiency), 1000.0 / (64 * per_core)
+    return [
+        f"bench_survey.py, {stamp}, commit {commit or '?'}, {os.cpu_count()} cores, load "
+        f"average {loads}, nice {os.nice(0)}",
+        f"  {bags} bags, {hours:.2f} truck-hours; 1 worker {t1:.1f} s wall, {cpu1:.0f} s CPU; "
+        f"2 workers {t2:.1f} s wall, {cpu2:.0f} s CPU",
+        f"  speed-up {t1 / t2:.2f}, efficiency T1/(2 T2) = {efficiency:.2f} "
+        f"({'met' if efficiency >= 0.8 else 'NOT met'}: >= 0.8)",
+        f"  per worker: {per_worker:.1f} truck-hours per wall-hour (1-worker run, cluster "
+        f"start-up and report included)",
+        f"  per busy core: {per_core:.1f} truck-hours per CPU-hour = {per_core:.1f} x real time",
+        f"  64 workers, 1000 truck-hours: 1000 / (64 x {per_worker:.1f} x {efficiency:.2f}) = "
+        f"{need:.2f} h at this machine's wall-clock rate and efficiency",
+        f"  64 workers with a core each: 1000 / (64 x {per_core:.1f}) = {need_core:.2f} h",
+    ]
+
+
+BEGIN, END = "<!-- bench_survey figures -->", "<!-- end bench_survey figures -->"
+
+
+def write_docs(path: Path, figures: list[str]) -> None:
+    """Replace the figure block of ``path`` (between :data:`BEGIN` and :data:`END`)."""
+    text = path.read_text(encoding="utf-8")
+    block = f"{BEGIN}\n```text\n" + "\n".join(figures) + f"\n```\n{END}"
+    new, count = re.subn(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: block, text,
+                         flags=re.S)
+    if count != 1:
+        raise SystemExit(f"{path}: no single {BEGIN} ... {END} block to replace")
+    path.write_text(new, encoding="utf-8")
 
 
 if __name__ == "__main__":
