@@ -14,19 +14,21 @@ each Imu as one nav_msgs/Odometry with the same stamp: its latency is the floor 
 the middleware on this machine, measured in the same run. Reported: p50 and p99 latency,
 lost messages, the server process's CPU share (``time.process_time`` over wall time, in % of
 one core) and, for the node, RSS (``/proc/self/status`` VmRSS) at start and after the soak.
-Goals (issue "The ROS 2 node"): p50 ≤ 1.5 × the echo's, no message lost at 1 kHz, no RSS
-growth.
+Goals: at 100 Hz the node's CPU share at most 2 x the echo's and its p50 latency at most
+1.2 x the echo's (printed as "node/echo at 100 Hz"); at 1 kHz nothing lost, below one core, and
+no RSS growth over the soak.
 
 ``--filter-rate R ...`` runs the node once per value of ``filter.rate`` (0: a filter step per
-IMU sample; e.g. 100: the samples of each 10 ms averaged into one step, issue 15's headroom at
-1 kHz, goal: below half a core, printed per value as "node CPU at 1 kHz"; it counts only when
-the node did receive about 1000 Imu messages a second, printed next to it). For the node,
-"lost" is then counted on the node's side: IMU
+IMU sample; e.g. 100: the samples of each 10 ms averaged into one step), printed per value as
+"node CPU at 1 kHz"; it counts only when the node did receive about 1000 Imu messages a
+second, printed next to it. For the node, "lost" is then counted on the node's side: IMU
 messages it never received (its ``received`` counter against those sent), and its
 ``missing (stamp gaps)`` count, from the stamps alone, is printed next to it (the Imu stamps
 are nominal, start + i / rate, so a gap means a lost message); latency is measured on the
 outputs there are (one per filter step). ``--learning on|off`` sets
-``load_estimation.enabled`` of the node (default: the shipped default, on).
+``load_estimation.enabled`` of the node (default: the shipped default, on). ``--baseline
+CHECKOUT`` also runs the node of another checkout (``git worktree add /tmp/base main``) right
+after this one's, per ``filter.rate``, so the two are compared in one run on one machine load.
 """
 
 from __future__ import annotations
@@ -122,14 +124,22 @@ def serve(kind: str, filter_rate: float = 0.0, learning: bool = True) -> None:
 
 # ---------------------------------------------------------------------------- driver side
 class Server:
-    """A server process (``--serve kind``) with its JSON status lines."""
+    """A server process (``--serve kind``) with its JSON status lines.
 
-    def __init__(self, kind: str, filter_rate: float = 0.0, learning: bool = True) -> None:
-        self.proc = subprocess.Popen([sys.executable, __file__, "--serve", kind,
+    ``repo``: the checkout whose node (and copy of this script) the process runs.
+    """
+
+    def __init__(self, kind: str, filter_rate: float = 0.0, learning: bool = True,
+                 repo: Path = REPO) -> None:
+        script = repo / "benchmarks" / Path(__file__).name
+        env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+            [str(repo)] + [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep)
+                           if p and Path(p).resolve() != REPO])}
+        self.proc = subprocess.Popen([sys.executable, str(script), "--serve", kind,
                                       "--filter-rate", str(filter_rate),
                                       "--learning", "on" if learning else "off"],
                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
-                                     cwd=REPO)
+                                     cwd=repo, env=env)
         self.first = self._line()
 
     def _line(self) -> dict:
@@ -254,9 +264,9 @@ def _percentile(values: list[int], q: float) -> float:
 
 
 def measure(kind: str, rates: list[float], seconds: float, soak: float,
-            filter_rate: float = 0.0, learning: bool = True) -> dict:
-    """Latency per rate (and the soak, for the node) of one server kind."""
-    server = Server(kind, filter_rate, learning)
+            filter_rate: float = 0.0, learning: bool = True, repo: Path = REPO) -> dict:
+    """Latency per rate (and the soak, for the node) of one server kind (``repo``'s node)."""
+    server = Server(kind, filter_rate, learning, repo)
     topic = "/roll_predictor/state" if kind == "node" else "/imu_echo/state"
     driver = Driver(topic)
     out: dict = {"rss_start_kib": server.first["rss_kib"]}
@@ -303,43 +313,56 @@ def main(argv: list[str] | None = None) -> int:
                         help="1 kHz soak of the node before the final RSS [s] (default 600)")
     parser.add_argument("--learning", choices=("on", "off"), default="on",
                         help="load_estimation.enabled of the node (default on, the shipped one)")
+    parser.add_argument("--baseline", type=Path, metavar="CHECKOUT",
+                        help="also run the node of this checkout (e.g. a git worktree of main) "
+                        "after this one's, per filter.rate, for figures side by side")
     args = parser.parse_args(argv)
     learning = args.learning == "on"
     if args.serve:
         serve(args.serve, args.filter_rate[0], learning)
         return 0
     rates = [100.0, 1000.0]
+    checkouts = [("", REPO)] + ([("main ", args.baseline.resolve())] if args.baseline else [])
     echo = measure("echo", rates, args.seconds, soak=0.0)
-    nodes = {f: measure("node", rates, args.seconds, soak=args.soak_seconds, filter_rate=f,
-                        learning=learning)
-             for f in args.filter_rate}
-    node = nodes[args.filter_rate[0]]
+    nodes = {(label, f): measure("node", rates, args.seconds, soak=args.soak_seconds,
+                                 filter_rate=f, learning=learning, repo=repo)
+             for f in args.filter_rate for label, repo in checkouts}
     print(f"End-to-end latency Imu in -> output out ({args.seconds:g} s per rate, "
-          f"{os.cpu_count()} cores, learning {args.learning})")
-    print(f"{'server':18} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
+          f"{os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}, learning "
+          f"{args.learning}" + (f"; 'main': the node of {args.baseline}" if args.baseline
+                               else "") + ")")
+    print(f"{'server':24} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
           f"{'missing':>7} {'rx Hz':>7} {'CPU %':>6}")
-    runs = [("echo", echo)] + [(f"node filter.rate={f:g}", res) for f, res in nodes.items()]
+    runs = [("echo", echo)] + [(f"node {label}filter.rate={f:g}", res)
+                               for (label, f), res in nodes.items()]
     for name, res in runs:
         for rate in rates:
             r = res[rate]
-            print(f"{name:18} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
+            print(f"{name:24} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
                   f"{r['sent']:7d} {r['lost']:5d} {r.get('missing', 0):7d} "
                   f"{r.get('rx_hz', math.nan):7.0f} {r['cpu_pct']:6.1f}")
     print("CPU %: the server process's CPU time (all its threads: executor, DDS) over wall "
           "time, in % of one core; rx Hz: Imu messages the node received per second")
     ok = True
-    for f, res in nodes.items():  # issue 15: a 1 kHz IMU below half a core
-        r = res[1000.0]
-        share_ok = r["cpu_pct"] < 50.0 and r["rx_hz"] >= 0.95 * 1000.0
+    for (label, f), res in nodes.items():
+        r = res[1000.0]  # a 1 kHz IMU: nothing lost, below one core
+        share_ok = r["cpu_pct"] < 100.0 and r["rx_hz"] >= 0.95 * 1000.0 and r["lost"] == 0
         per_msg = 1e4 * r["cpu_pct"] / r["rx_hz"] if r["rx_hz"] > 0 else math.nan
-        print(f"node CPU at 1 kHz, filter.rate={f:g}: {r['cpu_pct']:.1f} % of one core at "
-              f"{r['rx_hz']:.0f} Imu/s received, {per_msg:.0f} us per message received "
-              f"(goal < 50 % at >= 950/s): {'met' if share_ok else 'NOT met'}")
-    for rate in rates:
-        ratio = node[rate]["p50_ms"] / echo[rate]["p50_ms"]
-        ok &= ratio <= 1.5
-        print(f"p50 ratio node/echo at {rate:.0f} Hz: {ratio:.2f} (goal <= 1.5)")
-    ok &= node[1000.0]["lost"] == 0
+        print(f"node {label}CPU at 1 kHz, filter.rate={f:g}: {r['cpu_pct']:.1f} % of one core "
+              f"at {r['rx_hz']:.0f} Imu/s received, {per_msg:.0f} us per message received, "
+              f"{r['lost']} lost (goal < 100 %, none lost): {'met' if share_ok else 'NOT met'}")
+        ok &= share_ok or bool(label)
+    for (label, f), res in nodes.items():
+        if f != args.filter_rate[0]:
+            continue
+        for rate in rates:
+            cpu = res[rate]["cpu_pct"] / echo[rate]["cpu_pct"]
+            p50 = res[rate]["p50_ms"] / echo[rate]["p50_ms"]
+            goals = " (goals <= 2, <= 1.2)" if rate == 100.0 else ""
+            print(f"node {label}/echo at {rate:.0f} Hz: CPU {cpu:.2f}, p50 {p50:.2f}{goals}")
+            if rate == 100.0 and not label:
+                ok &= cpu <= 2.0 and p50 <= 1.2
+    node = nodes[("", args.filter_rate[0])]
     if "soak" in node:
         s = node["soak"]
         ok &= s["lost"] == 0

@@ -551,14 +551,12 @@ class RollPipeline:
         the two means ``w (1 - w) (x_d - x_k)(x_d - x_k)'`` (likewise for the bank, its variance
         and its covariance with the roll). ``bank`` is ``(theta, var, cov(phi, theta))``.
         """
-        w = self.model_blend
-        parts = [(share, est) for share, est in ((w, self.estimator), (1.0 - w, self.kinematic))
-                 if share > 0.0]
-        if len(parts) == 1:
-            est = parts[0][1]
+        wd = self.model_blend
+        if wd >= 1.0 or wd <= 0.0:  # one filter alone
+            est = self.estimator if wd >= 1.0 else self.kinematic
             return (est.state, est.covariance, *est.lateral_acceleration(), est.accel_bias,
                     est.bank)
-        (wd, dyn), (wk, kin) = parts
+        wk, dyn, kin = 1.0 - wd, self.estimator, self.kinematic
         xd, xk = dyn.state, kin.state
         diff = xd - xk
         p = wd * dyn.covariance + wk * kin.covariance + wd * wk * np.outer(diff, diff)
