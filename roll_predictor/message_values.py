@@ -101,6 +101,25 @@ def imu_std(msg: Any, rotation: np.ndarray) -> dict[str, float]:
     return out
 
 
+class ImuStd:
+    """:func:`imu_std` that remembers the last message's covariances and their result.
+
+    A sensor's covariances rarely change from one message to the next: equal ones give (a copy
+    of) the stds worked out before, without the rotation and the checks.
+    """
+
+    def __init__(self, rotation: np.ndarray) -> None:
+        self.rotation = rotation
+        self._last: tuple[tuple, dict[str, float]] | None = None
+
+    def __call__(self, msg: Any) -> dict[str, float]:
+        key = (tuple(msg.angular_velocity_covariance), tuple(msg.linear_acceleration_covariance))
+        last = self._last
+        if last is None or last[0] != key:  # NaN never equals: worked out anew
+            last = self._last = (key, imu_std(msg, self.rotation))
+        return dict(last[1])
+
+
 def joint_position(msg: Any, joint_name: str) -> float:
     """Position of ``joint_name`` in a ``sensor_msgs/JointState``; ``LookupError`` if absent."""
     names = list(msg.name)

@@ -154,3 +154,17 @@ def test_prediction_message_without_crossing_or_estimate():
     values = cv.parse_prediction(cv.prediction_message(_result(active=False)))
     assert values["active"] == 0.0 and math.isnan(values["ltr"])
     assert cv.warning_message(2).data == 2
+
+
+def test_imu_std_memo_follows_changed_covariances():
+    rotation = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])  # yawed 90 deg
+    stds, msg = cv.ImuStd(rotation), Imu()
+    assert stds(msg) == cv.imu_std(msg, rotation) == {}
+    msg.angular_velocity_covariance = np.diag([1e-4, 4e-4, 9e-6]).ravel().tolist()
+    msg.linear_acceleration_covariance = np.diag([0.01, 0.04, 0.09]).ravel().tolist()
+    first = stds(msg)
+    assert first == cv.imu_std(msg, rotation) and first["lateral_accel"] == pytest.approx(0.1)
+    first["roll_rate"] = -1.0  # a copy: the caller's to keep
+    assert stds(msg) == cv.imu_std(msg, rotation)
+    msg.linear_acceleration_covariance = [math.nan] * 9
+    assert "lateral_accel" not in stds(msg) and "lateral_accel" not in stds(msg)

@@ -31,15 +31,18 @@ def _stamped(msg: Any, recv_ns: int) -> float:
 
 
 def message_sample(name: str, msgtype: str, msg: Any, recv_ns: int, joint: str,
-                   rotation: Any) -> tuple[float, Any] | None:
+                   rotation: Any, imu_std: cv.ImuStd | None = None
+                   ) -> tuple[float, Any] | None:
     """``(t [s], value)`` for :func:`roll_predictor.offline.feed`, None if the node drops it.
 
     ``value`` is ``(omega, acc, std)`` for the IMU (vectors in the IMU frame, covariance stds
-    in vehicle axes), the raw steering value, or the speed [m/s].
+    in vehicle axes, by ``imu_std`` when given: one for the whole bag), the raw steering value,
+    or the speed [m/s].
     """
     if name == "imu":
         omega, acc = cv.imu_vectors(msg)
-        return _stamped(msg, recv_ns), (omega, acc, cv.imu_std(msg, rotation))
+        std = cv.imu_std(msg, rotation) if imu_std is None else imu_std(msg)
+        return _stamped(msg, recv_ns), (omega, acc, std)
     if msgtype == io.FLOAT64_TYPE:
         return io.ns_seconds(recv_ns), float(msg.data)
     if name == "steering":
@@ -57,11 +60,12 @@ def samples(plan: ReplayPlan, rotation: Any, progress: ProgressCallback | None =
     joint, total = str(plan.flat["steering.joint_name"]), plan.message_count
     messages = io.read_messages(plan.bag, plan.sources, deserialize=True,
                                 decoders=cdr.DECODERS)
+    imu_std = cv.ImuStd(rotation)
     for i, (topic, msgtype, recv_ns, msg) in enumerate(messages):
         if progress is not None and i % PROGRESS_EVERY == 0:
             progress(i, total)
         name = plan.sources[topic]
-        sample = message_sample(name, msgtype, msg, recv_ns, joint, rotation)
+        sample = message_sample(name, msgtype, msg, recv_ns, joint, rotation, imu_std)
         if sample is not None:
             yield sample[0], name, sample[1]
     if progress is not None:

@@ -37,6 +37,7 @@ driving, so forgetting it would leave a roll error for minutes, more than the fa
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -109,9 +110,11 @@ class DivergenceGuard:
         ``x`` and ``p`` are the filter's full state and covariance after the update ``report``.
         """
         var = p.diagonal()
-        if not ((np.abs(x) <= self.bounds).all() and np.isfinite(p).all()
-                and (var >= 0.0).all() and (var <= self.variance_bounds).all()):
-            return self._bounds_fault(x, p)  # the usual step: four reductions, no more
+        if not ((np.abs(x) <= self.bounds).all() and math.isfinite(p.sum())
+                and ((var >= 0.0) & (var <= self.variance_bounds)).all()):
+            fault = self._bounds_fault(x, p)  # the usual step: three reductions, no more
+            if fault is not None:
+                return fault
         if report.readmitted:
             names = tuple(name for name, _ in report.readmitted)
             detail = ", ".join(f"{name} (NIS {nis:.3g})" for name, nis in report.readmitted)

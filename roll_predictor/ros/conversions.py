@@ -24,6 +24,7 @@ from ..message_values import (  # noqa: F401  (re-exported: the node's and tests
     ROLL_MOMENT_ARM_FIELDS,
     ROLL_MOMENT_ARM_LABEL,
     UNKNOWN_VARIANCE,
+    ImuStd,
     StateFields,
     covariance_known,
     imu_std,
