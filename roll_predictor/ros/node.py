@@ -104,6 +104,7 @@ class RollPredictorNode(Node):
         self._params = ParameterHandler(self, self._on_parameters)
         values = self._params.values
         self.pipeline = self._params.configs.pipeline()
+        self._imu_std = conversions.ImuStd(self.pipeline.inputs.rotation)
         self.frame_id = str(values["frame_id"])
         self.joint_name = str(values["steering.joint_name"])
         self._create_publishers()
@@ -213,7 +214,10 @@ class RollPredictorNode(Node):
         if conversions.is_zero_stamp(stamp):
             stamp = conversions.seconds_stamp(t)
         omega, acc = conversions.imu_vectors(msg)
-        std = conversions.imu_std(msg, self.pipeline.inputs.rotation)
+        rotation = self.pipeline.inputs.rotation
+        if self._imu_std.rotation is not rotation:  # imu.rotation changed
+            self._imu_std = conversions.ImuStd(rotation)
+        std = self._imu_std(msg)
         estimate = self.pipeline.estimate(t, omega, acc, std, received=self.now_seconds())
         self._log_pipeline_events()
         if estimate is None:
