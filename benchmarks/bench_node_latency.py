@@ -283,11 +283,13 @@ def measure(kind: str, rates: list[float], seconds: float, soak: float,
                 lost = res["sent"] + 1 - (after["received"] - before["received"])
             wall = after["wall"] - before["wall"]
             received = after.get("received", 0) - before.get("received", 0)
+            handled = received if "received" in after else res["sent"] - res["lost"]
             out[rate] = {"p50_ms": _percentile(res["latencies_ns"], 0.5),
                          "p99_ms": _percentile(res["latencies_ns"], 0.99),
                          "sent": res["sent"], "lost": lost, "cpu_pct": 100 * cpu,
                          "missing": after.get("missing", 0) - before.get("missing", 0),
-                         "rx_hz": received / wall if "received" in after else math.nan}
+                         "rx_hz": received / wall if "received" in after else math.nan,
+                         "us_per_msg": 1e6 * (after["cpu"] - before["cpu"]) / max(handled, 1)}
         out["rss_before_soak_kib"] = server.status()["rss_kib"]
         if soak > 0:
             res = driver.run(1000.0, soak)
@@ -332,7 +334,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{args.learning}" + (f"; 'main': the node of {args.baseline}" if args.baseline
                                else "") + ")")
     print(f"{'server':24} {'rate':>6} {'p50 ms':>8} {'p99 ms':>8} {'sent':>7} {'lost':>5} "
-          f"{'missing':>7} {'rx Hz':>7} {'CPU %':>6}")
+          f"{'missing':>7} {'rx Hz':>7} {'CPU %':>6} {'us/msg':>7}")
     runs = [("echo", echo)] + [(f"node {label}filter.rate={f:g}", res)
                                for (label, f), res in nodes.items()]
     for name, res in runs:
@@ -340,9 +342,12 @@ def main(argv: list[str] | None = None) -> int:
             r = res[rate]
             print(f"{name:24} {rate:6.0f} {r['p50_ms']:8.3f} {r['p99_ms']:8.3f} "
                   f"{r['sent']:7d} {r['lost']:5d} {r.get('missing', 0):7d} "
-                  f"{r.get('rx_hz', math.nan):7.0f} {r['cpu_pct']:6.1f}")
+                  f"{r.get('rx_hz', math.nan):7.0f} {r['cpu_pct']:6.1f} {r['us_per_msg']:7.0f}")
     print("CPU %: the server process's CPU time (all its threads: executor, DDS) over wall "
-          "time, in % of one core; rx Hz: Imu messages the node received per second")
+          "time, in % of one core; rx Hz: Imu messages the node received per second; us/msg: "
+          "that CPU time per Imu message handled (the node's received count, the echo's "
+          "outputs), the figure that holds when the machine cannot give a server the CPU "
+          "it asks for")
     ok = True
     for (label, f), res in nodes.items():
         r = res[1000.0]  # a 1 kHz IMU: nothing lost, below one core
@@ -358,8 +363,10 @@ def main(argv: list[str] | None = None) -> int:
         for rate in rates:
             cpu = res[rate]["cpu_pct"] / echo[rate]["cpu_pct"]
             p50 = res[rate]["p50_ms"] / echo[rate]["p50_ms"]
+            per_msg = res[rate]["us_per_msg"] / echo[rate]["us_per_msg"]
             goals = " (goals <= 2, <= 1.2)" if rate == 100.0 else ""
-            print(f"node {label}/echo at {rate:.0f} Hz: CPU {cpu:.2f}, p50 {p50:.2f}{goals}")
+            print(f"node {label}/echo at {rate:.0f} Hz: CPU {cpu:.2f}, p50 {p50:.2f}{goals}; "
+                  f"CPU per message {per_msg:.2f}")
             if rate == 100.0 and not label:
                 ok &= cpu <= 2.0 and p50 <= 1.2
     node = nodes[("", args.filter_rate[0])]
