@@ -63,10 +63,14 @@ def is_zero_stamp(stamp: Any) -> bool:
 
 
 # --------------------------------------------------------------------------- inputs
-def imu_vectors(msg: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Angular velocity [rad/s] and linear acceleration [m/s²] of a ``sensor_msgs/Imu``."""
+def imu_vectors(msg: Any) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Angular velocity [rad/s] and linear acceleration [m/s²] of a ``sensor_msgs/Imu``.
+
+    Plain float triples (what :meth:`roll_predictor.pipeline.RollPipeline.estimate` takes
+    fastest; any 3-vector will do there).
+    """
     w, a = msg.angular_velocity, msg.linear_acceleration
-    return np.array([w.x, w.y, w.z], dtype=float), np.array([a.x, a.y, a.z], dtype=float)
+    return (float(w.x), float(w.y), float(w.z)), (float(a.x), float(a.y), float(a.z))
 
 
 def covariance_known(cov: Sequence[float]) -> bool:
@@ -97,6 +101,25 @@ def imu_std(msg: Any, rotation: np.ndarray) -> dict[str, float]:
     return out
 
 
+class ImuStd:
+    """:func:`imu_std` that remembers the last message's covariances and their result.
+
+    A sensor's covariances rarely change from one message to the next: equal ones give (a copy
+    of) the stds worked out before, without the rotation and the checks.
+    """
+
+    def __init__(self, rotation: np.ndarray) -> None:
+        self.rotation = rotation
+        self._last: tuple[tuple, dict[str, float]] | None = None
+
+    def __call__(self, msg: Any) -> dict[str, float]:
+        key = (tuple(msg.angular_velocity_covariance), tuple(msg.linear_acceleration_covariance))
+        last = self._last
+        if last is None or last[0] != key:  # NaN never equals: worked out anew
+            last = self._last = (key, imu_std(msg, self.rotation))
+        return dict(last[1])
+
+
 def joint_position(msg: Any, joint_name: str) -> float:
     """Position of ``joint_name`` in a ``sensor_msgs/JointState``; ``LookupError`` if absent."""
     names = list(msg.name)
@@ -124,34 +147,42 @@ def roll_quaternion(phi: float) -> tuple[float, float, float, float]:
     return math.sin(0.5 * phi), 0.0, 0.0, math.cos(0.5 * phi)
 
 
+_UNKNOWN = np.diag(np.full(6, UNKNOWN_VARIANCE))
+_UNKNOWN.flags.writeable = False
+#: The estimated twist components and the state each maps from, and their 3x3 block of the
+#: flattened 6x6 covariance (row-major).
+_TWIST_MAP = ((_VY, _BETA), (_WX, _PHI_DOT), (_WZ, _R))
+_TWIST_BLOCK = [6 * a + b for a, _ in _TWIST_MAP for b, _ in _TWIST_MAP]
+
+
 def unknown_covariance() -> np.ndarray:
-    return np.diag(np.full(6, UNKNOWN_VARIANCE))
+    """6x6 covariance with :data:`UNKNOWN_VARIANCE` on the diagonal (a new array)."""
+    return _UNKNOWN.copy()
 
 
 def twist_covariance(state: np.ndarray, cov: np.ndarray, speed: float) -> np.ndarray:
     """6x6 twist covariance: ``v_y = V tan(beta)``, ``w_x = phi_dot``, ``w_z = r``.
 
     ``beta`` is mapped through ``d(V tan beta)/d beta = V / cos² beta``; ``v_x`` (the measured
-    speed), ``v_z`` and ``w_y`` are not estimated and get :data:`UNKNOWN_VARIANCE`.
+    speed), ``v_z`` and ``w_y`` are not estimated and get :data:`UNKNOWN_VARIANCE`. The
+    Jacobian has one entry per estimated row, so ``J C Jᵀ`` is ``(j_a C_ab) j_b`` on those rows.
     """
-    jac = np.zeros((6, 4))
-    jac[_VY, _BETA] = speed / math.cos(state[_BETA]) ** 2
-    jac[_WX, _PHI_DOT] = 1.0
-    jac[_WZ, _R] = 1.0
-    out = jac @ cov @ jac.T
-    for i in (_VX, _VZ, _WY):
-        out[i, i] = UNKNOWN_VARIANCE
+    c = np.asarray(cov, dtype=float).tolist()
+    gains = (speed / math.cos(state[_BETA]) ** 2, 1.0, 1.0)
+    out = _UNKNOWN.copy()
+    out.put(_TWIST_BLOCK, [ga * c[sa][sb] * gb for (_, sa), ga in zip(_TWIST_MAP, gains)
+                           for (_, sb), gb in zip(_TWIST_MAP, gains)])
     return out
 
 
 def pose_covariance(roll_variance: float) -> np.ndarray:
     """6x6 pose covariance: the (gravity-referenced) roll variance [rad²], the rest unknown."""
-    out = unknown_covariance()
+    out = _UNKNOWN.copy()
     out[3, 3] = roll_variance
     return out
 
 
-@dataclass(frozen=True)
+@dataclass
 class StateFields:
     """The values ``~/state`` carries for an estimate (what goes on the wire).
 
@@ -170,7 +201,7 @@ class StateFields:
     @classmethod
     def of(cls, result: Estimate) -> StateFields:
         """Return the fields of an (active) step's estimate."""
-        beta, r, phi_dot, _ = (float(v) for v in result.state)
+        beta, r, phi_dot, _ = result.state.tolist()
         speed = float(result.speed)
         return cls(speed, speed * math.tan(beta), phi_dot, r,
                    roll_quaternion(result.roll_gravity))
