@@ -32,6 +32,9 @@
       delay: 0.2  # [s] CAN wheel speed late against the IMU
     imu:
       lever_arm: 1.4  # [m] IMU in the cab, above the frame's roll axis
+      # an air-suspended cab rolls on the frame 0.5-1.5 deg per m/s^2 of lateral specific
+      # force (the middle of that range, 1 deg/(m/s^2), in rad/(m/s^2))
+      cab_roll_gradient: 0.0175
     filter:
       # the ground is not level where the truck starts (about 1.5 deg); the IMU's accelerometer
       # zero offset is calibrated to about 5 mg (0.05 m/s^2), the gyros to 0.01 rad/s

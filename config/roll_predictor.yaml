@@ -45,6 +45,8 @@
       mounting: body
       # height of the IMU above the roll axis (sprung mountings); [-3, 3] m
       lever_arm: 0.3
+      # roll of the IMU's body relative to the frame per m/s^2 of lateral specific force: 0 for an IMU on the frame or a rigid cab; an air-suspended cab rolls 0.5-1.5 deg/(m/s^2) (0.009-0.026 rad/(m/s^2)); body mounting only; [0, 0.05] rad/(m/s^2) (read-only)
+      cab_roll_gradient: 0.0
       # (roll, pitch, yaw) of the IMU frame in the vehicle frame; [-3.14159, 3.14159] rad
       rotation: [0.0, 0.0, 0.0]
       # remove from the roll gyro the yaw rate a pitched IMU (road grade, mount tilt) mixes into it, the pitch from the longitudinal specific force minus dV/dt (docs/estimation.md)

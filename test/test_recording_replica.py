@@ -17,7 +17,9 @@ import pytest
 from roll_predictor import cli
 from roll_predictor.estimation.imu_pitch import ImuPitch, corrected_roll_rate
 from roll_predictor.estimation.input_delay import DelayLine
+from roll_predictor.estimation.measurement import MIN_FRAME_SHARE, ImuMounting, Mounting
 from roll_predictor.model.vehicle import GRAVITY, load_yaml
+from roll_predictor.model.yaw_roll import steady_roll_gradient, steady_state
 from roll_predictor.offline import events, feed
 from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
 from roll_predictor.plant.accuracy import recording_accuracy
@@ -30,6 +32,35 @@ CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
 @pytest.fixture(scope="module")
 def replica():
     return simulate_recording(seed=1)
+
+
+def test_a_cab_adds_its_roll_to_the_bodys_and_the_frame_is_recovered():
+    """The roll model of an IMU on a cab: G_b = G_f + G_c (1 + g G_f), and back."""
+    cab = math.radians(1.0)
+    mounting = ImuMounting(lever_arm=1.4, cab_roll_gradient=cab)
+    body = mounting.roll_model(TYPICAL)
+    frame = steady_roll_gradient(TYPICAL)
+    assert steady_roll_gradient(body) == pytest.approx(frame + cab * (1.0 + GRAVITY * frame))
+    assert steady_state(body, 4.0).roll_gradient == pytest.approx(
+        steady_roll_gradient(body), rel=0.02)  # what the 3-DOF model turns at yard speed
+    # the roll mode keeps its damping ratio; nothing else changes
+    ratio = [v.roll_damping / math.sqrt(v.roll_stiffness - v.sprung_mass * GRAVITY
+                                        * v.roll_moment_arm) for v in (TYPICAL, body)]
+    assert ratio[1] == pytest.approx(ratio[0])
+    changed = {k for k, v in body.to_dict().items() if v != getattr(TYPICAL, k)}
+    assert changed == {"roll_stiffness", "roll_damping"}
+    for v in (TYPICAL, TRUTH):
+        back = mounting.frame_model(mounting.roll_model(v))
+        for k, value in v.to_dict().items():
+            assert getattr(back, k) == pytest.approx(value, rel=1e-12), k
+    # a body that rolls less than the cab alone: the frame keeps a share, it does not flip
+    stiff = mounting.frame_model(TRUTH.with_values(roll_stiffness=5.0e6))
+    assert steady_roll_gradient(stiff) == pytest.approx(
+        MIN_FRAME_SHARE * steady_roll_gradient(TRUTH.with_values(roll_stiffness=5.0e6)))
+    # no cab, a chassis or a gravity-compensated IMU: the vehicle as configured
+    assert ImuMounting(lever_arm=1.4).roll_model(TYPICAL) is TYPICAL
+    for kind in (Mounting.CHASSIS, Mounting.GRAVITY_COMPENSATED):
+        assert ImuMounting(kind=kind, cab_roll_gradient=cab).roll_model(TYPICAL) is TYPICAL
 
 
 def test_the_users_yaml_is_the_typical_truck_and_not_the_truth():
@@ -130,7 +161,12 @@ def test_estimate_on_the_replica_holds_against_the_ins(replica):
     r = recording_accuracy(replica, configs)
     assert r["active_moving"] > 0.99
     assert r["gravity"] <= 0.4 and r["gravity"] < r["calibrated_kinematic"]
-    assert r["body"] <= 0.35 and r["bank"] <= 0.4
+    assert r["body"] <= 0.3 and r["bank"] <= 0.3
+    # without the cab in the roll model the body rolls 4x the frame's configured gradient:
+    # the roll gyro's excess at the first turn's entry goes into the bank rate
+    rigid = configs_from_parameters(flat_parameters_from_yaml([CONFIG])
+                                    | {"imu.cab_roll_gradient": 0.0})
+    assert recording_accuracy(replica, rigid)["body"] > 1.5 * r["body"]
     # without the pitch compensation the grade and the mount's tilt cost a degree
     off = configs_from_parameters(flat_parameters_from_yaml([CONFIG])
                                   | {"imu.pitch_compensation": False})

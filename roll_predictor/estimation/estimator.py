@@ -20,6 +20,13 @@ itself relaxes to a level road over ``bank_time_constant``, whereas the accelero
 drifts slowly (a small random walk): what changes over seconds and shows in the roll gyro is
 bank, what stays for minutes regardless of the road is bias.
 
+The roll model is that of the body the IMU is on: with ``imu.cab_roll_gradient`` (an IMU on an
+air-suspended cab) the frame's roll stiffness is lowered to the roll gradient of frame plus cab
+(:meth:`~.measurement.ImuMounting.roll_model`). Measurements see only the sum of body roll and
+bank, and the roll model alone tells them apart: a body that rolls more than modelled (a cab
+left out rolls 2-3 times the frame) has its excess roll rate at a turn's entry taken for a bank
+rate, and a bank wrong by the cab's roll through the turn.
+
 Prediction uses the exact ZOH discretisation of the augmented model at the measured step and
 current speed with the steering angle as input; white process noise is unmodelled lateral
 force [N], yaw moment [N m] and roll moment [N m] through the mass matrix, steering error
@@ -393,6 +400,9 @@ class RollEstimator:
     def __init__(self, vehicle: VehicleParams, config: EstimatorConfig = EstimatorConfig(),
                  kinematic: bool = False) -> None:
         self.vehicle = vehicle
+        #: The vehicle of the roll model: ``vehicle`` with the IMU's body rolling as the frame
+        #: plus a configured cab (:meth:`ImuMounting.roll_model`).
+        self.roll_vehicle = config.mounting.roll_model(vehicle)
         self.config = config
         self.kinematic = bool(kinematic)
         #: Lowest speed [m/s] this filter propagates at (below it: inactive).
@@ -431,7 +441,7 @@ class RollEstimator:
         qc[:N_DYNAMIC, :N_DYNAMIC] = q6
         w = 0.0 if self.kinematic else 1.0
         if not self.kinematic:
-            a[:4, BANK] = bank_forcing(self.vehicle, speed)
+            a[:4, BANK] = bank_forcing(self.roll_vehicle, speed)
         a[BANK, BANK] = -1.0 / noise.bank_time_constant
         a[BANK, BANK_RATE] = 1.0
         a[BANK_RATE, BANK_RATE] = -1.0 / noise.bank_rate_time_constant
@@ -448,8 +458,8 @@ class RollEstimator:
     def _model_block(self, speed: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Dynamic-state ``(A, B, Qc)``: the 3-DOF or (``kinematic``) the kinematic model."""
         if self.kinematic:
-            return kinematic_model(self.vehicle, speed, self.config.noise)
-        return dynamic_model(self.vehicle, speed, self.config.noise)
+            return kinematic_model(self.roll_vehicle, speed, self.config.noise)
+        return dynamic_model(self.roll_vehicle, speed, self.config.noise)
 
     # ----------------------------------------------------------------------- life cycle
     def twin(self) -> "RollEstimator":
@@ -581,7 +591,7 @@ class RollEstimator:
             return
         if self._forcing is None or self._forcing[0] is not self.model:
             g = np.zeros(self.n)
-            g[:4] = roll_forcing(self.vehicle, self.model.speed)
+            g[:4] = roll_forcing(self.roll_vehicle, self.model.speed)
             fg = self.model.F @ g
             self._forcing = (self.model, np.outer(g, g) + np.outer(fg, fg))
         self.P += (0.5 * psd * dt) * self._forcing[1]
@@ -710,7 +720,7 @@ class RollEstimator:
         if self.kinematic:
             beta, phi = self.vehicle.cg_to_rear_axle / speed, 0.0
         else:
-            gains = steady_state(self.vehicle, speed)
+            gains = steady_state(self.roll_vehicle, speed)
             beta = gains.sideslip_gain / gains.yaw_rate_gain
             phi = gains.roll_gain / gains.yaw_rate_gain
         self.x[[BETA, R, PHI]] = beta * r, r, phi * r

@@ -13,7 +13,9 @@ positive ``phi``) and its rate at ``x[bank]``, ``x[bank + 1]``. Three mountings
         acc_y  = a_y cos(phi) + g sin(phi + theta) - h phi_ddot   (+ bias)
 
     The ``g sin(phi + theta)`` term is what makes roll observable from the accelerometer; the
-    body's roll rate relative to the ground is ``phi_dot + theta_dot``.
+    body's roll rate relative to the ground is ``phi_dot + theta_dot``. On a cab with its own
+    roll suspension ``phi`` is the cab's roll (frame plus cab, ``cab_roll_gradient``:
+    :meth:`ImuMounting.roll_model`).
 ``chassis``
     On the unsprung axle or a chassis part that does not roll: ``gyro_z = r``,
     ``acc_y = a_y + g sin(theta)`` (+ bias); there is no roll-rate channel.
@@ -36,12 +38,16 @@ from typing import Sequence
 
 import numpy as np
 
-from ..model.vehicle import GRAVITY
+from ..model.vehicle import GRAVITY, VehicleParams
 from ..model.yaw_roll import PHI, PHI_DOT, R
 from ..model.yaw_roll import ay_row as model_ay_row
 from ..ranges import check_settings, setting
 
 CHANNELS: tuple[str, ...] = ("yaw_rate", "roll_rate", "lateral_accel")
+#: Least share of a body's roll gradient :meth:`ImuMounting.frame_model` leaves the frame (a
+#: learned body roll below the configured cab's alone: the cab is softer in the configuration
+#: than on the truck).
+MIN_FRAME_SHARE = 0.1
 
 
 class Mounting(str, Enum):
@@ -64,6 +70,11 @@ class ImuMounting:
         name="imu.mounting", read_only=True, default=Mounting.BODY)
     lever_arm: float = setting(
         "height of the IMU above the roll axis (sprung mountings)", "m", -3.0, 3.0, default=0.3)
+    cab_roll_gradient: float = setting(
+        "roll of the IMU's body relative to the frame per m/s^2 of lateral specific force: 0 "
+        "for an IMU on the frame or a rigid cab; an air-suspended cab rolls 0.5-1.5 deg/(m/s^2) "
+        "(0.009-0.026 rad/(m/s^2)); body mounting only", "rad/(m/s^2)", 0.0, 0.05,
+        read_only=True, default=0.0)
 
     def __post_init__(self) -> None:
         """Validate; ``ValueError`` names the field and range."""
@@ -74,6 +85,44 @@ class ImuMounting:
     def has_roll_rate(self) -> bool:
         """Whether a roll-rate channel exists (the IMU rolls with the body)."""
         return self.kind is not Mounting.CHASSIS
+
+    def roll_model(self, vehicle: VehicleParams) -> VehicleParams:
+        """Return the vehicle whose roll is that of the IMU's body: frame plus cab (quasi-static).
+
+        A cab on its own suspension rolls ``psi = G_c f_y`` relative to the frame, ``f_y =
+        a_y + g phi_f`` the frame's lateral specific force, and the frame ``phi_f = G_f a_y``
+        with ``G_f = m_s h_s / (K_phi - m_s g h_s)``: the IMU's body rolls
+        ``G_b = G_f + G_c (1 + g G_f)`` per m/s² of lateral acceleration. The roll stiffness
+        is lowered to ``K_b = m_s h_s (1 / G_b + g)`` (that gradient) and the damping scaled
+        by ``sqrt(K_b' / K')`` (``K' = K_phi - m_s g h_s``: the roll mode's damping ratio
+        kept). ``vehicle`` itself when ``cab_roll_gradient`` is 0 or the IMU is not on the
+        body with raw specific force.
+        """
+        return self._with_cab(vehicle, 1.0)
+
+    def frame_model(self, body: VehicleParams) -> VehicleParams:
+        """Return the frame's vehicle of a body's roll model (the inverse of :meth:`roll_model`).
+
+        The frame keeps at least :data:`MIN_FRAME_SHARE` of the body's roll gradient.
+        """
+        return self._with_cab(body, -1.0)
+
+    def _with_cab(self, vehicle: VehicleParams, sign: float) -> VehicleParams:
+        """``vehicle`` with the cab's roll gradient added (``sign`` 1) or removed (-1)."""
+        cab = self.cab_roll_gradient
+        if cab == 0.0 or self.kind is not Mounting.BODY:
+            return vehicle
+        moment = vehicle.sprung_mass * vehicle.roll_moment_arm
+        stiffness = vehicle.roll_stiffness - moment * GRAVITY
+        gradient = moment / stiffness
+        if sign > 0.0:
+            gradient = gradient + cab * (1.0 + GRAVITY * gradient)
+        else:
+            gradient = max((gradient - cab) / (1.0 + GRAVITY * cab), MIN_FRAME_SHARE * gradient)
+        new = moment / gradient
+        return vehicle.with_values(
+            roll_stiffness=new + moment * GRAVITY,
+            roll_damping=vehicle.roll_damping * math.sqrt(new / stiffness))
 
 
 @dataclass(frozen=True)

@@ -108,7 +108,8 @@ class RollAdaptation:
             raise ValueError("load_estimation.enabled = true needs a roll-rate gyro (imu."
                              "mounting 'body' or 'gravity_compensated'), not 'chassis'")
         self.config = config
-        self.base = vehicle
+        self.mounting = mounting
+        self.base = mounting.roll_model(vehicle)  # the roll the IMU's body shows (a cab's too)
         self.lever_arm = mounting.lever_arm
         self.gravity_in_x = GRAVITY if mounting.kind is Mounting.GRAVITY_COMPENSATED else 0.0
         self._own_inertia = (vehicle.roll_inertia
@@ -173,8 +174,8 @@ class RollAdaptation:
         Only the part of the learned change that the data show: :meth:`significant_p`.
         """
         h, k, c, i = self._significant
-        return self.base.with_values(roll_moment_arm=h, roll_stiffness=k, roll_damping=c,
-                                     roll_inertia=i)
+        return self.mounting.frame_model(self.base.with_values(
+            roll_moment_arm=h, roll_stiffness=k, roll_damping=c, roll_inertia=i))
 
     @property
     def significant_p(self) -> np.ndarray:
