@@ -17,6 +17,7 @@ largest step of the published roll.
     .venv/bin/python benchmarks/bench_estimator.py --costs-only
     .venv/bin/python benchmarks/bench_estimator.py --family [--groups parameter,cab,low_speed]
     .venv/bin/python benchmarks/bench_estimator.py --family recording [--seeds 3]
+    .venv/bin/python benchmarks/bench_estimator.py --family recording --plant commonroad
 
 ``--family recording`` runs the replica of a tractor's first recording
 (:mod:`roll_predictor.plant.replica`: terrain, hand-wheel lash, CAN delays, cab, tilted IMU,
@@ -24,7 +25,11 @@ tight turns), configured with ``config/class8_tractor.yaml`` (typical values) an
 that file and ``--learning`` say: per seed the gravity-referenced roll RMSE (against the INS),
 the body roll and bank RMSE, the calibrated kinematic estimate, the mean gravity-referenced
 error, the active share and the final h_s; then the same with the delays, the pitch
-compensation and both off (what each costs).
+compensation, the priors of an unlevel start and the cab in the roll model changed, one at a
+time (what each costs, and how much a cab's roll gradient may be off). ``--plant commonroad``
+drives the replica's turns with the CommonRoad medium truck instead, configured with
+``config/commonroad_medium_truck.yaml`` over the tractor file (its sensors and cab, the IMU
+height of its cab).
 """
 
 from __future__ import annotations
@@ -49,8 +54,10 @@ from roll_predictor.plant.accuracy import (
     recording_accuracy,
     roll_accuracy,
 )
+from roll_predictor.plant.commonroad import CommonRoadConfig
+from roll_predictor.plant.kinds import PLANT_NAMES
 from roll_predictor.plant.mismatch import family
-from roll_predictor.plant.replica import simulate_recording
+from roll_predictor.plant.replica import COMMONROAD_CAB, COMMONROAD_DT, simulate_recording
 
 SCENARIOS = ("lane_change_80", "lane_change_120", "steady_turn", "ramp_steer", "fishhook",
              "normal_driving", "straight", "banked_straight")
@@ -101,6 +108,8 @@ def family_table(seeds: int, groups: tuple[str, ...], label: str = "", **configs
 
 #: The user's configuration of the replica's truck (typical values, not fitted).
 RECORDING_CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
+#: The CommonRoad truck's configuration (its equivalent linear parameters), loaded over it.
+COMMONROAD_CONFIG = RECORDING_CONFIG.with_name("commonroad_medium_truck.yaml")
 #: What the recording table switches off, one at a time: (label, parameter overrides).
 RECORDING_VARIANTS: tuple[tuple[str, dict], ...] = (
     ("as configured", {}),
@@ -108,18 +117,27 @@ RECORDING_VARIANTS: tuple[tuple[str, dict], ...] = (
     ("no pitch compensation", {"imu.pitch_compensation": False}),
     ("default priors (level start)", {"filter.initial_bank_std": [0.002, 0.0005],
                                       "filter.initial_bias_std": [0.5, 0.01, 0.01]}),
+    ("no cab in the roll model", {"imu.cab_roll_gradient": 0.0}),
+    ("cab 0.5 deg/(m/s^2)", {"imu.cab_roll_gradient": 0.0087}),
+    ("cab 1.5 deg/(m/s^2)", {"imu.cab_roll_gradient": 0.026}),
 )
 
 
-def recording_table(seeds: int, learning: str, variants: int) -> None:
-    """Print the recording replica's figures per seed (RMSE in degrees)."""
-    flat = flat_parameters_from_yaml([RECORDING_CONFIG])
+def recording_table(seeds: int, learning: str, variants: int, plant: str = "ours") -> None:
+    """Print the recording replica's figures per seed (RMSE in degrees) on ``plant``."""
+    files, settings = [RECORDING_CONFIG], CommonRoadConfig(dt=COMMONROAD_DT)
+    if plant == "commonroad":
+        files.append(COMMONROAD_CONFIG)
+    flat = flat_parameters_from_yaml(files)
     flat["load_estimation.enabled"] = learning == "on"
-    print(f"\nrecording replica, {RECORDING_CONFIG.name}, learning {learning}; RMSE over the "
-          "whole run (moving, active) from a cold start")
+    if plant == "commonroad":
+        flat["imu.lever_arm"] = COMMONROAD_CAB.imu_height_above_roll_axis
+    print(f"\nrecording replica on the {plant} plant, {' + '.join(f.name for f in files)}, "
+          f"learning {learning}; RMSE over the whole run (moving, active) from a cold start")
     print(f"{'variant':30s} {'seed':>4s} {'gravity':>7s} {'body':>6s} {'bank':>6s} "
           f"{'cal.kin':>7s} {'/kin':>5s} {'mean':>6s} {'active':>6s} {'h_s':>5s}")
-    results = [simulate_recording(seed) for seed in range(seeds)]
+    results = [simulate_recording(seed, **({"plant": settings} if plant == "commonroad" else {}))
+               for seed in range(seeds)]
     for label, overrides in RECORDING_VARIANTS[:variants]:
         configs = configs_from_parameters(flat | overrides)
         rows = []
@@ -185,6 +203,8 @@ def main() -> None:
     parser.add_argument("--variants", type=int, default=len(RECORDING_VARIANTS),
                         help="recording family: how many of its variants to run (1: as "
                              "configured only)")
+    parser.add_argument("--plant", choices=PLANT_NAMES, default="ours",
+                        help="recording family: the truth plant driving the replica's turns")
     parser.add_argument("--groups", default="parameter,cab,low_speed",
                         help="family groups (comma-separated: parameter, cab, low_speed)")
     parser.add_argument("--learning", choices=("on", "off"), default="on",
@@ -197,7 +217,7 @@ def main() -> None:
         return
     configs = {"load_estimation_config": LoadEstimationConfig(enabled=args.learning == "on")}
     if args.family == "recording":
-        recording_table(args.seeds, args.learning, args.variants)
+        recording_table(args.seeds, args.learning, args.variants, args.plant)
         return
     if args.family:
         family_table(args.seeds, tuple(args.groups.split(",")), f"learning {args.learning}",

@@ -23,8 +23,17 @@ from roll_predictor.model.yaw_roll import steady_roll_gradient, steady_state
 from roll_predictor.offline import events, feed
 from roll_predictor.params import configs_from_parameters, flat_parameters_from_yaml
 from roll_predictor.plant.accuracy import recording_accuracy
-from roll_predictor.plant.replica import TRUTH, TYPICAL, RecordingSensors, simulate_recording
-from roll_predictor.plant.simulate import write_csv
+from roll_predictor.plant.replica import (
+    CAB,
+    TRUTH,
+    TYPICAL,
+    RecordingSensors,
+    Terrain,
+    _add_bank,
+    scenario,
+    simulate_recording,
+)
+from roll_predictor.plant.simulate import simulate, write_csv
 
 CONFIG = Path(__file__).resolve().parents[1] / "config" / "class8_tractor.yaml"
 
@@ -182,3 +191,32 @@ def test_identify_on_the_replica_says_which_driving_is_missing(replica, tmp_path
     assert "nothing written" in err
     assert "at >= 8 m/s" in err and "kinematic single track" in err  # why not at yard speed
     assert "roll gradient" in err and "circles in both directions" in err  # what driving would
+
+
+def test_a_bank_on_the_sensors_is_the_bank_in_the_dynamics():
+    """A bank on the IMU and the truth, with the body's lean, is one in the dynamics.
+
+    The CommonRoad model has no bank: the replica puts it on the IMU and the truth, with the
+    body's quasi-static lean. On our plant that matches the bank in the dynamics.
+    """
+    sensors, terrain = RecordingSensors(), Terrain(seed=0)
+    runs = {}
+    for banked in (True, False):
+        sc, _ = scenario(terrain, sensors, 0, banked=banked)
+        runs[banked] = simulate(sc, TRUTH, seed=0, sensors=sensors.sensors, cab=CAB)
+        runs[banked].truth["body_roll"] = runs[banked].truth["roll"] + runs[banked].truth[
+            "cab_roll"]
+    dynamic, level = runs[True], runs[False]
+    _, bank_fn = terrain.profiles()
+    bank = np.array([bank_fn(s) for s in level.truth["distance"]])
+    assert np.abs(level.truth["bank"]).max() == 0.0 and np.degrees(bank[:, 0]).max() > 1.5
+    unleaned = level.truth["body_roll"].copy()
+    _add_bank(level.imu, level.truth, bank[:, 0], bank[:, 1] * level.truth["speed"],
+              steady_roll_gradient(TRUTH), CAB.roll_gradient)
+    rms = {k: float(np.sqrt(np.mean((dynamic.imu[k] - level.imu[k]) ** 2)))
+           for k in ("acc_y", "acc_z", "gyro_x")}
+    assert rms["acc_y"] < 0.015 and rms["acc_z"] < 0.003 and rms["gyro_x"] < 0.001
+    body = dynamic.truth["body_roll"] - level.truth["body_roll"]
+    assert math.degrees(float(np.sqrt(np.mean(body ** 2)))) < 0.03
+    lean = level.truth["body_roll"] - unleaned
+    assert math.degrees(float(np.sqrt(np.mean(lean ** 2)))) > 0.2  # the lean is not negligible

@@ -40,9 +40,12 @@ from typing import Optional
 import numpy as np
 
 from ..model.vehicle import GRAVITY, VehicleParams
+from ..model.yaw_roll import steady_roll_gradient
 from .cab import CabConfig
+from .commonroad import CommonRoadConfig, commonroad_vehicle
 from .dynamics import PlantConfig
-from .scenarios import CosineSegments, Manoeuvre, Scenario
+from .kinds import PlantSettings
+from .scenarios import CosineSegments, Manoeuvre, Scenario, constant
 from .sensors import SensorConfig
 from .simulate import SimulationResult, simulate
 
@@ -68,6 +71,18 @@ TRUTH = VehicleParams(
 #: The cab: air-suspended, 0.9 deg per m/s² of the frame's lateral specific force, 1.3 Hz.
 CAB = CabConfig(roll_gradient=math.radians(0.9), frequency=1.3, damping_ratio=0.25,
                 mount_height_above_roll_axis=0.9, imu_height_above_mount=0.5)
+
+#: The CommonRoad truck's cab: the same suspension, its mount above that truck's roll axis (on
+#: the ground there, :mod:`.commonroad`).
+COMMONROAD_CAB = CabConfig(roll_gradient=CAB.roll_gradient, frequency=CAB.frequency,
+                           damping_ratio=CAB.damping_ratio, mount_height_above_roll_axis=1.4,
+                           imu_height_above_mount=0.5)
+#: The CommonRoad plant's RK4 step [s]: stable on the wheel spin down to 1.4 m/s (its minimum
+#: speed ``MIN_SPEED_PER_STEP * dt``).
+COMMONROAD_DT = 0.0005
+#: Speed [m/s] the CommonRoad truck creeps at where the recording stands (its wheel-spin model
+#: has no standstill).
+COMMONROAD_CREEP = 2.0
 
 #: The three turns: (speed [m/s], radius [m]) of each, from rest.
 TURNS: tuple[tuple[float, float], ...] = ((4.0, 10.5), (5.0, 12.0), (3.5, 13.0))
@@ -114,11 +129,14 @@ class Terrain:
         return (CosineSegments(list(zip(s, grade))), CosineSegments(list(zip(s, bank))))
 
 
-def _speed_profile() -> tuple[CosineSegments, list[tuple[float, float]], float]:
-    """Speed over time, the turns' (start, end) times [s] and the duration [s]."""
+def _speed_profile(rest: float = 0.0) -> tuple[CosineSegments, list[tuple[float, float]], float]:
+    """Speed over time, the turns' (start, end) times [s] and the duration [s].
+
+    ``rest`` [m/s] is the speed at the start and the end (0: standing).
+    """
     times, ramp = TIMES, TIMES["ramp"]
     t = times["rest"]
-    points = [(t, 0.0)]
+    points = [(t, rest)]
     turns = []
     for speed, radius in TURNS:
         t += ramp
@@ -132,7 +150,7 @@ def _speed_profile() -> tuple[CosineSegments, list[tuple[float, float]], float]:
     t += times["straight"]
     points.append((t, TURNS[-1][0]))
     t += ramp
-    points.append((t, 0.0))
+    points.append((t, rest))
     return CosineSegments(points), turns, t + times["rest"]
 
 
@@ -187,13 +205,15 @@ def _turn_plan(t: np.ndarray, turns: list[tuple[float, float]], vehicle: Vehicle
 
 
 def scenario(terrain: Terrain = Terrain(), sensors: RecordingSensors = RecordingSensors(),
-             seed: int = 0) -> tuple[Scenario, dict[str, np.ndarray]]:
+             seed: int = 0, rest: float = 0.0, banked: bool = True
+             ) -> tuple[Scenario, dict[str, np.ndarray]]:
     """Return the replica's scenario and the driver's signals on a 10 ms grid.
 
     Returns the :class:`Scenario` (bank from ``terrain`` at the distance the prescribed speed
-    covers, road wheel through the lash) and ``{"t", "distance", "hand_wheel", "road_wheel"}``.
+    covers, or level without ``banked``; road wheel through the lash; ``rest`` [m/s] the speed
+    at the start and the end) and ``{"t", "distance", "hand_wheel", "road_wheel"}``.
     """
-    speed_fn, turns, duration = _speed_profile()
+    speed_fn, turns, duration = _speed_profile(rest)
     t = np.arange(0.0, duration + 0.5, 0.01)
     v = np.array([speed_fn(x)[0] for x in t])
     distance = np.concatenate([[0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * 0.01)])
@@ -210,7 +230,8 @@ def scenario(terrain: Terrain = Terrain(), sensors: RecordingSensors = Recording
         plan = _turn_plan(t, turns, vehicle)
         wheel, road = hand_wheel(t, plan, sensors.steering_ratio, sensors.lash, rng)
         signals.update(hand_wheel=wheel, road_wheel=road)
-        return Manoeuvre("recording_replica", duration, speed_fn, _Sampled(t, road), bank,
+        return Manoeuvre("recording_replica", duration, speed_fn, _Sampled(t, road),
+                         bank if banked else constant(0.0),
                          info={"turns": TURNS, "terrain_seed": terrain.seed})
 
     signals: dict[str, np.ndarray] = {"t": t, "distance": distance}
@@ -219,25 +240,42 @@ def scenario(terrain: Terrain = Terrain(), sensors: RecordingSensors = Recording
     return Scenario("recording_replica", description, build), signals
 
 
-def simulate_recording(seed: int = 0, vehicle: VehicleParams = TRUTH,
+def simulate_recording(seed: int = 0, vehicle: Optional[VehicleParams] = None,
                        sensors: RecordingSensors = RecordingSensors(),
-                       terrain: Optional[Terrain] = None, cab: Optional[CabConfig] = CAB
-                       ) -> SimulationResult:
+                       terrain: Optional[Terrain] = None, cab: Optional[CabConfig] = CAB,
+                       plant: PlantSettings = PlantConfig()) -> SimulationResult:
     """Simulate the replica (``seed``: terrain, driver and sensor noise).
 
     The steering channel is the hand-wheel angle [rad] (divide by the ratio for the road
     wheel), stamped ``steering_delay`` late; the speed stamped ``speed_delay`` late; the IMU
     sees the grade and its mount's tilt. ``truth`` gains ``grade``, ``body_roll`` and
-    ``roll_gravity`` [rad] (module docstring).
+    ``roll_gravity`` [rad] (module docstring). ``vehicle`` defaults to :data:`TRUTH`.
+
+    ``plant`` a :class:`~.commonroad.CommonRoadConfig`: the CommonRoad medium truck drives the
+    same turns (``vehicle`` then its equivalent linear truck, ``cab`` :data:`COMMONROAD_CAB`
+    for the default :data:`CAB`), creeping at :data:`COMMONROAD_CREEP` where the recording
+    stands; its model has no road bank, so the terrain's bank tilts the IMU and the reference
+    (gravity's direction, :func:`_add_bank`) but not the dynamics: the body's lean on the bank
+    (a few per cent of it) is missing there.
     """
     terrain = terrain or Terrain(seed=seed)
-    sc, signals = scenario(terrain, sensors, seed)
-    result = simulate(sc, vehicle, seed=seed, sensors=sensors.sensors, cab=cab)
+    level = isinstance(plant, CommonRoadConfig)
+    if level:
+        vehicle = vehicle or commonroad_vehicle()
+        cab = COMMONROAD_CAB if cab is CAB else cab
+    vehicle = vehicle or TRUTH
+    sc, signals = scenario(terrain, sensors, seed, rest=COMMONROAD_CREEP if level else 0.0,
+                           banked=not level)
+    result = simulate(sc, vehicle, seed=seed, sensors=sensors.sensors, config=plant, cab=cab)
     truth = result.truth
-    grade_fn, _ = terrain.profiles()
+    grade_fn, bank_fn = terrain.profiles()
     grade = np.array([grade_fn(s) for s in truth["distance"]])
     truth["grade"] = grade[:, 0]
     truth["body_roll"] = truth["roll"] + truth["cab_roll"]
+    if level:
+        bank = np.array([bank_fn(s) for s in truth["distance"]])
+        _add_bank(result.imu, truth, bank[:, 0], bank[:, 1] * truth["speed"],
+                  steady_roll_gradient(vehicle), cab.roll_gradient if cab else 0.0)
     truth["roll_gravity"] = truth["body_roll"] + truth["bank"]
     _add_grade(result.imu, truth, grade[:, 0], grade[:, 1] * truth["speed"])
     _tilt(result.imu, sensors.mount_pitch)
@@ -252,6 +290,33 @@ def simulate_recording(seed: int = 0, vehicle: VehicleParams = TRUTH,
                        steering_delay=sensors.steering_delay, speed_delay=sensors.speed_delay,
                        mount_pitch=sensors.mount_pitch)
     return result
+
+
+def _add_bank(imu: dict[str, np.ndarray], truth: dict[str, np.ndarray], bank: np.ndarray,
+              bank_rate: np.ndarray, frame_gradient: float, cab_gradient: float) -> None:
+    """Put a level-road run on a road ``bank`` [rad] (rate [rad/s]): IMU channels and truth.
+
+    Gravity's direction rolls by ``bank`` against the road: the road-frame specific force
+    ``(f_y, f_z)`` gains ``g (sin(bank), cos(bank) - 1)``, which the IMU sees rotated by the
+    roll ``chi`` of its body against the road. The body leans on it quasi-statically (the bank
+    changes over metres, the roll modes within a second): the frame by ``frame_gradient g
+    bank`` and the cab by ``cab_gradient`` [rad/(m/s²)] times the frame's lateral gravity
+    ``g (bank + frame lean)``; the IMU rolls by the lean, the roll gyro by both rates.
+    """
+    chi = truth["body_roll"] + truth["tip_angle"]
+    c, s = np.cos(chi), np.sin(chi)
+    d_y, d_z = GRAVITY * np.sin(bank), GRAVITY * (np.cos(bank) - 1.0)
+    acc_y, acc_z = imu["acc_y"] + c * d_y + s * d_z, imu["acc_z"] - s * d_y + c * d_z
+    frame = frame_gradient * GRAVITY  # lean per radian of bank
+    cab = cab_gradient * GRAVITY * (1.0 + frame)
+    lean = (frame + cab) * bank
+    c, s = np.cos(lean), np.sin(lean)
+    imu["acc_y"], imu["acc_z"] = c * acc_y + s * acc_z, -s * acc_y + c * acc_z
+    imu["gyro_x"] = imu["gyro_x"] + (1.0 + frame + cab) * bank_rate
+    truth["roll"] = truth["roll"] + frame * bank
+    truth["cab_roll"] = truth["cab_roll"] + cab * bank
+    truth["body_roll"] = truth["roll"] + truth["cab_roll"]
+    truth["bank"] = bank
 
 
 def _add_grade(imu: dict[str, np.ndarray], truth: dict[str, np.ndarray], grade: np.ndarray,
