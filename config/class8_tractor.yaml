@@ -3,8 +3,8 @@
 # fitted to a recording. Load it after config/roll_predictor.yaml. The road-wheel angle comes
 # from the steering-wheel angle sensor on CAN (J1939 VDC2, rad at the hand wheel), the speed
 # from the wheel speeds (CCVS/EBC2); both arrive late against the IMU (the delays below, e.g.
-# from `roll-predictor identify`'s delay estimate or a cross-correlation of V delta / L with
-# the yaw gyro).
+# from a cross-correlation of V tan(delta) / L with the yaw gyro in slow turns; the node does
+# not estimate them).
 /**:
   ros__parameters:
     vehicle_preset: paper_unloaded  # the defaults below override every vehicle value

@@ -40,7 +40,8 @@ def test_every_dataclass_field_has_a_parameter():
                 + [f"prediction.{f.name}" for f in fields(PredictionConfig)]
                 + [f"warning.{f.name}" for f in fields(WarningConfig)]
                 + [f"load_estimation.{f.name}" for f in fields(LoadEstimationConfig)]
-                + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.rotation",
+                + ["vehicle_preset", "imu.mounting", "imu.lever_arm", "imu.cab_roll_gradient",
+                   "imu.rotation",
                    "imu.use_roll_rate", "steering.type", "steering.joint_name",
                    "steering.ratio", "steering.offset", "steering.delay", "speed.delay",
                    "imu.pitch_compensation", "speed.type", "input_timeout",
@@ -105,8 +106,8 @@ def test_preset_sets_vehicle_defaults_and_explicit_values_override():
 
 def test_read_only_are_the_structural_parameters():
     ro = {n for n, s in params.parameter_table().items() if s.read_only}
-    assert ro == {"vehicle_preset", "imu.mounting", "imu.use_roll_rate", "steering.type",
-                  "speed.type"} | {f"load_estimation.{n}" for n in
+    assert ro == {"vehicle_preset", "imu.mounting", "imu.use_roll_rate", "imu.cab_roll_gradient",
+                  "steering.type", "speed.type"} | {f"load_estimation.{n}" for n in
                                    params.LOAD_ESTIMATION_READ_ONLY}
     assert {"load_estimation.enabled", "load_estimation.band_low",
             "load_estimation.arm_prior_std"} <= ro
