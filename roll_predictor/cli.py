@@ -315,7 +315,8 @@ def _add_identify_arguments(parser: argparse.ArgumentParser) -> None:
                         help=f"parameters to fit, among {list(FITTABLE)} (default: %(default)s)")
     parser.add_argument("--params", action="append", default=[], type=Path, metavar="FILE",
                         help="node params YAML for reading bags (steering.offset/ratio, "
-                        "imu.rotation); repeatable")
+                        "imu.rotation) and the IMU's mounting (imu.mounting, imu.lever_arm, "
+                        "imu.cab_roll_gradient); repeatable")
     parser.add_argument("-o", "--output", type=Path, metavar="vehicle.yaml",
                         help="write the identified vehicle as a ROS params YAML")
     parser.add_argument("--plot", type=Path, metavar="FILE.png",
@@ -344,9 +345,12 @@ def _not_identified(result: Any) -> str:
 def _run_identify(args: argparse.Namespace) -> int:
     from .identify import IdentifyConfig, identify, load_recording, parse_assignments
     from .model.vehicle import save_yaml
+    from .params import configs_from_parameters, flat_parameters_from_yaml
 
     base, source = vehicle_from_args(args)
-    config = IdentifyConfig(fit=tuple(n.strip() for n in args.fit.split(",") if n.strip()))
+    mounting = configs_from_parameters(flat_parameters_from_yaml(args.params)).estimator.mounting
+    config = IdentifyConfig(fit=tuple(n.strip() for n in args.fit.split(",") if n.strip()),
+                            mounting=mounting)
     fixed = parse_assignments(args.fix)
     recordings = [load_recording(path, args.params) for path in args.inputs]
     result = identify(recordings, base, config, fixed)

@@ -80,3 +80,33 @@ def test_a_constant_accelerometer_offset_does_not_bias_the_gradient(turns):
     fit = identify([run], LOADED).roll_gradient
     assert fit.value == pytest.approx(roll_gradient(LOADED), rel=0.05)
     assert np.isfinite(fit.std)
+
+
+def test_a_bank_that_changes_from_turn_to_turn_widens_the_interval_to_the_truth(turns):
+    # +-1.5 deg of bank that steps between the turns (as on ground that is nowhere level): one
+    # offset per recording cannot follow it, the spread between the turns shows it
+    t = turns.imu["t"]
+    bank = np.radians(np.select([t < 18.0, t < 30.0], [-1.5, 1.5], -0.5))
+    shifted = dict(turns.imu)
+    shifted["acc_y"] = shifted["acc_y"] + 9.80665 * np.sin(bank)
+    run = type(turns)(**{**turns.__dict__, "imu": shifted})
+    fit = identify([run], LOADED).roll_gradient
+    assert fit.turns == 3
+    truth = roll_gradient(LOADED)
+    level = identify([turns], LOADED).roll_gradient
+    assert fit.std > 3.0 * level.std
+    assert abs(fit.value - truth) < 1.96 * fit.std
+    assert not fit.identifiable and "more turns like these" in fit.reason
+
+
+def test_a_configured_cab_is_taken_off_the_gradient_the_turns_give(turns):
+    from roll_predictor.estimation.measurement import ImuMounting
+
+    cab = ImuMounting(cab_roll_gradient=math.radians(0.5))
+    base = LOADED.with_values(roll_stiffness=0.6 * LOADED.roll_stiffness)
+    result = identify([turns], base, IdentifyConfig(mounting=cab))
+    fit = result.roll_gradient
+    assert fit.applied_to == "roll_stiffness"
+    assert roll_gradient(result.vehicle) == pytest.approx(cab.frame_gradient(fit.value),
+                                                          rel=1e-9)
+    assert roll_gradient(cab.roll_model(result.vehicle)) == pytest.approx(fit.value, rel=1e-9)

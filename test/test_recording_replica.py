@@ -182,8 +182,11 @@ def test_estimate_on_the_replica_holds_against_the_ins(replica):
     assert recording_accuracy(replica, off)["gravity"] > 2.0 * r["gravity"]
 
 
-def test_identify_on_the_replica_says_which_driving_is_missing(replica, tmp_path, capsys):
-    write_csv(replica, tmp_path / "replica")
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_identify_on_the_replica_says_which_driving_is_missing(seed, replica, tmp_path, capsys):
+    # three yard turns on ground whose bank changes by 1-2 deg between them: not within
+    # +-25 %, and the message says so and what driving would be (every seed of the family)
+    write_csv(replica if seed == 1 else simulate_recording(seed=seed), tmp_path / "replica")
     status = cli.main(["identify", str(tmp_path / "replica"), "--vehicle", str(CONFIG),
                        "--params", str(CONFIG)])
     assert status == cli.EXIT_NOT_IDENTIFIED
@@ -191,6 +194,7 @@ def test_identify_on_the_replica_says_which_driving_is_missing(replica, tmp_path
     assert "nothing written" in err
     assert "at >= 8 m/s" in err and "kinematic single track" in err  # why not at yard speed
     assert "roll gradient" in err and "circles in both directions" in err  # what driving would
+    assert "more turns like these" in err
 
 
 def test_a_bank_on_the_sensors_is_the_bank_in_the_dynamics():

@@ -107,6 +107,17 @@ class ImuMounting:
         """
         return self._with_cab(body, -1.0)
 
+    def frame_gradient(self, body: float) -> float:
+        """Return the frame's roll gradient [rad/(m/s²)] under the body gradient ``body``.
+
+        ``G_f = (G_b - G_c) / (1 + g G_c)``, at least :data:`MIN_FRAME_SHARE` of ``body``;
+        ``body`` itself without a cab on a body mounting.
+        """
+        cab = self.cab_roll_gradient
+        if cab == 0.0 or self.kind is not Mounting.BODY:
+            return body
+        return max((body - cab) / (1.0 + GRAVITY * cab), MIN_FRAME_SHARE * body)
+
     def _with_cab(self, vehicle: VehicleParams, sign: float) -> VehicleParams:
         """``vehicle`` with the cab's roll gradient added (``sign`` 1) or removed (-1)."""
         cab = self.cab_roll_gradient
@@ -118,7 +129,7 @@ class ImuMounting:
         if sign > 0.0:
             gradient = gradient + cab * (1.0 + GRAVITY * gradient)
         else:
-            gradient = max((gradient - cab) / (1.0 + GRAVITY * cab), MIN_FRAME_SHARE * gradient)
+            gradient = self.frame_gradient(gradient)
         new = moment / gradient
         return vehicle.with_values(
             roll_stiffness=new + moment * GRAVITY,

@@ -41,6 +41,9 @@ class IdentifyConfig:
         turn_min_excitation: the roll gradient needs std(V gyro_z) over the quasi-steady
             samples of at least this [m/s²] ...
         turn_min_duration: ... and at least this many seconds of them [s].
+        turn_max_relative_ci: the roll gradient is unidentifiable when its 95 % half-width
+            exceeds this fraction (stricter than ``max_relative_ci``: the gradient alone sets
+            the roll stiffness, and roll and load transfer are proportional to it).
     """
 
     fit: tuple[str, ...] = DEFAULT_FIT
@@ -63,6 +66,7 @@ class IdentifyConfig:
     turn_max_jerk: float = 0.3
     turn_min_excitation: float = 0.3
     turn_min_duration: float = 3.0
+    turn_max_relative_ci: float = 0.25
 
     def __post_init__(self) -> None:
         """Validate; ``ValueError`` names the setting."""
@@ -73,7 +77,7 @@ class IdentifyConfig:
         for name in ("rate", "min_speed", "min_segment", "max_gap", "max_relative_ci",
                      "speed_resolution", "min_standstill", "autocorrelation_lag",
                      "accel_smoothing", "turn_min_speed", "turn_smoothing", "turn_max_jerk",
-                     "turn_min_excitation", "turn_min_duration"):
+                     "turn_min_excitation", "turn_min_duration", "turn_max_relative_ci"):
             value = getattr(self, name)
             if not math.isfinite(value) or value <= 0.0:
                 raise ValueError(f"identify.{name} = {value} must be finite and > 0")

@@ -71,12 +71,16 @@ class RollGradientFit:
 
     Attributes:
         value, std: the accelerometer estimate and its standard deviation [rad/(m/s²)] (residual
-            variance and autocorrelation included); nan when not fitted.
+            variance and autocorrelation included, and, with three turns or more, the spread
+            of the estimate between turns: the ground's bank, which one offset per recording
+            cannot follow); nan when not fitted.
         gyro_value, gyro_std: the roll-rate-gyro estimate (nan without a roll-rate channel).
         duration: quasi-steady samples used [s]; ``excitation``: their std(V gyro_z) [m/s²];
             ``max_ay``: their largest |V gyro_z| [m/s²]; ``speeds``: their speed range [m/s].
         reason: why it is not identifiable (empty when it is).
         applied_to: the vehicle field it set (empty if none).
+        turns: the turns among the samples (stretches of ``|V gyro_z|`` >= the excitation
+            threshold).
     """
 
     value: float
@@ -89,6 +93,7 @@ class RollGradientFit:
     speeds: tuple[float, float]
     reason: str
     applied_to: str = ""
+    turns: int = 0
 
     @property
     def identifiable(self) -> bool:
@@ -98,9 +103,9 @@ class RollGradientFit:
     def lines(self, model_gradient: float) -> list[str]:
         """Report lines; ``model_gradient`` is the identified vehicle's gradient [rad/(m/s²)]."""
         deg = math.degrees
-        head = (f"roll gradient from quasi-steady turns ({self.duration:.1f} s, "
-                f"{self.speeds[0]:.1f}-{self.speeds[1]:.1f} m/s, |a_y| <= {self.max_ay:.2f}, "
-                f"std {self.excitation:.2f} m/s^2):")
+        head = (f"roll gradient from quasi-steady turns ({self.turns} turns, "
+                f"{self.duration:.1f} s, {self.speeds[0]:.1f}-{self.speeds[1]:.1f} m/s, "
+                f"|a_y| <= {self.max_ay:.2f}, std {self.excitation:.2f} m/s^2):")
         if not self.identifiable:
             return [head, f"  not fitted: {self.reason}"]
         out = [head, f"  accelerometer {deg(self.value):.3f} +- {deg(Z95 * self.std):.3f} "

@@ -7,6 +7,7 @@ from dataclasses import replace
 from typing import Sequence
 
 import numpy as np
+from scipy.stats import t as student_t
 
 from ..model.vehicle import GRAVITY
 from .config import Z95, IdentifyConfig
@@ -56,6 +57,45 @@ def _line_fit(y: np.ndarray, x: np.ndarray, max_lag: int) -> tuple[float, float]
     return float(coef[0]), float(math.sqrt(max(cov[0, 0] * tau, 0.0)))
 
 
+def _turn_blocks(runs: Sequence[dict[str, np.ndarray]], threshold: float, gap: float
+                 ) -> np.ndarray:
+    """Per sample of the concatenated ``runs``: the index of its turn, or -1 in a run with none.
+
+    A turn is a stretch of ``|a| >= threshold`` [m/s²] with no pause longer than ``gap`` [s]
+    (in the run's time); every other sample of a run belongs to the turn nearest in time.
+    """
+    blocks, count = [], 0
+    for run in runs:
+        t = run["t"]
+        turning = np.flatnonzero(np.abs(run["a"]) >= threshold)
+        if turning.size == 0:
+            blocks.append(np.full(t.size, -1))
+            continue
+        starts = np.r_[0, np.flatnonzero(np.diff(t[turning]) > gap) + 1]
+        centres = np.array([t[turning[i:j]].mean()
+                            for i, j in zip(starts, np.r_[starts[1:], turning.size])])
+        blocks.append(count + np.argmin(np.abs(t[:, None] - centres[None, :]), axis=1))
+        count += centres.size
+    return np.concatenate(blocks)
+
+
+def _turn_jackknife(y: np.ndarray, x: np.ndarray, blocks: np.ndarray) -> tuple[float, int]:
+    """Std of the slope (column 0 of ``x``) from leaving one turn out at a time, and the turns.
+
+    The road's bank moves with the distance travelled, so each turn samples it once: the
+    spread of the slope between turns is what the ground does to it, which the residuals'
+    autocorrelation within a turn does not see. The std is scaled so that ``Z95`` times it is
+    Student's 95 % half-width for that many turns (wide for few); nan with fewer than three.
+    """
+    turns = int(blocks.max()) + 1 if blocks.size else 0
+    if turns < 3:
+        return math.nan, turns
+    slopes = np.array([np.linalg.lstsq(x[blocks != k], y[blocks != k], rcond=None)[0][0]
+                       for k in range(turns)])
+    std = math.sqrt((turns - 1) / turns * float(np.sum((slopes - slopes.mean()) ** 2)))
+    return std * float(student_t.ppf(0.975, turns - 1)) / Z95, turns
+
+
 def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[StandstillEstimate],
                       config: IdentifyConfig) -> RollGradientFit:
     """Fit the roll gradient from the quasi-steady parts of every moving run (class doc)."""
@@ -76,9 +116,13 @@ def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[Standstill
     rec_ids = sorted({i for i, _ in runs})
     offsets = np.column_stack([np.concatenate([np.full(run["a"].size, float(i == j))
                                                for i, run in runs]) for j in rec_ids])
-    slope, slope_std = _line_fit(np.concatenate([run["y"] for _, run in runs]),
-                                 np.column_stack([a, offsets]), lag)
-    value, std = slope / GRAVITY, slope_std / GRAVITY
+    y, x = np.concatenate([run["y"] for _, run in runs]), np.column_stack([a, offsets])
+    slope, slope_std = _line_fit(y, x, lag)
+    blocks = _turn_blocks([run for _, run in runs], config.turn_min_excitation,
+                          2.0 * config.turn_smoothing)
+    terrain_std, turns = _turn_jackknife(y, x, blocks)
+    by_turns = terrain_std > slope_std
+    value, std = slope / GRAVITY, max(slope_std, np.nan_to_num(terrain_std)) / GRAVITY
     gyro_value = gyro_std = math.nan
     if config.mounting.has_roll_rate:
         per_run = [np.concatenate([np.c_[np.ones(r["a"].size), r["t"]] if k == m
@@ -92,35 +136,48 @@ def fit_roll_gradient(recs: Sequence[Recording], standstill: Sequence[Standstill
                   f"{excitation:.2f} m/s^2 (needs >= {config.turn_min_duration:g} s and "
                   f">= {config.turn_min_excitation:g} m/s^2, |d(V gyro_z)/dt| <= "
                   f"{config.turn_max_jerk:g} m/s^3)")
-    elif not value > 0.0 or Z95 * std > config.max_relative_ci * value:
+    elif not value > 0.0 or Z95 * std > config.turn_max_relative_ci * value:
         reason = (f"95 % interval +-{100 * Z95 * std / abs(value):.0f} % is wider than "
-                  f"+-{100 * config.max_relative_ci:.0f} % (or the slope is not positive): "
-                  f"{_missing_turning(value, std, duration, config)}")
+                  f"+-{100 * config.turn_max_relative_ci:.0f} % (or the slope is not positive): "
+                  f"{_missing_turning(value, std, duration, turns if by_turns else 0, config)}")
     return RollGradientFit(value, std, gyro_value, gyro_std, duration, excitation,
                            float(np.max(np.abs(a))), (float(speed.min()), float(speed.max())),
-                           reason)
+                           reason, turns=turns)
 
 
-def _missing_turning(value: float, std: float, duration: float, config: IdentifyConfig
-                     ) -> str:
-    """Say what driving would narrow a too wide roll-gradient interval (one line)."""
+def _missing_turning(value: float, std: float, duration: float, turns: int,
+                     config: IdentifyConfig) -> str:
+    """Say what driving would narrow a too wide roll-gradient interval (one line).
+
+    ``turns``: the turns whose spread set ``std`` (0 where the residuals set it).
+    """
     advice = ("the offset is one per recording, so ground whose bank changes along the turns "
               "scatters the fit; drive steady circles in both directions, on level ground if "
               "there is one")
     if not value > 0.0:
         return advice
-    # The half-width shrinks at best as 1/sqrt(duration) for more of the same turning (not
-    # at all for a scatter the terrain repeats).
-    needed = duration * (Z95 * std / (config.max_relative_ci * value)) ** 2
-    return (f"at least {needed - duration:.0f} s more quasi-steady turning like this (fitted "
-            f"{math.degrees(value):.2f} deg/(m/s^2)); {advice}")
+    # The half-width shrinks at best as 1/sqrt(duration) for more of the same turning, or, where
+    # the spread between turns (the ground) sets it, as Student's quantile over sqrt(turns).
+    fitted = f"fitted {math.degrees(value):.2f} deg/(m/s^2)"
+    if turns < 3:
+        more = duration * ((Z95 * std / (config.turn_max_relative_ci * value)) ** 2 - 1.0)
+        return f"at least {more:.0f} s more quasi-steady turning like this ({fitted}); {advice}"
+    spread = std * Z95 / float(student_t.ppf(0.975, turns - 1)) * math.sqrt(turns)
+    needed = next((n for n in range(turns + 1, 10 * turns + 1000)
+                   if student_t.ppf(0.975, n - 1) * spread / math.sqrt(n)
+                   <= config.turn_max_relative_ci * value), None)
+    more = f"about {needed - turns}" if needed else "many"
+    return (f"{more} more turns like these: each meets the ground's bank once ({fitted}); "
+            f"{advice}")
 
 
 def apply_roll_gradient(result: IdentificationResult, fit: RollGradientFit,
                          config: IdentifyConfig) -> None:
     """Set roll_stiffness (else roll_moment_arm) from the gradient where the 3-DOF fit did not.
 
-    ``k = m_s h_s / (K_phi - m_s g h_s)`` fixes one of the two given the other.
+    ``k = m_s h_s / (K_phi - m_s g h_s)`` fixes one of the two given the other; ``k`` is the
+    frame's: the turns' gradient is the IMU's body's, less a configured cab
+    (:meth:`ImuMounting.frame_gradient`).
     """
     result.roll_gradient = fit
     if not fit.identifiable:
@@ -130,7 +187,8 @@ def apply_roll_gradient(result: IdentificationResult, fit: RollGradientFit,
     if name is None:
         return
     v = result.vehicle
-    ks = [fit.value - Z95 * fit.std, fit.value, fit.value + Z95 * fit.std]
+    ks = [config.mounting.frame_gradient(k)
+          for k in (fit.value - Z95 * fit.std, fit.value, fit.value + Z95 * fit.std)]
     if name == "roll_stiffness":
         values = [v.sprung_mass * v.roll_moment_arm * (1.0 / k + GRAVITY) if k > 0 else math.inf
                   for k in ks]
