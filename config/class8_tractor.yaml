@@ -3,8 +3,8 @@
 # fitted to a recording. Load it after config/roll_predictor.yaml. The road-wheel angle comes
 # from the steering-wheel angle sensor on CAN (J1939 VDC2, rad at the hand wheel), the speed
 # from the wheel speeds (CCVS/EBC2); both arrive late against the IMU (the delays below, e.g.
-# from `roll-predictor identify`'s delay estimate or a cross-correlation of V delta / L with
-# the yaw gyro).
+# from a cross-correlation of V tan(delta) / L with the yaw gyro in slow turns; the node does
+# not estimate them).
 /**:
   ros__parameters:
     vehicle_preset: paper_unloaded  # the defaults below override every vehicle value
@@ -32,6 +32,9 @@
       delay: 0.2  # [s] CAN wheel speed late against the IMU
     imu:
       lever_arm: 1.4  # [m] IMU in the cab, above the frame's roll axis
+      # an air-suspended cab rolls on the frame 0.5-1.5 deg per m/s^2 of lateral specific
+      # force (the middle of that range, 1 deg/(m/s^2), in rad/(m/s^2))
+      cab_roll_gradient: 0.0175
     filter:
       # the ground is not level where the truck starts (about 1.5 deg); the IMU's accelerometer
       # zero offset is calibrated to about 5 mg (0.05 m/s^2), the gyros to 0.01 rad/s
