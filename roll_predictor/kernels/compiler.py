@@ -10,8 +10,9 @@ Cache: numba writes its compiled machine code next to the source (``__pycache__`
 installed package's directory is often not writable (a ROS install space, a system
 site-packages); then the cache goes to ``$ROS_HOME/roll_predictor/numba`` (``ROS_HOME``
 set), else ``$XDG_CACHE_HOME/roll_predictor/numba`` (default ``~/.cache``), unless
-``NUMBA_CACHE_DIR`` is set already. Where none is writable the kernels compile in memory at
-every start (a few seconds, see :func:`warm_up`).
+``NUMBA_CACHE_DIR`` is set already. Where none is writable, or the package was installed
+without its sources (numba keys its cache on the ``.py`` file), the kernels compile in memory
+at every start (seconds, see :func:`warm_up`).
 """
 
 from __future__ import annotations
@@ -27,6 +28,8 @@ LOG = logging.getLogger("roll_predictor.kernels")
 BACKEND_VARIABLE = "ROLL_PREDICTOR_KERNELS"
 _SOURCE = Path(__file__).resolve().parent
 _warm_ups: list[Callable[[], None]] = []
+#: Kernels numba could not cache (logged once).
+_uncached: list[str] = []
 
 
 def cache_dir(environ: os._Environ | dict = os.environ) -> str | None:
@@ -75,7 +78,14 @@ def kernel(function: Callable) -> Callable:
     if _NJIT is None:
         function.py_func = function
         return function
-    return _NJIT(cache=CACHED, nogil=True)(function)
+    try:
+        return _NJIT(cache=CACHED, nogil=True)(function)
+    except RuntimeError as error:  # no source to key a cache on (an install of .pyc only)
+        if not _uncached:
+            LOG.warning("roll_predictor kernels: not cached (%s): compiled in memory at every "
+                        "start", error)
+        _uncached.append(function.__name__)
+        return _NJIT(cache=False, nogil=True)(function)
 
 
 def native(values):
