@@ -3,7 +3,6 @@
 import copy
 import functools
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ from conftest import ESTIMATE_ONLY
 from plant_runs import simulation
 
 from roll_predictor.estimation.measurement import ImuMounting
+from roll_predictor.learning.adaptation import relative_change
 from roll_predictor.learning.roll_adaptation import (
     RollAdaptation,
     make_learner,
@@ -181,18 +181,61 @@ def test_the_first_turn_of_a_drive_with_a_wrong_gradient_is_estimated_within_a_d
     assert rmse["on"] < 1.0 and rmse["on"] < 0.4 * rmse["off"], rmse
 
 
+def _vehicle_changes(result, vehicle, config=ON):
+    """Feed a learner; return the times [s] its vehicle changed as :class:`Adaptation` swaps.
+
+    A change counts where a field moved by more than ``min_relative_change`` from the vehicle
+    last counted (the feedback's test, without its ``update_period``).
+    """
+    learner = RollAdaptation(config, vehicle)
+    imu = result.imu
+    speed = np.interp(imu["t"], result.speed_sensor["t"], result.speed_sensor["speed"])
+    fed, used, times = vehicle, learner.significant_p.copy(), []
+    for i in range(1, imu["t"].size):
+        learner.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
+                       imu["gyro_z"][i], speed[i])
+        if not np.array_equal(learner.significant_p, used):
+            used = learner.significant_p.copy()
+            if relative_change(fed, learner.vehicle()) > config.min_relative_change:
+                fed = learner.vehicle()
+                times.append(float(imu["t"][i]))
+    return learner, fed, times
+
+
 @pytest.mark.parametrize("preset", ["paper_loaded", "paper_unloaded"])
-def test_with_hysteresis_a_correctly_configured_truck_keeps_its_vehicle_over_ten_minutes(preset):
+def test_a_correctly_configured_truck_keeps_its_vehicle_over_ten_minutes(preset):
     # the learned h_s and K_phi wander along a line of constant gradient (h_s by +-10 %) and the
     # gradient within 1-2 of its standard deviations: the 2 sigma test of every excited sample
     # rejects these drives after some minutes, and the learned vehicle was then fed back
     # (a filter rebuild each time) at every excited sample where it had changed
     vehicle = PRESETS[preset]
-    learner, history = _learn(_sim(random_normal_driving(600.0, seed=0), vehicle), vehicle,
-                              replace(ON, hysteresis=4.0))
+    learner, fed, times = _vehicle_changes(_sim(random_normal_driving(600.0, seed=0), vehicle),
+                                           vehicle)
     assert learner.updates > 3000  # plenty of excited samples
-    assert np.count_nonzero(np.diff(history[1:])) <= 2  # the rejection and at most one more
-    assert abs(history[-1] / roll_gradient(vehicle) - 1.0) < 0.03
+    assert len(times) <= 4, times  # one or two decisions, each fed and committed
+    assert abs(roll_gradient(fed) / roll_gradient(vehicle) - 1.0) < 0.03
+
+
+def test_a_change_is_fed_again_as_learned_when_the_excitation_episode_ends():
+    # the rejection comes at a sample in the first turn; what the whole turn taught is fed
+    # once the turn is over, and the hysteresis then holds that, not the rejection's value
+    result = _sim("normal_driving", SOFT)
+    learner = RollAdaptation(ON, LOADED)
+    imu = result.imu
+    speed = np.interp(imu["t"], result.speed_sensor["t"], result.speed_sensor["speed"])
+    commits, provisional, fed = [], False, None
+    for i in range(1, imu["t"].size):
+        learner.update(imu["t"][i] - imu["t"][i - 1], imu["gyro_x"][i], imu["acc_y"][i],
+                       imu["gyro_z"][i], speed[i])
+        if learner.provisional and not provisional:
+            fed = learner.significant_p.copy()
+        if provisional and not learner.provisional:
+            assert not learner.excited
+            np.testing.assert_array_equal(learner.significant_p, learner.p)
+            commits.append(np.abs(learner.significant_p - fed).max())
+        provisional = learner.provisional
+    assert learner.rejected and commits
+    assert max(commits) > 0.01  # the turn moved the mode after the rejection
 
 
 #: Posterior standard deviations of the log-multipliers of h_s, K_phi, C_phi in the tests of

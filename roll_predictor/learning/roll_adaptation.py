@@ -142,6 +142,8 @@ class RollAdaptation:
         #: ``p`` fed back (:meth:`significant_p`) and the log-gradient std then (:meth:`_feed`)
         self._fed_p = np.zeros(3)
         self._fed_std = math.inf
+        #: Whether ``_fed_p`` was fed in the excitation episode still running (:meth:`_commit`)
+        self.provisional = False
         self._summarise()
 
     # ----------------------------------------------------------------------- parameters
@@ -180,8 +182,10 @@ class RollAdaptation:
     def significant_p(self) -> np.ndarray:
         """Return the ``p`` fed back: 0 (the configured vehicle) until :attr:`rejected`.
 
-        From then on the posterior mode at the rejection, replaced only when the posterior has
-        moved away from it by more than its uncertainty (:meth:`_feed`).
+        From then on the posterior mode at the rejection, replaced by the mode at the end of
+        that excitation episode (:meth:`_commit`), and later only when the posterior has moved
+        away from it by more than its uncertainty (:meth:`_feed`), again committed at the end
+        of the episode.
         """
         return self._fed_p
 
@@ -226,6 +230,24 @@ class RollAdaptation:
         if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
                                    self.config.hysteresis):
             self._fed_p, self._fed_std = self.p.copy(), std
+            self.provisional = True
+
+    def _commit(self) -> None:
+        """At the end of an excitation episode, feed the posterior mode fed provisionally.
+
+        A change is decided on one sample (the rejection, or a move beyond ``hysteresis``):
+        it happens where the learned gradient crosses the threshold, at an extreme of its
+        wander within the turn (a turn entry teaches the gradient before its steady part
+        has corrected it), and the hysteresis would hold that extreme. The value fed for the
+        rest of the drive is the mode once the episode's evidence is in: when the excitation
+        gate closes (or the signals restart). Without excitation the posterior does not
+        change, so this is its mode at the episode's last excited sample. One extra change
+        per decision, and only if the mode moved (``min_relative_change`` of the feedback).
+        """
+        if self.provisional:
+            self.provisional = False
+            self._fed_p, self._fed_std = self.p.copy(), self._log_gradient_std
+            self._significant = self._values(self._fed_p)
 
     def _log_gradient(self, p: np.ndarray) -> float:
         """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
@@ -236,8 +258,10 @@ class RollAdaptation:
     def restart(self) -> None:
         """Signal break (filter reset or gap): restart the signal filters, keep the estimate.
 
-        The start-up transients of the old band-pass run are marginalised out of the data.
+        The start-up transients of the old band-pass run are marginalised out of the data; a
+        provisional feedback is committed (:meth:`_commit`: the episode has ended).
         """
+        self._commit()
         self.signals.restart()
         self._onset.clear()
         self._xx[:3, :3], self._xy[:3] = self._marginal()
@@ -256,6 +280,7 @@ class RollAdaptation:
             return False
         sample = self._sample(bp)
         if not self.signals.excited:
+            self._commit()
             if self.signals.eligible:
                 self._onset.append(sample)
             else:
