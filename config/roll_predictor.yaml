@@ -222,10 +222,10 @@
       rebuild_steps_per_update: 25
       # the rebuild checkpoint moves on only while the h_s standard deviation is at most this (the roll gradient's, relative, at most this / h_s): before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
       checkpoint_std: 0.05
-      # lower bound of the estimate; [0.01, 5] m (read-only)
+      # lower bound of the estimate (the configured h_s is always within the bounds); [0.01, 5] m (read-only)
       min_roll_moment_arm: 0.3
-      # upper bound of the estimate; [0.01, 5] m (read-only)
-      max_roll_moment_arm: 1.2
+      # upper bound of the estimate (the configured h_s is always within the bounds); [0.01, 5] m (read-only)
+      max_roll_moment_arm: 2.0
       # relative prior standard deviation of h_s; [0.01, 2] (read-only)
       arm_prior_std: 0.3
       # relative prior standard deviation of the roll stiffness; [0.01, 2] (read-only)

@@ -3,6 +3,7 @@
 import copy
 import functools
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -96,6 +97,17 @@ def test_absorbs_a_cab_and_frame_gradient_outside_the_presets():
     assert math.degrees(effective) > 1.15 * math.degrees(roll_gradient(LOADED)), name
     learner, history = _learn(result, LOADED)
     assert history[-1] == pytest.approx(effective, rel=0.15)
+
+
+def test_a_configured_roll_moment_arm_beyond_the_bounds_is_kept_where_the_data_agree():
+    # a truck configured with its own h_s above max_roll_moment_arm: the bound must not move
+    # the learned h_s away from the configured one before the data say anything
+    high = off_nominal(LOADED, "roll_moment_arm", 1.4)  # 1.33 m
+    config = replace(ON, max_roll_moment_arm=1.2)
+    learner, history = _learn(_sim("normal_driving", high), high, config)
+    assert learner.updates > 300
+    assert high.roll_moment_arm * math.exp(learner.p[0]) > 1.25  # the posterior's h_s
+    assert np.all(np.abs(history[1:] / roll_gradient(high) - 1.0) < 0.03)
 
 
 def test_nothing_changes_without_excitation():

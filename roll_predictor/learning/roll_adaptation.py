@@ -122,9 +122,11 @@ class RollAdaptation:
         self.P = np.diag(1.0 / self._prior_info)
         arm = vehicle.roll_moment_arm
         bound = math.log(MAX_FACTOR)
-        self._lower = np.array([max(-bound, math.log(config.min_roll_moment_arm / arm)),
+        # the configured h_s stays reachable: a bound that excluded it would move h_s at the
+        # first step, whatever the data say
+        self._lower = np.array([max(-bound, min(0.0, math.log(config.min_roll_moment_arm / arm))),
                                 -bound, -bound])
-        self._upper = np.array([min(bound, math.log(config.max_roll_moment_arm / arm)),
+        self._upper = np.array([min(bound, max(0.0, math.log(config.max_roll_moment_arm / arm))),
                                 bound, bound])
         # sufficient statistics of the regression phi_bp = [G, c, i, n_g, n_a] . row
         self._xx = np.zeros((5, 5))

@@ -79,9 +79,11 @@ class LoadEstimationConfig:
         "that may be wrong, so a rebuild goes back to the start of the drive (or the oldest "
         "unexcited step within max_rebuild_time)", "m", 0.0, 5.0, default=0.05)
     min_roll_moment_arm: float = setting(
-        "lower bound of the estimate", "m", 0.01, 5.0, read_only=True, default=0.3)
+        "lower bound of the estimate (the configured h_s is always within the bounds)", "m",
+        0.01, 5.0, read_only=True, default=0.3)
     max_roll_moment_arm: float = setting(
-        "upper bound of the estimate", "m", 0.01, 5.0, read_only=True, default=1.2)
+        "upper bound of the estimate (the configured h_s is always within the bounds)", "m",
+        0.01, 5.0, read_only=True, default=2.0)
     arm_prior_std: float = setting(
         "relative prior standard deviation of h_s", "", 0.01, 2.0,
         read_only=True, default=0.3)
