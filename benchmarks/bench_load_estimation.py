@@ -33,6 +33,15 @@ core and as the ratio on / off.
 
     PYTHONPATH=. python benchmarks/bench_load_estimation.py --drives BAG:paper_loaded
 
+``--learning-time`` drives the development trucks (both presets on the project's plant, the
+CommonRoad medium truck) configured with ``--arm-factor`` (0.9) x their h_s over
+``--duration`` (240 s) of normal driving and prints when the learned vehicle was first fed
+back, from when its roll gradient stays within 5 % and within two of its standard deviations of
+the truck's, from when its h_s stays within 5 %, and the fed gradient, h_s and K_phi over the
+truck's at some instants with the posterior's relative h_s std.
+
+    PYTHONPATH=. python benchmarks/bench_load_estimation.py --learning-time [--plants ours]
+
 ``--recording`` prints the structure of issue 14's recording: a cab-mounted IMU, three 90 deg
 left turns at 5 m/s on R 13 m from rest, the roll gradient configured 2.2 × too stiff (the
 issue: 0.85 configured against about 2 deg/(m/s²) seen), and the same with the right roll
@@ -60,7 +69,7 @@ from roll_predictor.learning.settings import LoadEstimationConfig
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import events, feed, run_core
 from roll_predictor.pipeline import RollPipeline
-from roll_predictor.plant import simulate
+from roll_predictor.plant import PlantConfig, simulate
 from roll_predictor.plant.accuracy import LEARNING_OFF, case_accuracy, rmse_deg
 from roll_predictor.plant.mismatch import (
     CAB_CASES,
@@ -70,7 +79,7 @@ from roll_predictor.plant.mismatch import (
     family,
     off_nominal,
 )
-from roll_predictor.plant.scenarios import long_straight, low_speed_turns
+from roll_predictor.plant.scenarios import long_straight, low_speed_turns, random_normal_driving
 
 DIRECTIONS = (("paper_loaded", "paper_unloaded"), ("paper_unloaded", "paper_loaded"))
 CONFIG = Path(__file__).resolve().parent.parent / "config"
@@ -304,6 +313,80 @@ def print_drives(drives: list[tuple[str, str]]) -> None:
               f"{on['cpu'] / off['cpu']:6.2f}", flush=True)
 
 
+def learning_trucks(plants: tuple[str, ...]) -> Iterator[tuple[str, object, object]]:
+    """``(name, vehicle, plant config)`` of the development trucks on ``plants``.
+
+    ``ours``: both presets on the project's plant; ``commonroad``: the CommonRoad medium truck,
+    its vehicle the equivalent linear parameters it is configured with.
+    """
+    for plant in plants:
+        if plant == "ours":
+            for preset in PRESETS:
+                yield preset, PRESETS[preset], PlantConfig()
+        else:
+            from roll_predictor.plant.commonroad import CommonRoadConfig, commonroad_vehicle
+
+            yield "commonroad", commonroad_vehicle(), CommonRoadConfig()
+
+
+def settle_time(t: np.ndarray, ok: np.ndarray) -> float:
+    """First time [s] from which ``ok`` holds to the end (inf if it does not at the end)."""
+    bad = np.flatnonzero(~ok)
+    if bad.size == 0:
+        return float(t[0])
+    return math.inf if bad[-1] + 1 >= t.size else float(t[bad[-1] + 1])
+
+
+def learning_run(truth, plant_config, factor: float, duration: float, seed: int) -> dict:
+    """Return the pipeline's learned vehicle on a truck configured with ``factor`` x its h_s.
+
+    Normal driving of ``duration`` [s]; every 0.1 s the fed-back vehicle's roll gradient, h_s
+    and K_phi over the truth's, the learner's posterior log-gradient std and h_s std.
+    """
+    configured = off_nominal(truth, "roll_moment_arm", factor)
+    result = simulate(random_normal_driving(duration, seed=seed), truth, config=plant_config,
+                      seed=seed)
+    pipeline = RollPipeline(configured, load_estimation=LoadEstimationConfig())
+    learner, rows, due = pipeline.adaptation.learner, [], 0.0
+    for t, name, value in events(result):
+        feed(pipeline, t, name, value)
+        if t >= due:
+            due += 0.1
+            fed = pipeline.vehicle
+            rows.append((t, roll_gradient(fed) / roll_gradient(truth),
+                         learner.log_gradient_std,
+                         fed.roll_moment_arm / truth.roll_moment_arm,
+                         fed.roll_stiffness / truth.roll_stiffness,
+                         learner.roll_moment_arm_std / learner.roll_moment_arm))
+    return dict(zip(("t", "gradient", "gradient_std", "h_s", "K_phi", "h_s_std"),
+                    np.array(rows).T))
+
+
+def print_learning_time(plants: tuple[str, ...], factor: float, duration: float,
+                        seed: int) -> None:
+    """Print how fast the learner corrects a truck configured with ``factor`` x its h_s."""
+    print(f"learning time, configured h_s x{factor:.2f} of the truck's, normal driving "
+          f"{duration:.0f} s, seed {seed}; fed vehicle over the truth (its linear parameters); "
+          "times from which it holds to the end [s]")
+    print(f"{'truck':15s} {'first':>6s} {'G 5%':>6s} {'G 2sd':>6s} {'h_s 5%':>6s} | at "
+          "20/30/60/120 s and the end: fed G, h_s, K_phi / truth (h_s posterior sd, rel.)")
+    for name, truth, plant_config in learning_trucks(plants):
+        run = learning_run(truth, plant_config, factor, duration, seed)
+        t, error = run["t"], np.abs(np.log(run["gradient"]))
+        moved = np.flatnonzero(run["gradient"] != run["gradient"][0])
+        first = float(t[moved[0]]) if moved.size else math.inf
+        cells = []
+        for at in (20.0, 30.0, 60.0, 120.0, t[-1]):
+            if at <= t[-1]:
+                i = min(int(np.searchsorted(t, at)), t.size - 1)
+                cells.append(f"{run['gradient'][i]:.3f} {run['h_s'][i]:.3f} "
+                             f"{run['K_phi'][i]:.3f} ({run['h_s_std'][i]:.2f})")
+        print(f"{name:15s} {first:6.1f} {settle_time(t, error <= 0.05):6.1f} "
+              f"{settle_time(t, error <= 2.0 * run['gradient_std']):6.1f} "
+              f"{settle_time(t, np.abs(np.log(run['h_s'])) <= 0.05):6.1f} | "
+              + " | ".join(cells), flush=True)
+
+
 #: Roll stiffness factors of ``--recording``: the configured truck too stiff, and right.
 RECORDING_STIFFNESS = (2.2, 1.0)
 
@@ -357,7 +440,20 @@ def main() -> None:
                              "recorded drives, learning on and off, instead")
     parser.add_argument("--recording", action="store_true",
                         help="print the structure of issue 14's recording instead")
+    parser.add_argument("--learning-time", action="store_true",
+                        help="how fast the learner corrects a truck configured with "
+                             "--arm-factor x its h_s (both plants), instead")
+    parser.add_argument("--arm-factor", type=float, default=0.9,
+                        help="--learning-time: configured h_s over the truck's")
+    parser.add_argument("--duration", type=float, default=240.0,
+                        help="--learning-time: seconds of normal driving")
+    parser.add_argument("--plants", default="ours,commonroad",
+                        help="--learning-time: ours, commonroad or both (comma-separated)")
     args = parser.parse_args()
+    if args.learning_time:
+        print_learning_time(tuple(args.plants.split(",")), args.arm_factor, args.duration,
+                            args.seed)
+        return
     if args.recording:
         print_recording(args.seed)
         return
