@@ -144,8 +144,9 @@ class RollAdaptation:
         #: ``p`` fed back (:meth:`significant_p`) and the log-gradient std then (:meth:`_feed`)
         self._fed_p = np.zeros(3)
         self._fed_std = math.inf
-        #: Whether ``_fed_p`` was fed in the excitation episode still running (:meth:`_commit`)
+        #: Whether ``_fed_p`` is the rejection's, fed in the running episode (:meth:`_settle`)
         self.provisional = False
+        self._episode = False  # learned since the last :meth:`_settle`
         self._summarise()
 
     # ----------------------------------------------------------------------- parameters
@@ -184,10 +185,9 @@ class RollAdaptation:
     def significant_p(self) -> np.ndarray:
         """Return the ``p`` fed back: 0 (the configured vehicle) until :attr:`rejected`.
 
-        From then on the posterior mode at the rejection, replaced by the mode at the end of
-        that excitation episode (:meth:`_commit`), and later only when the posterior has moved
-        away from it by more than its uncertainty (:meth:`_feed`), again committed at the end
-        of the episode.
+        From then on the posterior mode at the rejection (:meth:`_feed`), replaced by the mode
+        at the end of that excitation episode, and at the end of a later one only where the
+        posterior has moved away from it by more than its uncertainty (:meth:`_settle`).
         """
         return self._fed_p
 
@@ -216,37 +216,42 @@ class RollAdaptation:
                              > self.config.significance * self.log_gradient_std)
 
     def _feed(self) -> None:
-        """Choose the ``p`` fed back (:attr:`significant_p`) once :attr:`rejected`.
+        """Feed the posterior mode at once when the data have just rejected the configured one.
 
-        The posterior mode at the rejection; later modes only once the posterior has moved
-        away from the fed one by more than ``hysteresis`` standard deviations (Mahalanobis
-        distance under the posterior covariance), or once the roll gradient's standard
-        deviation has halved since the fed one (what the data add while they still teach
-        much, a wrongly configured truck's first minutes). On a correctly configured truck
-        the learned h_s and K_phi wander along a line of nearly constant gradient (h_s by
-        ±10 % over 30 minutes, the gradient within 1.5 %) and the gradient within 1-2 of its
-        standard deviations: fed back every ``update_period`` when it changed by 1 %, each
-        change a filter rebuild, this rebuilt the filter every few seconds for noise.
+        The filter is then known to run on a wrong roll gradient, so this does not wait for
+        the end of the excitation episode; it is :attr:`provisional` until then (:meth:`_settle`).
         """
-        std = self._log_gradient_std
-        if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
-                                   self.config.hysteresis):
-            self._fed_p, self._fed_std = self.p.copy(), std
+        if self.rejected and not math.isfinite(self._fed_std):
+            self._fed_p, self._fed_std = self.p.copy(), self._log_gradient_std
             self.provisional = True
 
-    def _commit(self) -> None:
-        """At the end of an excitation episode, feed the posterior mode fed provisionally.
+    def _settle(self) -> None:
+        """At the end of an excitation episode, choose the ``p`` fed back from then on.
 
-        A change is decided on one sample (the rejection, or a move beyond ``hysteresis``):
-        it happens where the learned gradient crosses the threshold, at an extreme of its
-        wander within the turn (a turn entry teaches the gradient before its steady part
-        has corrected it), and the hysteresis would hold that extreme. The value fed for the
-        rest of the drive is the mode once the episode's evidence is in: when the excitation
-        gate closes (or the signals restart). Without excitation the posterior does not
-        change, so this is its mode at the episode's last excited sample. One extra change
-        per decision, and only if the mode moved (``min_relative_change`` of the feedback).
+        The posterior mode once the episode's evidence is in (the gate has closed, or the
+        signals restart; without excitation the posterior does not change, so this is its
+        mode at the episode's last excited sample), where the rejection fed a provisional
+        one, or where the posterior has moved from the fed one by more than ``hysteresis``
+        standard deviations (Mahalanobis distance under the posterior covariance), or the roll
+        gradient's standard deviation has halved since it was fed (what the data add while
+        they still teach much, a wrongly configured truck's first minutes).
+
+        Why at the end of the episode: a change decided on one sample happens where the
+        learned gradient crosses the threshold, at an extreme of its wander within the turn
+        (a turn entry teaches the gradient before its steady part has corrected it), and the
+        hysteresis would hold that extreme; and an excursion within a turn that the turn's
+        end takes back is no change at all. On a correctly configured truck the learned h_s
+        and K_phi wander along a line of nearly constant gradient (h_s by ±10 % over 30
+        minutes, the gradient within 1.5 %) and the gradient within 1-2 of its standard
+        deviations: fed back every ``update_period`` when it changed by 1 %, each change a
+        filter rebuild, this rebuilt the filter every few seconds for noise.
         """
-        if self.provisional:
+        if not self._episode:
+            return
+        self._episode = False
+        if self.provisional or (self.rejected and moved(
+                self._fed_p, self._fed_std, self.p, self.P, self._log_gradient_std,
+                self.config.hysteresis)):
             self.provisional = False
             self._fed_p, self._fed_std = self.p.copy(), self._log_gradient_std
             self._significant = self._values(self._fed_p)
@@ -261,9 +266,9 @@ class RollAdaptation:
         """Signal break (filter reset or gap): restart the signal filters, keep the estimate.
 
         The start-up transients of the old band-pass run are marginalised out of the data; a
-        provisional feedback is committed (:meth:`_commit`: the episode has ended).
+        the episode has ended (:meth:`_settle`).
         """
-        self._commit()
+        self._settle()
         self.signals.restart()
         self._onset.clear()
         self._xx[:3, :3], self._xy[:3] = self._marginal()
@@ -282,7 +287,7 @@ class RollAdaptation:
             return False
         sample = self._sample(bp)
         if not self.signals.excited:
-            self._commit()
+            self._settle()
             if self.signals.eligible:
                 self._onset.append(sample)
             else:
@@ -294,6 +299,7 @@ class RollAdaptation:
         self._solve()
         self._summarise()
         self.updates += 1
+        self._episode = True
         return True
 
     def _summarise(self) -> None:
