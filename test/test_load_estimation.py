@@ -254,5 +254,5 @@ def test_pipeline_rebuilds_in_bounded_steps_while_learning():
         was = now
     replayed = np.array(replayed)
     assert replayed.max() == bound  # backlogs beyond the bound were spread over steps
-    assert started >= 3 and finished >= 2
+    assert started >= 2 and finished >= 2  # the rejection and the end of its turn
     assert replayed.sum() > 700  # the first backlog alone is 7 s of 100 Hz steps
