@@ -216,13 +216,18 @@ class RollAdaptation:
                              > self.config.significance * self.log_gradient_std)
 
     def _feed(self) -> None:
-        """Feed the posterior mode at once when the data have just rejected the configured one.
+        """Feed the posterior mode at once where the data have just taught much.
 
-        The filter is then known to run on a wrong roll gradient, so this does not wait for
-        the end of the excitation episode; it is :attr:`provisional` until then (:meth:`_settle`).
+        At the rejection of the configured gradient (the filter is then known to run on a
+        wrong one), and where the gradient's standard deviation has halved since the fed one
+        (a wrongly configured truck's first minutes, when each turn teaches much: without it
+        the fed vehicle would trail the converging posterior, and a long excitation episode,
+        e.g. turns from rest one after another, would hold the rejection's value). Such a
+        feed is :attr:`provisional` until the episode ends (:meth:`_settle`).
         """
-        if self.rejected and not math.isfinite(self._fed_std):
-            self._fed_p, self._fed_std = self.p.copy(), self._log_gradient_std
+        std = self._log_gradient_std
+        if self.rejected and not std > 0.5 * self._fed_std:
+            self._fed_p, self._fed_std = self.p.copy(), std
             self.provisional = True
 
     def _settle(self) -> None:
@@ -230,11 +235,10 @@ class RollAdaptation:
 
         The posterior mode once the episode's evidence is in (the gate has closed, or the
         signals restart; without excitation the posterior does not change, so this is its
-        mode at the episode's last excited sample), where the rejection fed a provisional
+        mode at the episode's last excited sample), where :meth:`_feed` fed a provisional
         one, or where the posterior has moved from the fed one by more than ``hysteresis``
-        standard deviations (Mahalanobis distance under the posterior covariance), or the roll
-        gradient's standard deviation has halved since it was fed (what the data add while
-        they still teach much, a wrongly configured truck's first minutes).
+        standard deviations (:func:`moved`: Mahalanobis distance under the posterior
+        covariance, or the gradient's standard deviation halved).
 
         Why at the end of the episode: a change decided on one sample happens where the
         learned gradient crosses the threshold, at an extreme of its wander within the turn
