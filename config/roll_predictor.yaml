@@ -234,7 +234,7 @@
       damping_prior_std: 0.7
       # keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one, the learned one from then on (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
       significance: 2.0
-      # once the configured gradient is rejected (the learned vehicle is fed at once, and again as learned when that excitation episode ends), the fed-back vehicle changes only at the end of an excitation episode, and only when the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance) or the roll gradient is known twice as well as when it was fed (0: at the end of every episode; see docs/load_estimation.md); [0, 100]
+      # once the configured gradient is rejected, the fed-back vehicle changes at the end of an excitation episode where the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance); at once, and again as learned at the end of the episode, at the rejection and where the roll gradient is known twice as well as when it was fed (0: at the end of every episode; see docs/load_estimation.md); [0, 100]
       hysteresis: 4.0
       # floor of the regression's band-passed roll error per sample (the RMS of its residuals is used above it); [1e-06, 0.1] rad
       roll_noise_std: 0.0002

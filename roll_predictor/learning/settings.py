@@ -99,13 +99,12 @@ class LoadEstimationConfig:
         "from then on (0: always the learned vehicle); see docs/load_estimation.md",
         "", 0.0, 10.0, default=2.0)
     hysteresis: float = setting(
-        "once the configured gradient is rejected (the learned vehicle is fed at once, and "
-        "again as learned when that excitation episode ends), the fed-back vehicle changes "
-        "only at the end of an excitation episode, and only when the learned h_s, K_phi, "
-        "C_phi have moved more than this many posterior standard deviations from it "
-        "(Mahalanobis distance) or the roll gradient is known twice as well as when it was "
-        "fed (0: at the end of every episode; see docs/load_estimation.md)", "", 0.0, 100.0,
-        default=4.0)
+        "once the configured gradient is rejected, the fed-back vehicle changes at the end of "
+        "an excitation episode where the learned h_s, K_phi, C_phi have moved more than this "
+        "many posterior standard deviations from it (Mahalanobis distance); at once, and "
+        "again as learned at the end of the episode, at the rejection and where the roll "
+        "gradient is known twice as well as when it was fed (0: at the end of every "
+        "episode; see docs/load_estimation.md)", "", 0.0, 100.0, default=4.0)
     roll_noise_std: float = setting(
         "floor of the regression's band-passed roll error per sample (the RMS of its "
         "residuals is used above it)", "rad", 1.0e-6, 0.1, default=2.0e-4)
