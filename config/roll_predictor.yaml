@@ -224,10 +224,10 @@
       rebuild_steps_per_update: 25
       # the rebuild checkpoint moves on only while the h_s standard deviation is at most this (the roll gradient's, relative, at most this / h_s): before, the filter's state (above all its accelerometer bias) is shaped by a vehicle that may be wrong, so a rebuild goes back to the start of the drive (or the oldest unexcited step within max_rebuild_time); [0, 5] m
       checkpoint_std: 0.05
-      # lower bound of the estimate; [0.01, 5] m (read-only)
+      # lower bound of the estimate (the configured h_s is always within the bounds); [0.01, 5] m (read-only)
       min_roll_moment_arm: 0.3
-      # upper bound of the estimate; [0.01, 5] m (read-only)
-      max_roll_moment_arm: 1.2
+      # upper bound of the estimate (the configured h_s is always within the bounds); [0.01, 5] m (read-only)
+      max_roll_moment_arm: 2.0
       # relative prior standard deviation of h_s; [0.01, 2] (read-only)
       arm_prior_std: 0.3
       # relative prior standard deviation of the roll stiffness; [0.01, 2] (read-only)
@@ -236,8 +236,8 @@
       damping_prior_std: 0.7
       # keep the configured vehicle until the learned roll gradient is more than this many of its standard deviations from the configured one, the learned one from then on (0: always the learned vehicle); see docs/load_estimation.md; [0, 10]
       significance: 2.0
-      # once the configured gradient is rejected, the fed-back vehicle changes only when the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance), or the roll gradient is known twice as well as when it was fed (0: every change; 4 keeps a long drive's vehicle, see docs/load_estimation.md); [0, 100]
-      hysteresis: 0.0
+      # once the configured gradient is rejected, the fed-back vehicle changes at the end of an excitation episode where the learned h_s, K_phi, C_phi have moved more than this many posterior standard deviations from it (Mahalanobis distance); at once, and again as learned at the end of the episode, at the rejection and where the roll gradient is known twice as well as when it was fed (0: at the end of every episode; see docs/load_estimation.md); [0, 100]
+      hysteresis: 4.0
       # floor of the regression's band-passed roll error per sample (the RMS of its residuals is used above it); [1e-06, 0.1] rad
       roll_noise_std: 0.0002
     # period of the /diagnostics report (ROS time); [0.05, 60] s

@@ -123,9 +123,11 @@ class RollAdaptation:
         self.P = np.diag(1.0 / self._prior_info)
         arm = vehicle.roll_moment_arm
         bound = math.log(MAX_FACTOR)
-        self._lower = np.array([max(-bound, math.log(config.min_roll_moment_arm / arm)),
+        # the configured h_s stays reachable: a bound that excluded it would move h_s at the
+        # first step, whatever the data say
+        self._lower = np.array([max(-bound, min(0.0, math.log(config.min_roll_moment_arm / arm))),
                                 -bound, -bound])
-        self._upper = np.array([min(bound, math.log(config.max_roll_moment_arm / arm)),
+        self._upper = np.array([min(bound, max(0.0, math.log(config.max_roll_moment_arm / arm))),
                                 bound, bound])
         # sufficient statistics of the regression phi_bp = [G, c, i, n_g, n_a] . row
         self._xx = np.zeros((5, 5))
@@ -143,6 +145,9 @@ class RollAdaptation:
         #: ``p`` fed back (:meth:`significant_p`) and the log-gradient std then (:meth:`_feed`)
         self._fed_p = np.zeros(3)
         self._fed_std = math.inf
+        #: Whether ``_fed_p`` is the rejection's, fed in the running episode (:meth:`_settle`)
+        self.provisional = False
+        self._episode = False  # learned since the last :meth:`_settle`
         self._summarise()
 
     # ----------------------------------------------------------------------- parameters
@@ -181,8 +186,9 @@ class RollAdaptation:
     def significant_p(self) -> np.ndarray:
         """Return the ``p`` fed back: 0 (the configured vehicle) until :attr:`rejected`.
 
-        From then on the posterior mode at the rejection, replaced only when the posterior has
-        moved away from it by more than its uncertainty (:meth:`_feed`).
+        From then on the posterior mode at the rejection (:meth:`_feed`), replaced by the mode
+        at the end of that excitation episode, and at the end of a later one only where the
+        posterior has moved away from it by more than its uncertainty (:meth:`_settle`).
         """
         return self._fed_p
 
@@ -211,22 +217,49 @@ class RollAdaptation:
                              > self.config.significance * self.log_gradient_std)
 
     def _feed(self) -> None:
-        """Choose the ``p`` fed back (:attr:`significant_p`) once :attr:`rejected`.
+        """Feed the posterior mode at once where the data have just taught much.
 
-        The posterior mode at the rejection; later modes only once the posterior has moved
-        away from the fed one by more than ``hysteresis`` standard deviations (Mahalanobis
-        distance under the posterior covariance), or once the roll gradient's standard
-        deviation has halved since the fed one (what the data add while they still teach
-        much, a wrongly configured truck's first minutes). On a correctly configured truck
-        the learned h_s and K_phi wander along a line of nearly constant gradient (h_s by
-        ±10 % over 30 minutes, the gradient within 1.5 %) and the gradient within 1-2 of its
-        standard deviations: fed back every ``update_period`` when it changed by 1 %, each
-        change a filter rebuild, this rebuilt the filter every few seconds for noise.
+        At the rejection of the configured gradient (the filter is then known to run on a
+        wrong one), and where the gradient's standard deviation has halved since the fed one
+        (a wrongly configured truck's first minutes, when each turn teaches much: without it
+        the fed vehicle would trail the converging posterior, and a long excitation episode,
+        e.g. turns from rest one after another, would hold the rejection's value). Such a
+        feed is :attr:`provisional` until the episode ends (:meth:`_settle`).
         """
         std = self._log_gradient_std
-        if self.rejected and moved(self._fed_p, self._fed_std, self.p, self.P, std,
-                                   self.config.hysteresis):
+        if self.rejected and not std > 0.5 * self._fed_std:
             self._fed_p, self._fed_std = self.p.copy(), std
+            self.provisional = True
+
+    def _settle(self) -> None:
+        """At the end of an excitation episode, choose the ``p`` fed back from then on.
+
+        The posterior mode once the episode's evidence is in (the gate has closed, or the
+        signals restart; without excitation the posterior does not change, so this is its
+        mode at the episode's last excited sample), where :meth:`_feed` fed a provisional
+        one, or where the posterior has moved from the fed one by more than ``hysteresis``
+        standard deviations (:func:`moved`: Mahalanobis distance under the posterior
+        covariance, or the gradient's standard deviation halved).
+
+        Why at the end of the episode: a change decided on one sample happens where the
+        learned gradient crosses the threshold, at an extreme of its wander within the turn
+        (a turn entry teaches the gradient before its steady part has corrected it), and the
+        hysteresis would hold that extreme; and an excursion within a turn that the turn's
+        end takes back is no change at all. On a correctly configured truck the learned h_s
+        and K_phi wander along a line of nearly constant gradient (h_s by ±10 % over 30
+        minutes, the gradient within 1.5 %) and the gradient within 1-2 of its standard
+        deviations: fed back every ``update_period`` when it changed by 1 %, each change a
+        filter rebuild, this rebuilt the filter every few seconds for noise.
+        """
+        if not self._episode:
+            return
+        self._episode = False
+        if self.provisional or (self.rejected and moved(
+                self._fed_p, self._fed_std, self.p, self.P, self._log_gradient_std,
+                self.config.hysteresis)):
+            self.provisional = False
+            self._fed_p, self._fed_std = self.p.copy(), self._log_gradient_std
+            self._significant = self._values(self._fed_p)
 
     def _log_gradient(self, p: np.ndarray) -> float:
         """``ln`` of the roll gradient per lateral acceleration at ``p`` over the configured."""
@@ -237,8 +270,10 @@ class RollAdaptation:
     def restart(self) -> None:
         """Signal break (filter reset or gap): restart the signal filters, keep the estimate.
 
-        The start-up transients of the old band-pass run are marginalised out of the data.
+        The start-up transients of the old band-pass run are marginalised out of the data; a
+        the episode has ended (:meth:`_settle`).
         """
+        self._settle()
         self.signals.restart()
         self._onset.clear()
         self._xx[:3, :3], self._xy[:3] = self._marginal()
@@ -257,6 +292,7 @@ class RollAdaptation:
             return False
         sample = self._sample(bp)
         if not self.signals.excited:
+            self._settle()
             if self.signals.eligible:
                 self._onset.append(sample)
             else:
@@ -268,6 +304,7 @@ class RollAdaptation:
         self._solve()
         self._summarise()
         self.updates += 1
+        self._episode = True
         return True
 
     def _summarise(self) -> None:

@@ -79,9 +79,11 @@ class LoadEstimationConfig:
         "that may be wrong, so a rebuild goes back to the start of the drive (or the oldest "
         "unexcited step within max_rebuild_time)", "m", 0.0, 5.0, default=0.05)
     min_roll_moment_arm: float = setting(
-        "lower bound of the estimate", "m", 0.01, 5.0, read_only=True, default=0.3)
+        "lower bound of the estimate (the configured h_s is always within the bounds)", "m",
+        0.01, 5.0, read_only=True, default=0.3)
     max_roll_moment_arm: float = setting(
-        "upper bound of the estimate", "m", 0.01, 5.0, read_only=True, default=1.2)
+        "upper bound of the estimate (the configured h_s is always within the bounds)", "m",
+        0.01, 5.0, read_only=True, default=2.0)
     arm_prior_std: float = setting(
         "relative prior standard deviation of h_s", "", 0.01, 2.0,
         read_only=True, default=0.3)
@@ -97,11 +99,12 @@ class LoadEstimationConfig:
         "from then on (0: always the learned vehicle); see docs/load_estimation.md",
         "", 0.0, 10.0, default=2.0)
     hysteresis: float = setting(
-        "once the configured gradient is rejected, the fed-back vehicle "
-        "changes only when the learned h_s, K_phi, C_phi have moved more than this many "
-        "posterior standard deviations from it (Mahalanobis distance), or the roll gradient is "
-        "known twice as well as when it was fed (0: every change; 4 keeps a long drive's "
-        "vehicle, see docs/load_estimation.md)", "", 0.0, 100.0, default=0.0)
+        "once the configured gradient is rejected, the fed-back vehicle changes at the end of "
+        "an excitation episode where the learned h_s, K_phi, C_phi have moved more than this "
+        "many posterior standard deviations from it (Mahalanobis distance); at once, and "
+        "again as learned at the end of the episode, at the rejection and where the roll "
+        "gradient is known twice as well as when it was fed (0: at the end of every "
+        "episode; see docs/load_estimation.md)", "", 0.0, 100.0, default=4.0)
     roll_noise_std: float = setting(
         "floor of the regression's band-passed roll error per sample (the RMS of its "
         "residuals is used above it)", "rad", 1.0e-6, 0.1, default=2.0e-4)
