@@ -295,6 +295,9 @@ def test_load_estimation_publishes_roll_moment_arm(make_harness):
     assert np.isnan(last["load_fraction"]) and np.isnan(last["load_fraction_std"])  # no load cases
     values = {kv.key: kv.value for kv in h.diagnostics()["load estimation"].values}
     assert values["enabled"] == "true" and "excited" in values and "updates" in values
+    status = h.diagnostics()["load estimation"]
+    why = {kv.key: kv.value for kv in status.values}.get("holding because", "")
+    assert status.message.startswith("learning" if not why else f"holding ({why})")
     assert float(values["roll_moment_arm [m]"]) == pytest.approx(last["roll_moment_arm"])
     # Run-time fields are applied; structural ones are read-only.
     assert h.node.set_parameters([Parameter("load_estimation.min_speed", value=6.0)])[0].successful

@@ -119,6 +119,19 @@ def test_nothing_changes_without_excitation():
     assert np.all(history[1:] == roll_gradient(UNLOADED))
 
 
+def test_holding_says_why_and_what_driving_would_teach():
+    learner = RollAdaptation(ON, LOADED)
+    assert learner.holding == "no samples yet"
+    for _ in range(400):  # 2 s of a steady straight at speed
+        learner.update(0.005, 0.0, 0.0, 0.0, 20.0)
+    assert "load_estimation.min_lateral_excitation" in learner.holding
+    assert "lane changes" in learner.holding
+    learner.update(0.005, 0.0, 0.0, 0.0, 0.5)  # creeping
+    assert learner.holding.startswith("speed 0.5 m/s below load_estimation.min_speed")
+    learner.update(0.005, 0.0, 0.0, 0.0, 20.0, ltr=0.8)  # near wheel lift
+    assert "load_estimation.max_ltr" in learner.holding
+
+
 def test_restart_keeps_what_was_learned(soft_learned):
     learner = copy.deepcopy(soft_learned[0])
     before, std = roll_gradient(learner.vehicle()), learner.log_gradient_std

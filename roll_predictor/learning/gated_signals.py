@@ -155,6 +155,7 @@ class GatedSignals:
         #: (u s ds, s from the span's start)
         self._sums = [0.0] * 6
         self._bp = np.zeros((4, 4))  # band-pass output at the latest band-pass step
+        self._speed = self._ltr = math.nan  # [m/s], [-] of the latest step (:meth:`holding`)
 
     @staticmethod
     def band_step(config: LoadEstimationConfig) -> float:
@@ -196,6 +197,7 @@ class GatedSignals:
             self._since_sample = 0.0
         if self._span > 0.0 and (sample or self._span + 1e-9 >= self.band_step(config)):
             self._band_pass(config)
+        self._speed, self._ltr = speed, ltr
         self.eligible = bool(speed >= config.min_speed and not abs(ltr) > config.max_ltr)
         self.excited = self.eligible and self._rms_met
         return self._bp if sample else None
@@ -214,6 +216,33 @@ class GatedSignals:
         self._bp = bp = self.band.step(span, integral / span - 0.5 * span * slope, slope=slope)
         self._rms_met = self._met(config, self.excitation.step(span, bp[2, ::3], previous))
         self._span, self._sums = 0.0, [0.0] * 6
+
+    def holding(self, config: LoadEstimationConfig) -> str:
+        """Why the latest step taught nothing, naming the setting and the driving that would.
+
+        Empty when it was excited. The first of: no samples yet, speed, ``|LTR|``, the lateral
+        and the roll-rate excitation (the band-pass passes changes, not a steady turn).
+        """
+        if self.excited:
+            return ""
+        if not self.band.started:
+            return "no samples yet"
+        if not self._speed >= config.min_speed:
+            return (f"speed {self._speed:.1f} m/s below load_estimation.min_speed "
+                    f"({config.min_speed:g} m/s)")
+        if abs(self._ltr) > config.max_ltr:
+            return (f"|LTR| {abs(self._ltr):.2f} above load_estimation.max_ltr "
+                    f"({config.max_ltr:g}): near wheel lift the roll equation does not hold")
+        rms = np.sqrt(self.excitation.mean_square)
+        if rms[1] < config.min_lateral_excitation:
+            return (f"band-passed V r RMS {rms[1]:.2f} m/s^2 below "
+                    f"load_estimation.min_lateral_excitation ({config.min_lateral_excitation:g}"
+                    f" m/s^2): a steady speed and curve teach nothing; turn entries and exits, "
+                    f"lane changes or weaving would")
+        return (f"band-passed roll-rate RMS {math.degrees(rms[0]):.3f} deg/s below "
+                f"load_estimation.min_roll_rate_excitation "
+                f"({math.degrees(config.min_roll_rate_excitation):.3f} deg/s): firmer turn "
+                f"entries would (no roll-rate gyro on the body?)")
 
     @staticmethod
     def _met(config: LoadEstimationConfig, rms: np.ndarray) -> bool:

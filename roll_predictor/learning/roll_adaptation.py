@@ -399,6 +399,11 @@ class RollAdaptation:
         return self.signals.excited
 
     @property
+    def holding(self) -> str:
+        """Why the latest step taught nothing ('' when excited: :meth:`GatedSignals.holding`)."""
+        return self.signals.holding(self.config)
+
+    @property
     def log_gradient_std(self) -> float:
         """Standard deviation of ``ln`` of the roll gradient per lateral acceleration."""
         return self._log_gradient_std

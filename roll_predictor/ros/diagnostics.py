@@ -24,8 +24,9 @@ STALE     input: never received or older than ``input_timeout``; filter: no IMU 
 
 A ``load estimation`` status reports ``load_estimation.*`` (always present; OK): enabled,
 whether the latest step was excited (learning), the number of learning updates, the learned
-roll gradient [deg/(m/s²)], roll stiffness and damping and the current h_s ± std [m]. When
-nothing is learned, the
+roll gradient [deg/(m/s²)], roll stiffness and damping and the current h_s ± std [m]; while
+holding, why (speed, |LTR| or too little excitation, naming the setting) and what driving would
+teach it ("holding because"). When nothing is learned, the
 message says why (switched off, or no roll-rate gyro on the sprung mass) and the values hold
 the configured vehicle's h_s.
 """
@@ -265,7 +266,10 @@ class DiagnosticsReporter:
                   "roll_damping [N m s/rad]": learned.roll_damping,
                   "roll_moment_arm [m]": h,
                   "roll_moment_arm std [m]": h_std}
-        state = "learning" if load.excited else "holding (not excited)"
+        holding = load.holding
+        if holding:
+            values["holding because"] = holding
+        state = f"holding ({holding})" if holding else "learning"
         message = (f"{state}; roll gradient {gradient:.2f} deg/(m/s^2), h_s {h:.3f} ± "
                    f"{h_std:.3f} m, {load.updates} update(s)")
         return status(name, OK, message, values, self.hardware_id)
