@@ -182,6 +182,22 @@ def test_estimate_on_the_replica_holds_against_the_ins(replica):
     assert recording_accuracy(replica, off)["gravity"] > 2.0 * r["gravity"]
 
 
+def test_the_load_transfer_of_a_cab_imu_is_the_frames(replica):
+    # the filter's roll is the cab's (frame plus cab, about three times the frame's here): the
+    # load transfer and the horizon take the frame's share of it, as on a truck without a cab
+    from roll_predictor.offline import collect
+
+    configs = configs_from_parameters(flat_parameters_from_yaml([CONFIG]))
+    pipeline = configs.pipeline()
+    run = collect([step for t, name, value in events(replica)
+                   if (step := feed(pipeline, t, name, value)) is not None])
+    ltr = np.asarray(run["ltr"], dtype=float)
+    truth = np.interp(run["t"], replica.truth["t"], replica.truth["ltr"])
+    peak, true_peak = np.nanmax(np.abs(ltr)), np.max(np.abs(truth))
+    assert 0.5 * true_peak < peak < 1.1 * true_peak  # the cab's roll as the frame's: 1.6x
+    assert 0.1 < pipeline.estimator.frame_share < 0.5  # the truck's own: 0.45 / 1.42
+
+
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_identify_on_the_replica_says_which_driving_is_missing(seed, replica, tmp_path, capsys):
     # three yard turns on ground whose bank changes by 1-2 deg between them: not within

@@ -81,7 +81,16 @@ import numpy as np
 from ..kernels import compiler, kalman
 from ..model.discrete import DiscreteModelCache, LowSpeedError
 from ..model.vehicle import GRAVITY, VehicleParams
-from ..model.yaw_roll import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
+from ..model.yaw_roll import (
+    BETA,
+    PHI,
+    PHI_DOT,
+    R,
+    continuous_matrices,
+    mass_matrix,
+    steady_roll_gradient,
+    steady_state,
+)
 from ..ranges import check_settings, setting
 from . import measurement
 from .measurement import ImuMounting
@@ -405,6 +414,10 @@ class RollEstimator:
         #: The vehicle of the roll model: ``vehicle`` with the IMU's body rolling as the frame
         #: plus a configured cab (:meth:`ImuMounting.roll_model`).
         self.roll_vehicle = config.mounting.roll_model(vehicle)
+        #: The frame's share of the IMU's body roll, ``G_f / G_b`` of the two vehicles' steady
+        #: roll gradients (1 without a cab): :attr:`dynamic_state` is the frame's.
+        self.frame_share = 1.0 if self.roll_vehicle is vehicle else (
+            steady_roll_gradient(vehicle) / steady_roll_gradient(self.roll_vehicle))
         self.config = config
         self.kinematic = bool(kinematic)
         #: Lowest speed [m/s] this filter propagates at (below it: inactive).
@@ -760,8 +773,19 @@ class RollEstimator:
 
     @property
     def dynamic_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """``[beta, r, phi_dot, phi, d_F, d_M]`` and its 6x6 covariance (copies)."""
-        return self.x[:N_DYNAMIC].copy(), self.P[:N_DYNAMIC, :N_DYNAMIC].copy()
+        """``[beta, r, phi_dot, phi, d_F, d_M]`` of the frame and its 6x6 covariance (copies).
+
+        The vehicle's own model (load transfer, horizon) rolls with the frame: with a cab in
+        the roll model the filter's roll and roll rate are the IMU's body's, so they are scaled
+        by :attr:`frame_share` (the quasi-static split of frame and cab).
+        """
+        x, p = self.x[:N_DYNAMIC].copy(), self.P[:N_DYNAMIC, :N_DYNAMIC].copy()
+        if self.frame_share != 1.0:
+            scale = np.ones(N_DYNAMIC)
+            scale[[PHI_DOT, PHI]] = self.frame_share
+            x *= scale
+            p *= np.outer(scale, scale)
+        return x, p
 
     def lateral_acceleration(self) -> tuple[float, float]:
         """Estimated a_y [m/s²] at the roll axis and its variance, from the current model."""
