@@ -318,7 +318,7 @@ class RollPipeline:
     def _guarded_update(self, est: RollEstimator, t: float, z: dict[str, float],
                         std: Mapping[str, float] | None):
         """Update ``est``; the report, or the :class:`Divergence` it was restarted for."""
-        predicted = est.snapshot()
+        predicted = est.prior()
         report = est.update(z, std)
         fault = self._guard.check(est.x, est.P, report)
         if fault is None:

@@ -18,13 +18,13 @@ import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter
 
-from roll_predictor.kernels import axles, compiler, horizon, kalman
+from roll_predictor.kernels import axles, compiler, horizon, imu, kalman
 from roll_predictor.model.vehicle import PRESETS
 from roll_predictor.offline import run_core
 from roll_predictor.plant import random_normal_driving, simulate
 
 KERNELS = {"predict": kalman, "gated_update": kalman, "anchored_loop": horizon,
-           "spread": horizon, "learn": axles}
+           "spread": horizon, "learn": axles, "innovation": imu}
 
 
 def _copied(value):

@@ -78,7 +78,7 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..kernels import compiler, kalman
+from ..kernels import compiler, imu, kalman
 from ..model.discrete import DiscreteModelCache, LowSpeedError
 from ..model.vehicle import GRAVITY, VehicleParams
 from ..model.yaw_roll import BETA, PHI, PHI_DOT, R, continuous_matrices, mass_matrix, steady_state
@@ -392,6 +392,31 @@ class FilterState:
     active: bool
 
 
+class _Layout:
+    """A channel set's kernel codes, bias states, default noise and outcomes of the gate."""
+
+    __slots__ = ("names", "codes", "biases", "std", "var", "_outcomes")
+
+    def __init__(self, names: tuple[str, ...], config: "EstimatorConfig") -> None:
+        self.names = names
+        self.codes = measurement.channel_codes(names, config.mounting)
+        self.biases = np.array([BIAS_OF[n] for n in names], dtype=np.int64)
+        self.std = tuple(config.noise.measurement_std(n) for n in names)
+        self.var = np.square(self.std)
+        # gate status per channel -> accepted, rejected names and readmitted positions
+        self._outcomes: dict[tuple[int, ...], tuple[tuple, tuple, tuple]] = {}
+
+    def outcome(self, status: tuple[int, ...]) -> tuple[tuple, tuple, tuple]:
+        """Return the accepted and rejected channels and the readmitted positions of ``status``."""
+        found = self._outcomes.get(status)
+        if found is None:
+            found = self._outcomes[status] = (
+                tuple(n for n, k in zip(self.names, status) if k),
+                tuple(n for n, k in zip(self.names, status) if not k),
+                tuple(i for i, k in enumerate(status) if k == 2))
+        return found
+
+
 class RollEstimator:
     """Kalman filter on the discretised 3-DOF model with bias states.
 
@@ -415,16 +440,20 @@ class RollEstimator:
         # rate reuses a handful of cached discrete models (a 100 Hz step is then within 0.5 %).
         self._models = DiscreteModelCache(self._continuous, min_speed=self.low_speed,
                                           dt_resolution=DT_RESOLUTION)
-        self._rejections = {name: 0 for name in measurement.CHANNELS}
+        # rejections in a row of each channel, by its kernel code (measurement.channel_codes)
+        self._rejections = np.zeros(len(measurement.CHANNELS), dtype=np.int64)
+        self._gate = (float(config.gate_threshold), int(config.max_consecutive_rejections))
+        self._imu = (config.mounting.code, float(config.mounting.lever_arm))
         self.x = np.zeros(self.n)
         self.P = np.zeros((self.n, self.n))
         self.active = False
         self.delta = 0.0
         self.model = None
-        self._rows: tuple | None = None
-        # (speed, dt) of a discrete model -> its roll-moment noise shape (shared with twins)
+        # (speed, dt) of a discrete model -> its output rows, its roll-moment noise shape
+        # (both shared with twins)
+        self._rows: dict[tuple[float, float], measurement.OutputRows] = {}
         self._forcings: dict[tuple[float, float], np.ndarray] = {}
-        self._layouts: dict[tuple[str, ...], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._layouts: dict[tuple[str, ...], _Layout] = {}
         self._settle = 0.0  # s left of the settling after a (re)start (slow states held)
         self._fresh = False  # motion states at straight ahead: start them from the next sample
         self._learned = False  # whether road bank and biases have been updated (not at start)
@@ -472,7 +501,7 @@ class RollEstimator:
         shadow filter the matrix exponentials the live one already computed.)
         """
         twin = RollEstimator(self.vehicle, self.config, self.kinematic)
-        twin._models, twin._forcings = self._models, self._forcings
+        twin._models, twin._forcings, twin._rows = self._models, self._forcings, self._rows
         return twin
 
     def _initial_variances(self) -> np.ndarray:
@@ -498,8 +527,7 @@ class RollEstimator:
         self._fresh = True
         self.active = False
         self.model = None
-        for name in self._rejections:
-            self._rejections[name] = 0
+        self._rejections[:] = 0
 
     def _settling(self) -> None:
         """Start a settling period: the slow states held for ``restart_settle_time``."""
@@ -513,8 +541,7 @@ class RollEstimator:
         others, learnt over minutes, are kept. The filter stays active.
         """
         self.forget([*range(N_DYNAMIC), *forget])
-        for name in self._rejections:
-            self._rejections[name] = 0
+        self._rejections[:] = 0
 
     def forget(self, indices: Sequence[int]) -> None:
         """States ``indices`` back to zero with their initial variance, uncorrelated."""
@@ -528,6 +555,13 @@ class RollEstimator:
     def snapshot(self) -> FilterState:
         """Copy of the state, covariance and activity (for :meth:`restore` or :meth:`resume`)."""
         return FilterState(self.x.copy(), self.P.copy(), self.active)
+
+    def prior(self) -> FilterState:
+        """Return the state, covariance and activity as they are (for :meth:`restore`).
+
+        No copies: :meth:`update` replaces ``x`` and ``P`` and never writes into them.
+        """
+        return FilterState(self.x, self.P, self.active)
 
     def restore(self, state: FilterState) -> None:
         """Return to ``state`` of this filter or one of the same layout (model unchanged).
@@ -608,31 +642,34 @@ class RollEstimator:
         return self._ay(self._output_rows()) + GRAVITY * float(self.x[PHI])
 
     def _output_rows(self) -> measurement.OutputRows:
-        if self._rows is None or self._rows[0] is not self.model:
-            m = self.model
-            self._rows = (m, measurement.OutputRows.from_model(m.A, m.B, m.speed))
-        return self._rows[1]
+        """Output rows of the current model (cached by its speed bin and step)."""
+        m = self.model
+        key = (m.speed, m.dt)
+        rows = self._rows.get(key)
+        if rows is None:
+            if len(self._rows) >= self._models.max_entries:
+                self._rows.clear()
+            rows = self._rows[key] = measurement.OutputRows.from_model(m.A, m.B, m.speed)
+        return rows
 
     def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """Predicted channels (biases included) and their Jacobian over the full state."""
-        return self._expected(names, self._channel_layout(tuple(names)))
+        layout = self._layout(tuple(names))
+        y, h = self._innovation(layout, np.zeros(len(layout.names)))
+        return -y, h
 
-    def _expected(self, names: Sequence[str], layout: tuple[np.ndarray, np.ndarray, np.ndarray]
-                  ) -> tuple[np.ndarray, np.ndarray]:
-        values, h = measurement.channels(names, self.config.mounting, self.x, self.delta,
-                                         self._output_rows(), bank=BANK)
-        rows, bias, _ = layout
-        h[rows, bias] = 1.0
-        return values + self.x[bias], h
+    def _innovation(self, layout: "_Layout", z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Innovation of the channels ``layout`` measured as ``z`` and their Jacobian."""
+        rows = self._output_rows()
+        return imu.innovation(layout.codes, layout.biases, *self._imu, GRAVITY, self.x,
+                              self.delta, rows.stacked, rows.feeds, BANK, z)
 
-    def _channel_layout(self, names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Row indices, bias-state indices and default variances of a channel set (cached)."""
-        layout = self._layouts.get(names)
+    def _layout(self, key: tuple[str, ...]) -> "_Layout":
+        """Return the layout of the channels this filter uses of a sample's ``key`` (cached)."""
+        layout = self._layouts.get(key)
         if layout is None:
-            noise = self.config.noise
-            layout = (np.arange(len(names)), np.array([BIAS_OF[n] for n in names]),
-                      np.square([noise.measurement_std(n) for n in names]))
-            self._layouts[names] = layout
+            names = tuple(k for k in key if k != "roll_rate" or self.config.use_roll_rate)
+            layout = self._layouts[key] = _Layout(names, self.config)
         return layout
 
     def take_over(self, other: "RollEstimator") -> None:
@@ -679,35 +716,27 @@ class RollEstimator:
         ``std`` optionally overrides the per-sample standard deviation of a channel (from the
         message covariance). Non-finite values must be filtered out by the caller.
         """
-        names = [k for k in z if k != "roll_rate" or self.config.use_roll_rate]
+        layout = self._layouts.get(tuple(z)) or self._layout(tuple(z))
+        names = layout.names
         if not self.active or self.model is None or not names:
-            return UpdateReport((), tuple(names), math.nan, 0)
-        std, cfg = std or {}, self.config
+            return UpdateReport((), names, math.nan, 0)
         if self._fresh:
             self._start_from(z)
-        layout = self._channel_layout(tuple(names))
-        expected, h = self._expected(names, layout)
-        y = np.array([z[name] for name in names], dtype=float) - expected
-        var = layout[2]
-        if std:
-            var = np.square([std.get(n, math.sqrt(v)) for n, v in zip(names, var)])
-        counts = np.array([self._rejections[n] for n in names], dtype=np.int64)
-        hold_from = _SLOW if self._settle > 0.0 else self.n
+        y, h = self._innovation(layout, np.array([z[name] for name in names], dtype=float))
+        var = (np.square([std.get(n, s) for n, s in zip(names, layout.std)]) if std
+               else layout.var)
+        counts = self._rejections[layout.codes]
         x, p, status, channel_nis, nis = kalman.gated_update(
-            self.x, self.P, h, y, var, float(cfg.gate_threshold),
-            int(cfg.max_consecutive_rejections), counts, hold_from)
-        for name, count in zip(names, counts.tolist()):
-            self._rejections[name] = count
-        status = status.tolist()
-        accepted = tuple(n for n, k in zip(names, status) if k)
-        rejected = tuple(n for n, k in zip(names, status) if not k)
+            self.x, self.P, h, y, var, *self._gate, counts,
+            _SLOW if self._settle > 0.0 else self.n)
+        self._rejections[layout.codes] = counts
+        accepted, rejected, readmitted = layout.outcome(tuple(status.tolist()))
         if not accepted:
             return UpdateReport((), rejected, math.nan, 0)
-        readmitted = tuple((n, float(v)) for n, k, v in zip(names, status, channel_nis.tolist())
-                           if k == 2)
         self.x, self.P = x, p
         self._learned = True
-        return UpdateReport(accepted, rejected, nis, len(accepted), readmitted)
+        return UpdateReport(accepted, rejected, nis, len(accepted),
+                            tuple((names[i], float(channel_nis[i])) for i in readmitted))
 
     def _start_from(self, z: Mapping[str, float]) -> None:
         """Start the motion states of a fresh filter from the yaw gyro of sample ``z``.
@@ -721,6 +750,7 @@ class RollEstimator:
         self._fresh = False
         if "yaw_rate" not in z:
             return
+        self.x, self.P = self.x.copy(), self.P.copy()  # an update never writes the prior
         r = z["yaw_rate"] - self.x[BIAS_GZ]
         noise = self.config.noise.yaw_rate_std
         if abs(r) <= 3.0 * math.sqrt(noise * noise + self.P[BIAS_GZ, BIAS_GZ]):

@@ -26,24 +26,27 @@ positive ``phi``) and its rate at ``x[bank]``, ``x[bank + 1]``. Three mountings
 ``a_y`` is the kinematic lateral acceleration ``V (beta' + r)``; on a banked road it is the tyre
 forces' share minus gravity's ``g sin(theta)``, which the model rows carry when the bank is a
 state. Functions return the predicted channel (bias excluded) and its Jacobian with respect to
-``x``, so the estimator can do an extended (linearised-at-the-prediction) update.
+``x``, so the estimator can do an extended (linearised-at-the-prediction) update; the
+arithmetic is the compiled :mod:`roll_predictor.kernels.imu`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import Enum
 from typing import Sequence
 
 import numpy as np
 
+from ..kernels import imu
 from ..model.vehicle import GRAVITY, VehicleParams
-from ..model.yaw_roll import PHI, PHI_DOT, R
+from ..model.yaw_roll import PHI_DOT
 from ..model.yaw_roll import ay_row as model_ay_row
 from ..ranges import check_settings, setting
 
 CHANNELS: tuple[str, ...] = ("yaw_rate", "roll_rate", "lateral_accel")
+_CODES = dict(zip(CHANNELS, (imu.YAW_RATE, imu.ROLL_RATE, imu.LATERAL_ACCEL)))
 #: Least share of a body's roll gradient :meth:`ImuMounting.frame_model` leaves the frame (a
 #: learned body roll below the configured cab's alone: the cab is softer in the configuration
 #: than on the truck).
@@ -56,6 +59,10 @@ class Mounting(str, Enum):
     BODY = "body"
     CHASSIS = "chassis"
     GRAVITY_COMPENSATED = "gravity_compensated"
+
+
+_KINDS = {Mounting.BODY: imu.BODY, Mounting.CHASSIS: imu.CHASSIS,
+          Mounting.GRAVITY_COMPENSATED: imu.GRAVITY_COMPENSATED}
 
 
 @dataclass(frozen=True)
@@ -80,6 +87,11 @@ class ImuMounting:
         """Validate; ``ValueError`` names the field and range."""
         check_settings(self)
         object.__setattr__(self, "kind", Mounting(self.kind))
+
+    @property
+    def code(self) -> int:
+        """The mounting's code in :mod:`roll_predictor.kernels.imu`."""
+        return _KINDS[self.kind]
 
     @property
     def has_roll_rate(self) -> bool:
@@ -143,18 +155,38 @@ class OutputRows:
     ``a_y = ay . x + ay_feed delta`` [m/s²] and ``phi_ddot = roll_acc . x + roll_acc_feed delta``
     [rad/s²], from the continuous A (n x n) and B (n,) at ``speed`` [m/s]; the state starts
     with ``[beta, r, phi_dot, phi]`` and may carry further states (e.g. force disturbances).
+    ``stacked`` (2 x n) and ``feeds`` (2,) are the same rows packed for the kernel.
     """
 
     ay: np.ndarray
     ay_feed: float
     roll_acc: np.ndarray
     roll_acc_feed: float
+    stacked: np.ndarray = field(init=False, repr=False, compare=False)
+    feeds: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        """Pack the rows for :func:`roll_predictor.kernels.imu.channels`."""
+        object.__setattr__(self, "stacked", np.array([self.ay, self.roll_acc], dtype=float))
+        object.__setattr__(self, "feeds", np.array([self.ay_feed, self.roll_acc_feed]))
 
     @classmethod
     def from_model(cls, a: np.ndarray, b: np.ndarray, speed: float) -> "OutputRows":
         """Rows from continuous A, B at ``speed``."""
         ay, ay_feed = model_ay_row(a, b, speed)
         return cls(ay, ay_feed, a[PHI_DOT].copy(), float(b[PHI_DOT]))
+
+
+def channel_codes(names: Sequence[str], mounting: ImuMounting) -> np.ndarray:
+    """Kernel codes (:mod:`roll_predictor.kernels.imu`) of channels ``names``; checked."""
+    codes = []
+    for name in names:
+        if name not in _CODES:
+            raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
+        if name == "roll_rate" and not mounting.has_roll_rate:
+            raise ValueError("a chassis-mounted IMU has no roll-rate channel")
+        codes.append(_CODES[name])
+    return np.array(codes, dtype=np.int64)
 
 
 def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: float,
@@ -171,56 +203,6 @@ def channels(names: Sequence[str], mounting: ImuMounting, x: np.ndarray, delta: 
         bank: index of the road bank [rad] in ``x`` (its rate [rad/s] follows); None for a
             level road.
     """
-    values = np.empty(len(names))
-    jac = np.zeros((len(names), len(x)))
-    for i, name in enumerate(names):
-        if name == "yaw_rate":
-            values[i] = _yaw_rate(mounting, x, jac[i])
-        elif name == "roll_rate":
-            if not mounting.has_roll_rate:
-                raise ValueError("a chassis-mounted IMU has no roll-rate channel")
-            jac[i, PHI_DOT] = 1.0
-            values[i] = x[PHI_DOT]
-            if bank is not None:
-                jac[i, bank + 1] = 1.0
-                values[i] += x[bank + 1]
-        elif name == "lateral_accel":
-            values[i] = _lateral_accel(mounting, x, delta, rows, jac[i], bank)
-        else:
-            raise ValueError(f"unknown IMU channel {name!r}; known: {CHANNELS}")
-    return values, jac
-
-
-def _yaw_rate(mounting: ImuMounting, x: np.ndarray, jac: np.ndarray) -> float:
-    if mounting.kind is Mounting.CHASSIS:
-        jac[R] = 1.0
-        return float(x[R])
-    c, s = math.cos(x[PHI]), math.sin(x[PHI])
-    jac[R] = c
-    jac[PHI] = -x[R] * s
-    return float(x[R] * c)
-
-
-def _lateral_accel(mounting: ImuMounting, x: np.ndarray, delta: float, rows: OutputRows,
-                   jac: np.ndarray, bank: int | None) -> float:
-    ay = float(rows.ay @ x + rows.ay_feed * delta)
-    theta = 0.0 if bank is None else float(x[bank])
-    if mounting.kind is Mounting.CHASSIS:
-        jac[:] = rows.ay
-        if bank is not None:
-            jac[bank] += GRAVITY * math.cos(theta)
-        return ay + GRAVITY * math.sin(theta)
-    phi = float(x[PHI])
-    c, s = math.cos(phi), math.sin(phi)
-    h = mounting.lever_arm
-    roll_acc = float(rows.roll_acc @ x + rows.roll_acc_feed * delta)
-    value = ay * c - h * roll_acc
-    jac[:] = c * rows.ay - h * rows.roll_acc
-    jac[PHI] -= ay * s
-    if mounting.kind is Mounting.BODY:
-        tilt = phi + theta
-        value += GRAVITY * math.sin(tilt)
-        jac[PHI] += GRAVITY * math.cos(tilt)
-        if bank is not None:
-            jac[bank] += GRAVITY * math.cos(tilt)
-    return value
+    return imu.channels(channel_codes(names, mounting), mounting.code, mounting.lever_arm,
+                        GRAVITY, np.ascontiguousarray(x, dtype=float), float(delta),
+                        rows.stacked, rows.feeds, -1 if bank is None else bank)

@@ -8,6 +8,7 @@
 * :mod:`.horizon`: the nonlinear ('anchored') horizon's loop and the spread of the horizon's
   outputs.
 * :mod:`.axles`: the axle characteristics learned from the filter's tyre forces.
+* :mod:`.imu`: the IMU channels' measurement model (predicted values, Jacobian, innovation).
 
 Each kernel is a pure function of arrays and floats (no objects), so the callers keep their
 interfaces and only hand over their arithmetic.
