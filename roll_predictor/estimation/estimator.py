@@ -395,14 +395,13 @@ class FilterState:
 class _Layout:
     """A channel set's kernel codes, bias states, default noise and outcomes of the gate."""
 
-    __slots__ = ("names", "codes", "biases", "std", "var", "_outcomes")
+    __slots__ = ("names", "codes", "biases", "std", "_outcomes")
 
     def __init__(self, names: tuple[str, ...], config: "EstimatorConfig") -> None:
         self.names = names
         self.codes = measurement.channel_codes(names, config.mounting)
         self.biases = np.array([BIAS_OF[n] for n in names], dtype=np.int64)
         self.std = tuple(config.noise.measurement_std(n) for n in names)
-        self.var = np.square(self.std)
         # gate status per channel -> accepted, rejected names and readmitted positions
         self._outcomes: dict[tuple[int, ...], tuple[tuple, tuple, tuple]] = {}
 
@@ -655,14 +654,15 @@ class RollEstimator:
     def expected(self, names: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
         """Predicted channels (biases included) and their Jacobian over the full state."""
         layout = self._layout(tuple(names))
-        y, h = self._innovation(layout, np.zeros(len(layout.names)))
+        y, h, _ = self._innovation(layout, np.r_[np.zeros(len(layout.names)), layout.std])
         return -y, h
 
-    def _innovation(self, layout: "_Layout", z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Innovation of the channels ``layout`` measured as ``z`` and their Jacobian."""
+    def _innovation(self, layout: "_Layout", measured: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Innovation, Jacobian and noise variances of ``measured`` (values, then std)."""
         rows = self._output_rows()
         return imu.innovation(layout.codes, layout.biases, *self._imu, GRAVITY, self.x,
-                              self.delta, rows.stacked, rows.feeds, BANK, z)
+                              self.delta, rows.stacked, rows.feeds, BANK, measured)
 
     def _layout(self, key: tuple[str, ...]) -> "_Layout":
         """Return the layout of the channels this filter uses of a sample's ``key`` (cached)."""
@@ -716,15 +716,16 @@ class RollEstimator:
         ``std`` optionally overrides the per-sample standard deviation of a channel (from the
         message covariance). Non-finite values must be filtered out by the caller.
         """
-        layout = self._layouts.get(tuple(z)) or self._layout(tuple(z))
+        key = tuple(z)
+        layout = self._layouts.get(key) or self._layout(key)
         names = layout.names
         if not self.active or self.model is None or not names:
             return UpdateReport((), names, math.nan, 0)
         if self._fresh:
             self._start_from(z)
-        y, h = self._innovation(layout, np.array([z[name] for name in names], dtype=float))
-        var = (np.square([std.get(n, s) for n, s in zip(names, layout.std)]) if std
-               else layout.var)
+        y, h, var = self._innovation(layout, np.array(
+            [*map(z.__getitem__, names), *(map(std.get, names, layout.std) if std
+                                           else layout.std)], dtype=float))
         counts = self._rejections[layout.codes]
         x, p, status, channel_nis, nis = kalman.gated_update(
             self.x, self.P, h, y, var, *self._gate, counts,

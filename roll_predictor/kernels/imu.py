@@ -72,17 +72,22 @@ def channels(codes, kind, lever_arm, gravity, x, delta, rows, feeds, bank):
 
 
 @kernel
-def innovation(codes, biases, kind, lever_arm, gravity, x, delta, rows, feeds, bank, z):
-    """Innovation ``z - (channels + biases)`` (m,) and Jacobian (m x n, bias columns set).
+def innovation(codes, biases, kind, lever_arm, gravity, x, delta, rows, feeds, bank, measured):
+    """Innovation (m,), Jacobian (m x n, bias columns set) and noise variances (m,) of a sample.
 
-    ``biases`` (m,) are the state indices of the channels' sensor biases.
+    ``measured`` (2 m,) holds the channels' values, then their standard deviations; the
+    innovation is ``value - (channel + bias)``, ``biases`` (m,) the state indices of the
+    channels' sensor biases.
     """
+    m = codes.shape[0]
     values, jac = channels(codes, kind, lever_arm, gravity, x, delta, rows, feeds, bank)
-    y = np.empty(codes.shape[0])
-    for i in range(codes.shape[0]):
+    y = np.empty(m)
+    var = np.empty(m)
+    for i in range(m):
         jac[i, biases[i]] = 1.0
-        y[i] = z[i] - (values[i] + x[biases[i]])
-    return y, jac
+        y[i] = measured[i] - (values[i] + x[biases[i]])
+        var[i] = measured[m + i] * measured[m + i]
+    return y, jac, var
 
 
 @on_warm_up
@@ -92,4 +97,4 @@ def _examples() -> None:
         rows = np.ones((2, n))
         channels(codes, BODY, 0.3, 9.81, np.zeros(n), 0.0, rows, np.ones(2), 6)
         innovation(codes, codes, BODY, 0.3, 9.81, np.zeros(n), 0.0, rows, np.ones(2), 6,
-                   np.ones(m))
+                   np.ones(2 * m))
