@@ -799,9 +799,9 @@ class RollEstimator:
         if self.model is None:
             return math.nan, math.nan
         rows = self._output_rows()
-        return self._ay(rows), float(rows.ay @ self.P @ rows.ay)
+        return self._ay(rows), float(rows.ay.dot(self.P).dot(rows.ay))
 
     def _ay(self, rows: measurement.OutputRows) -> float:
         """a_y [m/s²] of the current state and steer (``rows`` of the current model)."""
-        return float(rows.ay @ self.x + rows.ay_feed * self.delta)
+        return float(rows.ay.dot(self.x)) + rows.ay_feed * self.delta  # .dot: no ufunc
 
